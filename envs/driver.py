@@ -1,0 +1,143 @@
+"""Classical reference driver: LQR lateral control plus a curvature speed profile.
+
+Lateral model (kinematic bicycle, linearised about the centreline at speed v)::
+
+    d/dt [e_y, e_psi] = [[0, v], [0, 0]] [e_y, e_psi] + [0, v / L] delta - [0, v kappa]
+
+with lateral offset ``e_y``, heading error ``e_psi``, wheelbase ``L`` and
+steering angle ``delta``. It is discretised by zero-order hold at the hold
+duration ``D`` and ``python-control``'s ``dlqr`` gives ``delta = L kappa - K(v) e``
+(gain-scheduled over a speed grid). The speed profile is the largest speed with
+lateral acceleration ``v^2 |kappa| <= a_lat``, smoothed by backward (braking)
+and forward (traction) passes along the closed track.
+
+The driver reads the car's true pose (privileged information); its job is to
+prove the track drivable and give reference lap figures, not to be an agent.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control
+import numpy as np
+
+from .racing import RacingEnvironment
+
+
+@dataclass(frozen=True)
+class DriverParams:
+    a_lat: float = 5.0  # m/s^2 lateral budget (below mu g to leave margin)
+    a_brake: float = 4.0  # m/s^2
+    a_accel: float = 2.5  # m/s^2
+    v_max: float = 10.0  # m/s
+    wheelbase: float = 0.6  # m
+    preview: float = 0.25  # s of look-ahead for the curvature feed-forward
+    speed_gain: float = 1.5  # (throttle units) per m/s of speed error
+    elastic_d_straight: float = 0.2  # s held where the track is straight
+    elastic_d_corner: float = 1 / 20  # s held in corners
+
+
+def speed_profile(curvature: np.ndarray, spacing: float, p: DriverParams) -> np.ndarray:
+    """Maximum feasible speed at each path point of a closed track (m/s)."""
+    k = np.abs(curvature)
+    v = np.minimum(p.v_max, np.sqrt(p.a_lat / np.maximum(k, 1e-9)))
+    n = len(v)
+    for _ in range(2):  # two sweeps around the loop settle the wrap-around
+        for i in range(2 * n - 1, -1, -1):  # braking: v_i^2 <= v_{i+1}^2 + 2 a ds
+            j, jn = i % n, (i + 1) % n
+            v[j] = min(v[j], np.sqrt(v[jn] ** 2 + 2 * p.a_brake * spacing))
+        for i in range(1, 2 * n):  # traction
+            j, jp = i % n, (i - 1) % n
+            v[j] = min(v[j], np.sqrt(v[jp] ** 2 + 2 * p.a_accel * spacing))
+    return v
+
+
+def lateral_gains(dt: float, wheelbase: float, speeds: np.ndarray) -> np.ndarray:
+    """dlqr gains ``K(v)`` (shape ``(len(speeds), 2)``) for the ZOH lateral model."""
+    gains = []
+    for v in speeds:
+        a = np.array([[0.0, v], [0.0, 0.0]])
+        b = np.array([[0.0], [v / wheelbase]])
+        sysd = control.c2d(control.ss(a, b, np.eye(2), np.zeros((2, 1))), dt, method="zoh")
+        k, _, _ = control.dlqr(sysd.A, sysd.B, np.diag([1.0, 2.0]), np.array([[4.0]]))
+        gains.append(np.asarray(k).reshape(-1))
+    return np.array(gains)
+
+
+class ReferenceDriver:
+    """LQR + speed-profile controller for :class:`RacingEnvironment`.
+
+    Parameters
+    ----------
+    env
+        The racing environment to drive.
+    elastic : bool
+        If True (and the env is elastic), hold long on straights and short in
+        corners: ``D = d_straight`` when the previewed curvature is ~0, else ``d_corner``.
+    """
+
+    def __init__(self, env: RacingEnvironment, params: DriverParams = DriverParams(), elastic: bool = False) -> None:
+        self.env = env
+        self.p = params
+        self.elastic = elastic and env.durations.fixed is None
+        track = env.track
+        self.track = track
+        self.v_ref = speed_profile(track.curvature, track.spacing, params)
+        dt = env.durations.fixed or 1 / 20
+        self.speed_grid = np.linspace(1.0, params.v_max, 10)
+        self.gains = lateral_gains(dt, params.wheelbase, self.speed_grid)
+        self.max_steer = float(env.physics.model.actuator_ctrlrange[0, 1])
+
+    def act(self) -> np.ndarray:
+        phys = self.env.physics
+        tr = self.track
+        xy, yaw, v = phys.car_xy(), phys.car_yaw(), max(phys.forward_speed(), 0.5)
+        i = tr.nearest_ahead(xy, max(self.env.task.idx - 5, 0), 80) % tr.n_points
+        ahead = int(round(max(v, 2.0) * self.p.preview / tr.spacing))
+        j = (i + ahead) % tr.n_points
+        e_y = tr.lateral_error(xy, i)
+        e_psi = (yaw - tr.headings[i] + np.pi) % (2 * np.pi) - np.pi
+        k_gain = np.array([np.interp(v, self.speed_grid, self.gains[:, c]) for c in range(2)])
+        kappa = float(np.mean(tr.curvature[(np.arange(i, i + ahead + 1)) % tr.n_points]))
+        delta = self.p.wheelbase * kappa - float(k_gain @ np.array([e_y, e_psi]))
+        steer = np.clip(delta / self.max_steer, -1.0, 1.0)
+        window = (np.arange(i, i + 3 * ahead + 10)) % tr.n_points
+        v_target = float(self.v_ref[window].min())
+        err = v_target - v
+        gas = np.clip(self.p.speed_gain * err, 0.0, 1.0) * 2 - 1
+        brake = np.clip(-self.p.speed_gain * err, 0.0, 1.0) * 2 - 1
+        action = [gas, brake, steer]
+        if self.env.durations.fixed is None:
+            if self.elastic:
+                straight = np.all(np.abs(tr.curvature[window]) < 1e-6) and abs(e_y) < 0.5 and abs(e_psi) < 0.1
+                d = self.p.elastic_d_straight if straight else self.p.elastic_d_corner
+            else:
+                d = 1 / 20
+            action.append(d)
+        return np.asarray(action, dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class LapResult:
+    """Outcome of one driven episode."""
+
+    lap_completed: bool
+    lap_time: float  # simulated seconds
+    decisions: int
+    total_reward: float
+    progress: float
+
+
+def drive_lap(env: RacingEnvironment, driver: ReferenceDriver | None = None, frames: list | None = None,
+              render_kwargs: dict | None = None) -> LapResult:
+    """Run one episode with the reference driver; optionally collect rendered frames."""
+    driver = driver or ReferenceDriver(env)
+    ts = env.reset()
+    total = 0.0
+    while not ts.last():
+        ts = env.step(driver.act())
+        total += ts.reward
+        if frames is not None:
+            frames.append(env.physics.render(**(render_kwargs or {"height": 240, "width": 320, "camera_id": "top"})))
+    return LapResult(bool(env.info["lap_completed"]), env.sim_time, env.decisions, total, float(env.info["progress"]))

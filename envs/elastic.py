@@ -1,0 +1,301 @@
+"""Elastic-time-step environments in the dm_env interface.
+
+An elastic environment's action is the control vector followed by a duration
+``D``. One decision holds the control for ``D`` seconds of simulated time,
+quantised to ``n = round(D / physics_dt)`` physics steps and clipped to
+``[D_min, D_max]``; the *executed* duration ``n * physics_dt`` is what is
+reported (``env.info["duration"]``) and what a learner must store.
+
+Two stepping modes share this class:
+
+* a task that sets ``elastic_native = True`` (the racing task) is advanced by
+  one ``physics.step(n)`` call and scores the whole hold itself;
+* any other dm_control task (the suite) is advanced physics step by physics
+  step and its reward is summed over the hold; ``info["reward_per_second"]``
+  is that sum divided by ``D``.
+
+``terminated`` and ``truncated`` stay separate: a task termination ends the
+episode with discount 0; the time limit (in simulated seconds) and a diverging
+simulation end it with discount 1 (``info["truncated"]``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import dm_env
+import mujoco
+import numpy as np
+from dm_control.rl import control
+from dm_env import specs
+
+
+@dataclass(frozen=True)
+class DurationSpec:
+    """Admissible hold durations.
+
+    Parameters
+    ----------
+    d_min, d_max : float
+        Bounds of D in seconds; both must be whole multiples of ``physics_dt``.
+    physics_dt : float
+        The simulator's timestep in seconds.
+    fixed : float or None
+        If set, the duration is fixed to this value and is not part of the action
+        (fixed-rate mode, e.g. ``1/20`` for the 20 Hz SAC baseline).
+    """
+
+    d_min: float
+    d_max: float
+    physics_dt: float
+    fixed: float | None = None
+
+    def __post_init__(self) -> None:
+        if not self.physics_dt > 0:
+            raise ValueError(f"physics_dt must be > 0, got {self.physics_dt}")
+        if not 0 < self.d_min < self.d_max:
+            raise ValueError(f"need 0 < d_min < d_max, got d_min={self.d_min}, d_max={self.d_max}")
+        for name in ("d_min", "d_max") + (("fixed",) if self.fixed is not None else ()):
+            v = getattr(self, name)
+            ratio = v / self.physics_dt
+            if abs(ratio - round(ratio)) > 1e-6 * max(1.0, ratio) or round(ratio) < 1:
+                raise ValueError(
+                    f"{name}={v} must be a whole multiple (>= 1) of physics_dt={self.physics_dt} (ratio {ratio:.6f})"
+                )
+        if self.fixed is not None and not self.d_min - 1e-12 <= self.fixed <= self.d_max + 1e-12:
+            raise ValueError(f"fixed={self.fixed} must lie in [d_min, d_max] = [{self.d_min}, {self.d_max}]")
+
+    @property
+    def n_min(self) -> int:
+        return int(round(self.d_min / self.physics_dt))
+
+    @property
+    def n_max(self) -> int:
+        return int(round(self.d_max / self.physics_dt))
+
+    def quantise(self, duration: float) -> tuple[int, float]:
+        """Physics steps and executed duration for a requested ``duration``.
+
+        ``n = clip(round(D / dt), n_min, n_max)``; the executed duration is ``n dt``.
+        """
+        if self.fixed is not None:
+            n = int(round(self.fixed / self.physics_dt))
+        else:
+            if not math.isfinite(duration):
+                raise ValueError(f"duration must be finite, got {duration}")
+            n = int(np.clip(round(duration / self.physics_dt), self.n_min, self.n_max))
+        return n, n * self.physics_dt
+
+
+class ElasticEnvironment(dm_env.Environment):
+    """dm_env environment holding each action for an agent-chosen duration.
+
+    Parameters
+    ----------
+    physics, task
+        A dm_control ``Physics`` and ``Task``.
+    durations
+        The admissible durations; with ``durations.fixed`` set, the action has no
+        duration entry.
+    time_limit : float
+        Episode length limit in simulated seconds (truncation).
+    random_state : int or numpy RandomState, optional
+        Seeds the task's ``random`` (initial states), as in dm_control.
+    """
+
+    def __init__(
+        self,
+        physics: Any,
+        task: Any,
+        durations: DurationSpec,
+        time_limit: float,
+        *,
+        random_state: int | np.random.RandomState | None = None,
+    ) -> None:
+        if not time_limit > 0:
+            raise ValueError(f"time_limit must be > 0 seconds, got {time_limit}")
+        if abs(physics.timestep() - durations.physics_dt) > 1e-9 * durations.physics_dt:
+            raise ValueError(
+                f"physics_dt={durations.physics_dt} differs from the model timestep {physics.timestep()}"
+            )
+        self._physics = physics
+        self._task = task
+        self.durations = durations
+        self.time_limit = float(time_limit)
+        self._native = bool(getattr(task, "elastic_native", False))
+        if random_state is not None:
+            self.seed(random_state)
+        self._ctrl_spec = task.action_spec(physics)
+        self.sim_time = 0.0
+        self.decisions = 0
+        self.info: dict[str, Any] = {}
+        self._reset_next = True
+
+    # -- seeding ---------------------------------------------------------------
+    def seed(self, seed: int | np.random.RandomState) -> None:
+        """Reseed the task's random state (initial-state noise)."""
+        rs = seed if isinstance(seed, np.random.RandomState) else np.random.RandomState(int(seed))
+        self._task._random = rs
+
+    @property
+    def physics(self) -> Any:
+        return self._physics
+
+    @property
+    def task(self) -> Any:
+        return self._task
+
+    # -- dm_env API --------------------------------------------------------------
+    def action_spec(self) -> specs.BoundedArray:
+        lo = np.asarray(self._ctrl_spec.minimum, dtype=np.float64) * np.ones(self._ctrl_spec.shape)
+        hi = np.asarray(self._ctrl_spec.maximum, dtype=np.float64) * np.ones(self._ctrl_spec.shape)
+        if self.durations.fixed is None:
+            lo = np.append(lo, self.durations.d_min)
+            hi = np.append(hi, self.durations.d_max)
+        return specs.BoundedArray(lo.shape, np.float64, lo, hi, name="action")
+
+    def observation_spec(self) -> dict:
+        try:
+            return self._task.observation_spec(self._physics)
+        except NotImplementedError:  # suite tasks: infer from an observation, as dm_control does
+            obs = self._task.get_observation(self._physics)
+            return {k: specs.Array(np.shape(v), np.asarray(v).dtype, k) for k, v in obs.items()}
+
+    def reset(self) -> dm_env.TimeStep:
+        self._reset_next = False
+        self.sim_time = 0.0
+        self.decisions = 0
+        with self._physics.reset_context():
+            self._task.initialize_episode(self._physics)
+        self.info = {"duration": 0.0, "sim_time": 0.0, "truncated": False, "diverged": False}
+        self.info.update(getattr(self._task, "episode_info", lambda: {})())
+        return dm_env.restart(self._task.get_observation(self._physics))
+
+    def split_action(self, action: np.ndarray) -> tuple[np.ndarray, float]:
+        """Validate an action; return the clipped control and requested duration."""
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        spec = self.action_spec()
+        if a.shape != spec.shape:
+            raise ValueError(f"action must have shape {spec.shape}, got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action must be finite, got {a}")
+        a = np.clip(a, spec.minimum, spec.maximum)
+        if self.durations.fixed is None:
+            return a[:-1], float(a[-1])
+        return a, float(self.durations.fixed)
+
+    def step(self, action: np.ndarray) -> dm_env.TimeStep:
+        if self._reset_next:
+            return self.reset()
+        ctrl, requested = self.split_action(action)
+        n, duration = self.durations.quantise(requested)
+        diverged = False
+        reward = 0.0
+        try:
+            if self._native:
+                self._task.hold_duration = duration
+                self._task.before_step(ctrl, self._physics)
+                self._physics.step(n)
+                self._task.after_step(self._physics)
+                reward = float(self._task.get_reward(self._physics))
+            else:
+                for _ in range(n):
+                    self._task.before_step(ctrl, self._physics)
+                    self._physics.step()
+                    self._task.after_step(self._physics)
+                    reward += float(self._task.get_reward(self._physics))
+        except control.PhysicsError:
+            diverged = True
+        if not diverged and not np.all(np.isfinite(self._physics.data.qpos)):
+            diverged = True
+        self.sim_time += duration
+        self.decisions += 1
+        discount = None if diverged else self._task.get_termination(self._physics)
+        truncated = discount is None and (diverged or self.sim_time >= self.time_limit - 1e-9)
+        self.info = {
+            "duration": duration,
+            "requested_duration": requested,
+            "physics_steps": n,
+            "sim_time": self.sim_time,
+            "reward_per_second": reward / duration,
+            "truncated": bool(truncated),
+            "terminated": discount is not None,
+            "diverged": diverged,
+        }
+        self.info.update(getattr(self._task, "episode_info", lambda: {})())
+        if diverged:
+            obs = self._last_obs
+        else:
+            obs = self._task.get_observation(self._physics)
+            self._last_obs = obs
+        if discount is not None:
+            self._reset_next = True
+            return dm_env.termination(reward, obs) if discount == 0 else dm_env.truncation(reward, obs, discount)
+        if truncated:
+            self._reset_next = True
+            return dm_env.truncation(reward, obs)
+        return dm_env.transition(reward, obs)
+
+    def close(self) -> None:
+        self._physics.free()
+
+
+SUITE_TASKS = {
+    "cartpole_swingup": ("cartpole", "swingup"),
+    "reacher_easy": ("reacher", "easy"),
+    "reacher_hard": ("reacher", "hard"),
+    "cheetah_run": ("cheetah", "run"),
+    "pendulum_swingup": ("pendulum", "swingup"),
+    "walker_walk": ("walker", "walk"),
+}
+
+
+def elastic_suite(
+    name: str,
+    *,
+    d_min: float | None = None,
+    d_max: float | None = None,
+    fixed: float | None = None,
+    time_limit: float | None = None,
+    seed: int | None = None,
+) -> ElasticEnvironment:
+    """Turn a dm_control suite task into an elastic-time-step environment.
+
+    Parameters
+    ----------
+    name
+        One of ``SUITE_TASKS`` (e.g. ``"cartpole_swingup"``).
+    d_min, d_max
+        Duration bounds in seconds; default the suite's control timestep and ten
+        times it.
+    fixed
+        Fixed duration (fixed-rate mode) instead of an elastic one.
+    time_limit
+        Seconds per episode; default the suite's own limit.
+    seed
+        Seeds the initial-state noise.
+    """
+    from dm_control import suite
+
+    if name not in SUITE_TASKS:
+        raise ValueError(f"name must be one of {sorted(SUITE_TASKS)}, got {name!r}")
+    domain, task = SUITE_TASKS[name]
+    base = suite.load(domain, task, task_kwargs={"random": seed})
+    physics, t = base.physics, base.task
+    dt = physics.timestep()
+    control_dt = base.control_timestep()
+    d_min = control_dt if d_min is None else d_min
+    d_max = 10 * control_dt if d_max is None else d_max
+    limit = base._step_limit * control_dt if time_limit is None else time_limit  # noqa: SLF001
+    return ElasticEnvironment(physics, t, DurationSpec(d_min, d_max, dt, fixed), limit)
+
+
+def disable_sensors(physics: Any, disabled: bool) -> None:
+    """Switch MuJoCo sensor evaluation off (during holds) or on (for observing)."""
+    flag = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+    if disabled:
+        physics.model.opt.disableflags |= flag
+    else:
+        physics.model.opt.disableflags &= ~flag

@@ -1,0 +1,1 @@
+"""Verification machinery (see lyap_rl.verify)."""

@@ -1,0 +1,1 @@
+"""One module per mathematical claim of the paper (installed as lyap_rl.proofs)."""
