@@ -18,3 +18,7 @@ from .gym_adapter import make_racing_gym, make_suite_gym, register_all  # noqa: 
 
 register_all()
 __all__ += ["make_racing_gym", "make_suite_gym", "register_all"]
+
+from .point_mass import PointMassEnv  # noqa: E402
+
+__all__ += ["PointMassEnv"]

@@ -171,7 +171,8 @@ class ElasticEnvironment(dm_env.Environment):
             self._task.initialize_episode(self._physics)
         self.info = {"duration": 0.0, "sim_time": 0.0, "truncated": False, "diverged": False}
         self.info.update(getattr(self._task, "episode_info", lambda: {})())
-        return dm_env.restart(self._task.get_observation(self._physics))
+        self._last_obs = self._task.get_observation(self._physics)
+        return dm_env.restart(self._last_obs)
 
     def split_action(self, action: np.ndarray) -> tuple[np.ndarray, float]:
         """Validate an action; return the clipped control and requested duration."""

@@ -52,6 +52,11 @@ class GymElasticEnv(gym.Env):
         obs_dim = sum(int(np.prod(s.shape)) for s in self.env.observation_spec().values())
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (obs_dim,), dtype=np.float32)
 
+    @property
+    def durations(self):
+        """The wrapped environment's :class:`DurationSpec`."""
+        return self.env.durations
+
     def to_env_action(self, action: np.ndarray) -> np.ndarray:
         """Map a Gymnasium action onto the dm_env action (duration in seconds)."""
         a = np.asarray(action, dtype=np.float64).copy()

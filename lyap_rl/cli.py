@@ -1,2 +1,125 @@
-def main():
-    raise SystemExit(0)
+"""Command line: ``lyap-rl train | evaluate``.
+
+``lyap-rl train`` with no arguments is the main job: MOSEAC on the racing task
+with the default budget (about 10 minutes on 2 cores), then an evaluation,
+leaving a run folder with config.json, metrics.csv, checkpoint.pt, curves.png
+and eval.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from .config import ALGO_CONFIGS, TrainConfig, load_config_file
+from .environments import ENV_NAMES
+
+DEFAULT_STEPS = 60_000
+
+
+def _fmt(v) -> str:
+    if isinstance(v, float):
+        return "nan" if math.isnan(v) else f"{v:.3f}"
+    return str(v)
+
+
+def format_table(rows: list[dict], columns: list[str]) -> str:
+    """Plain-text table (one header line, one line per row)."""
+    cells = [[_fmt(r.get(c, "")) for c in columns] for r in rows]
+    widths = [max(len(c), *(len(x[i]) for x in cells)) for i, c in enumerate(columns)]
+    line = lambda vals: "  ".join(v.rjust(w) for v, w in zip(vals, widths))  # noqa: E731
+    return "\n".join([line(columns), line(["-" * w for w in widths]), *(line(x) for x in cells)])
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    from .train import Trainer
+
+    if args.resume:
+        overrides = {"steps": args.steps} if args.steps is not None else {}
+        trainer = Trainer.from_run_dir(args.resume, **overrides)
+        result = trainer.run(resume=True)
+    else:
+        file_cfg = load_config_file(args.config) if args.config else {}
+        algo_cfg = ALGO_CONFIGS[args.algo].from_dict(file_cfg.get("algo", {}))
+        train_d = {"steps": DEFAULT_STEPS, **file_cfg.get("train", {})}
+        if args.steps is not None:
+            train_d["steps"] = args.steps
+        if args.seed is not None:
+            train_d["seed"] = args.seed
+        if args.no_progress:
+            train_d["progress"] = False
+        train_cfg = TrainConfig(**train_d)
+        out = args.out or f"runs/{args.algo}-{args.env}-s{train_cfg.seed}"
+        trainer = Trainer(args.algo, args.env, out, algo_cfg, train_cfg, file_cfg.get("env", {}))
+        result = trainer.run()
+    print(f"trained {result.decisions} decisions, {result.episodes} episodes, {result.updates} updates "
+          f"in {result.wall_time:.0f} s ({result.decisions_per_s:.0f} decisions/s) -> {result.run_dir}")
+    if args.eval_episodes > 0:
+        return _evaluate(result.run_dir, args.eval_episodes)
+    return 0
+
+
+def _evaluate(run_dir: str | Path, episodes: int) -> int:
+    from .evaluate import evaluate
+    from .train import Trainer, build_agent, make_algo_env
+    from . import checkpoint as ckpt
+
+    run_dir = Path(run_dir)
+    trainer = Trainer.from_run_dir(run_dir)
+    env = make_algo_env(trainer.algo, trainer.env_name, trainer.algo_config, trainer.env_kwargs)
+    agent = build_agent(trainer.algo, env, trainer.algo_config, trainer.train_config.seed)
+    agent.load_state_dict(ckpt.load(run_dir / "checkpoint.pt")["agent"])
+    res = evaluate(agent, env, episodes, trainer.train_config.seed + 1)
+    (run_dir / "eval.json").write_text(json.dumps(res.to_dict(), indent=2))
+    rows = [{"episode": i, "return": e.ret, "energy": e.energy, "sim_time": e.sim_time,
+             "lap": e.lap_completed, "progress": e.progress} for i, e in enumerate(res.episodes)]
+    print(format_table(rows, ["episode", "return", "energy", "sim_time", "lap", "progress"]))
+    s = res.summary()
+    print(f"laps {s['lap_rate'] * 100:.0f}%  energy/lap {_fmt(s['energy_per_lap'])}  lap time {_fmt(s['lap_time'])} s"
+          f"  -> {run_dir / 'eval.json'}")
+    return 0
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    return _evaluate(args.run_dir, args.episodes)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="lyap-rl", description=__doc__.split("\n\n")[0])
+    sub = p.add_subparsers(dest="command")
+    t = sub.add_parser("train", help="train an agent (default: MOSEAC on the racing task, then evaluate)")
+    t.add_argument("--algo", choices=sorted(ALGO_CONFIGS), default="moseac")
+    t.add_argument("--env", choices=ENV_NAMES, default="racing")
+    t.add_argument("--steps", type=int, default=None, help=f"decisions (default {DEFAULT_STEPS})")
+    t.add_argument("--seed", type=int, default=None)
+    t.add_argument("--out", default=None, help="run folder (default runs/ALGO-ENV-sSEED)")
+    t.add_argument("--config", default=None, help='JSON file {"algo": {...}, "train": {...}, "env": {...}}')
+    t.add_argument("--resume", default=None, metavar="DIR", help="continue the run in DIR from its checkpoint")
+    t.add_argument("--eval-episodes", type=int, default=5, help="episodes of the final evaluation (0: none)")
+    t.add_argument("--no-progress", action="store_true", help="no progress bar")
+    t.set_defaults(func=cmd_train)
+    e = sub.add_parser("evaluate", help="evaluate a run folder's checkpoint; writes DIR/eval.json")
+    e.add_argument("run_dir")
+    e.add_argument("--episodes", type=int, default=10)
+    e.set_defaults(func=cmd_evaluate)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = parser.parse_args(argv or ["train"])
+    if args.command is None:
+        args = parser.parse_args(["train", *argv])
+    try:
+        return int(args.func(args) or 0)
+    except ValueError as exc:  # configuration errors: one clear line, no traceback
+        print(f"lyap-rl: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

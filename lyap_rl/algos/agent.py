@@ -1,0 +1,123 @@
+"""Algorithm base: what differs between MOSEAC, SEAC and SAC is only the reward,
+the discount, the duration handling and the schedules; the update is shared."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch
+
+from ..buffer import ReplayBuffer
+from ..config import SACConfig
+from .sac_core import SoftActorCritic
+
+
+class Agent:
+    """Soft actor-critic agent over (control, duration).
+
+    Parameters
+    ----------
+    obs_dim, ctrl_dim
+        Observation and control sizes.
+    duration_bounds
+        ``(d_min, d_max)`` (s) for an elastic agent; None for a fixed rate.
+    config
+        Algorithm configuration.
+    seed
+        Seeds network init, policy noise and batch sampling.
+    fixed_duration
+        Duration (s) of each decision in fixed-rate mode (for the per-second discount).
+    """
+
+    name = "agent"
+    config_cls: type[SACConfig] = SACConfig
+
+    def __init__(self, obs_dim: int, ctrl_dim: int, duration_bounds: tuple[float, float] | None,
+                 config: SACConfig | None = None, seed: int = 0, fixed_duration: float | None = None) -> None:
+        self.config = config if config is not None else self.config_cls()
+        if not isinstance(self.config, self.config_cls):
+            raise TypeError(f"config must be a {self.config_cls.__name__}, got {type(self.config).__name__}")
+        if duration_bounds is not None and not 0 < duration_bounds[0] < duration_bounds[1]:
+            raise ValueError(f"duration_bounds must satisfy 0 < d_min < d_max, got {duration_bounds}")
+        self.duration_bounds = duration_bounds
+        self.fixed_duration = fixed_duration
+        self.obs_dim, self.ctrl_dim = obs_dim, ctrl_dim
+        self.sac = SoftActorCritic(obs_dim, ctrl_dim, duration_bounds, self.config, seed)
+        self.act_dim = self.sac.actor.act_dim
+        self.rng = np.random.default_rng(seed + 2)
+        self.buffer = ReplayBuffer(self.config.buffer_size, obs_dim, self.act_dim)
+
+    # -- acting ------------------------------------------------------------------
+    @property
+    def elastic(self) -> bool:
+        return self.duration_bounds is not None
+
+    def normalised_to_env(self, y: np.ndarray) -> np.ndarray:
+        """Normalised action (duration last, in [-1, 1]) -> env action (duration in s)."""
+        out = np.array(y, dtype=np.float64)
+        if self.elastic:
+            lo, hi = self.duration_bounds
+            out[-1] = lo + (hi - lo) * (out[-1] + 1.0) * 0.5
+        return out
+
+    def duration_to_normalised(self, duration: float) -> float:
+        lo, hi = self.duration_bounds
+        return float(np.clip((duration - lo) / (hi - lo) * 2.0 - 1.0, -1.0, 1.0))
+
+    def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
+        """Env action for ``obs``: control in [-1, 1] (+ duration in seconds)."""
+        return self.normalised_to_env(self.sac.act(obs, deterministic))
+
+    def random_action(self) -> np.ndarray:
+        """Uniform warm-up action (normalised), drawn from the agent's generator."""
+        return self.rng.uniform(-1.0, 1.0, self.act_dim)
+
+    # -- algorithm-specific hooks ------------------------------------------------
+    def score(self, r_task: np.ndarray, duration: np.ndarray) -> np.ndarray:
+        """Reward the algorithm optimises, from raw ingredients, under the current schedules."""
+        return np.asarray(r_task, dtype=np.float64)
+
+    def batch_reward(self, batch: dict[str, np.ndarray]) -> np.ndarray:
+        return batch["reward"]
+
+    def discount(self, duration: np.ndarray) -> np.ndarray:
+        """Per-transition discount: ``gamma`` (per decision) or ``gamma ** (D / dt_ref)`` (per second)."""
+        d = np.asarray(duration, dtype=np.float64)
+        if self.config.discount == "per-decision":
+            return np.full_like(d, self.config.gamma)
+        return self.config.gamma ** (d / self.config.dt_ref)
+
+    def on_episode_end(self, rewards: np.ndarray) -> dict[str, float]:
+        """Hook at each episode end (``rewards``: the episode's scored rewards)."""
+        return {}
+
+    # -- learning ----------------------------------------------------------------
+    def store(self, obs, action_normalised, duration, r_task, terminated, truncated, next_obs) -> float:
+        """Store one transition; returns its reward as scored now."""
+        a = np.array(action_normalised, dtype=np.float64)
+        if self.elastic:  # the executed duration, not the requested one
+            a[-1] = self.duration_to_normalised(duration)
+        reward = float(self.score(np.array([r_task]), np.array([duration]))[0])
+        self.buffer.add(obs=obs, action=a, duration=duration, r_task=r_task, reward=reward,
+                        terminated=terminated, truncated=truncated, next_obs=next_obs)
+        return reward
+
+    def update(self) -> torch.Tensor:
+        """Sample a batch and apply the shared soft actor-critic update."""
+        b = self.buffer.sample(self.config.batch_size, self.rng)
+        t = lambda x: torch.as_tensor(x, dtype=torch.float32)  # noqa: E731
+        return self.sac.update(t(b["obs"]), t(b["action"]), t(self.batch_reward(b)), t(self.discount(b["duration"])),
+                               t(b["terminated"]), t(b["next_obs"]))
+
+    def schedule_state(self) -> dict[str, float]:
+        """Current schedule values to log (alpha_m, alpha_eps, ...)."""
+        return {}
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"sac": self.sac.state_dict(), "rng": self.rng.bit_generator.state, "buffer": self.buffer.state_dict()}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.sac.load_state_dict(state["sac"])
+        self.rng.bit_generator.state = state["rng"]
+        self.buffer.load_state_dict(state["buffer"])

@@ -1,0 +1,23 @@
+"""SAC at a fixed control rate (the paper's 20 Hz baseline)."""
+
+from __future__ import annotations
+
+from ..config import FixedSACConfig
+from .agent import Agent
+
+
+class SAC(Agent):
+    """Soft actor-critic without a duration head: every decision lasts ``1 / rate_hz``.
+
+    Reward is the task reward; the discount modes apply with ``D = 1 / rate_hz``.
+    """
+
+    name = "sac"
+    config_cls = FixedSACConfig
+
+    def __init__(self, obs_dim, ctrl_dim, duration_bounds=None, config=None, seed=0, fixed_duration=None) -> None:
+        if duration_bounds is not None:
+            raise ValueError("duration_bounds: SAC runs at a fixed rate; pass None (use MOSEAC/SEAC for elastic)")
+        super().__init__(obs_dim, ctrl_dim, None, config, seed, fixed_duration)
+        if fixed_duration is None:
+            self.fixed_duration = 1.0 / self.config.rate_hz

@@ -1,0 +1,148 @@
+"""The one soft actor-critic update every algorithm here uses.
+
+Critic target for a sampled transition (s, a, r, gamma_i, terminated, s')::
+
+    y = r + gamma_i (1 - terminated) (min_j Q'_j(s', a') - alpha log pi(a'|s')),  a' ~ pi(.|s')
+
+``gamma_i`` is chosen by the algorithm (per decision, or ``gamma ** (D/dt_ref)``);
+only ``terminated`` stops bootstrapping: a time-limit truncation bootstraps.
+Losses: critic ``sum_j mean (Q_j(s,a) - y)^2``; actor
+``mean(alpha log pi(a|s) - min_j Q_j(s, a))``; temperature (automatic)
+``-mean(log alpha (log pi + H_target))``. Targets follow by Polyak averaging
+``theta' <- (1 - tau) theta' + tau theta``.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import numpy as np
+import torch
+
+from ..config import SACConfig
+from ..nets import Actor, TwinCritic
+
+
+class NonFiniteLossError(RuntimeError):
+    """Raised when a loss becomes NaN or infinite; training must stop."""
+
+
+def soft_target(reward: torch.Tensor, gamma: torch.Tensor, terminated: torch.Tensor, q_next_min: torch.Tensor,
+                next_logp: torch.Tensor, temperature: torch.Tensor | float) -> torch.Tensor:
+    """Soft Bellman target ``r + gamma (1 - terminated) (min_j Q'_j(s', a') - alpha log pi(a'|s'))``."""
+    return reward + gamma * (1.0 - terminated) * (q_next_min - temperature * next_logp)
+
+
+def _adam(params, lr: float) -> torch.optim.Adam:
+    return torch.optim.Adam(params, lr=lr, fused=True)
+
+
+class SoftActorCritic:
+    """Networks, optimisers and the update of soft actor-critic.
+
+    Parameters
+    ----------
+    obs_dim, ctrl_dim
+        Observation and control sizes.
+    duration_bounds
+        ``(d_min, d_max)`` for an elastic agent (adds a duration head), or None.
+    cfg
+        Hyper-parameters.
+    seed
+        Seeds network initialisation and the policy's sampling noise.
+    """
+
+    def __init__(self, obs_dim: int, ctrl_dim: int, duration_bounds: tuple[float, float] | None,
+                 cfg: SACConfig, seed: int) -> None:
+        self.cfg = cfg
+        torch.manual_seed(seed)
+        self.actor = Actor(obs_dim, ctrl_dim, cfg.hidden, duration_bounds)
+        self.critic = TwinCritic(obs_dim, self.actor.act_dim, cfg.hidden)
+        self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
+        self.actor_opt = _adam(self.actor.parameters(), cfg.actor_lr)
+        self.critic_opt = _adam(self.critic.parameters(), cfg.critic_lr)
+        self.auto_temperature = cfg.temperature == "auto"
+        t0 = cfg.init_temperature if self.auto_temperature else float(cfg.temperature)
+        self.log_temperature = torch.tensor(math.log(t0), requires_grad=self.auto_temperature)
+        self.temperature_opt = _adam([self.log_temperature], cfg.temperature_lr) if self.auto_temperature else None
+        self.target_entropy = float(-self.actor.act_dim if cfg.target_entropy is None else cfg.target_entropy)
+        self.generator = torch.Generator().manual_seed(seed + 1)
+        self._critic_params = list(self.critic.parameters())
+        self._target_params = list(self.critic_target.parameters())
+
+    @property
+    def temperature(self) -> float:
+        return float(self.log_temperature.detach().exp())
+
+    @torch.no_grad()
+    def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
+        """Normalised action in [-1, 1]^act_dim for one observation."""
+        a, _ = self.actor(torch.as_tensor(obs, dtype=torch.float32).unsqueeze(0), deterministic, self.generator)
+        return a[0].numpy().astype(np.float64)
+
+    def update(self, obs: torch.Tensor, action: torch.Tensor, reward: torch.Tensor, gamma: torch.Tensor,
+               terminated: torch.Tensor, next_obs: torch.Tensor) -> torch.Tensor:
+        """One gradient step of critic, actor and temperature.
+
+        Returns
+        -------
+        torch.Tensor
+            ``[critic_loss, actor_loss, temperature_loss, entropy_estimate]`` (detached).
+        """
+        temp = self.log_temperature.detach().exp()
+        with torch.no_grad():
+            next_a, next_logp = self.actor(next_obs, False, self.generator)
+            q_next = self.critic_target(next_obs, next_a).min(0).values
+            y = soft_target(reward, gamma, terminated, q_next, next_logp, temp)
+        q = self.critic(obs, action)
+        critic_loss = ((q - y.unsqueeze(0)) ** 2).mean(1).sum()
+        self.critic_opt.zero_grad(set_to_none=True)
+        critic_loss.backward()
+        self.critic_opt.step()
+
+        for p in self._critic_params:
+            p.requires_grad_(False)
+        a, logp = self.actor(obs, False, self.generator)
+        actor_loss = (temp * logp - self.critic(obs, a).min(0).values).mean()
+        self.actor_opt.zero_grad(set_to_none=True)
+        actor_loss.backward()
+        self.actor_opt.step()
+        for p in self._critic_params:
+            p.requires_grad_(True)
+
+        logp = logp.detach()
+        if self.auto_temperature:
+            temp_loss = -(self.log_temperature * (logp + self.target_entropy)).mean()
+            self.temperature_opt.zero_grad(set_to_none=True)
+            temp_loss.backward()
+            self.temperature_opt.step()
+        else:
+            temp_loss = torch.zeros(())
+        with torch.no_grad():
+            torch._foreach_lerp_(self._target_params, self._critic_params, self.cfg.tau)
+        return torch.stack([critic_loss.detach(), actor_loss.detach(), temp_loss.detach(), -logp.mean()])
+
+    def state_dict(self) -> dict:
+        return {
+            "actor": self.actor.state_dict(),
+            "critic": self.critic.state_dict(),
+            "critic_target": self.critic_target.state_dict(),
+            "actor_opt": self.actor_opt.state_dict(),
+            "critic_opt": self.critic_opt.state_dict(),
+            "log_temperature": self.log_temperature.detach().clone(),
+            "temperature_opt": self.temperature_opt.state_dict() if self.temperature_opt else None,
+            "generator": self.generator.get_state(),
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        self.actor.load_state_dict(state["actor"])
+        self.critic.load_state_dict(state["critic"])
+        self.critic_target.load_state_dict(state["critic_target"])
+        self.actor_opt.load_state_dict(state["actor_opt"])
+        self.critic_opt.load_state_dict(state["critic_opt"])
+        with torch.no_grad():
+            self.log_temperature.copy_(state["log_temperature"])
+        if self.temperature_opt is not None:
+            self.temperature_opt.load_state_dict(state["temperature_opt"])
+        self.generator.set_state(state["generator"])

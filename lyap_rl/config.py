@@ -1,0 +1,236 @@
+"""Typed, validated configuration of the algorithms and the trainer.
+
+Every numeric field is checked in ``__post_init__``; a bad value raises
+``ValueError`` naming the parameter and its allowed range. Configurations
+round-trip through JSON (``to_dict`` / ``from_dict``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+
+def _check(name: str, value: float, *, gt: float | None = None, ge: float | None = None,
+           lt: float | None = None, le: float | None = None) -> None:
+    ok = isinstance(value, (int, float)) and math.isfinite(value)
+    ok = ok and (gt is None or value > gt) and (ge is None or value >= ge)
+    ok = ok and (lt is None or value < lt) and (le is None or value <= le)
+    if not ok:
+        lo = f"> {gt}" if gt is not None else (f">= {ge}" if ge is not None else "")
+        hi = f"< {lt}" if lt is not None else (f"<= {le}" if le is not None else "")
+        rng = " and ".join(x for x in (lo, hi) if x)
+        raise ValueError(f"{name} must be {rng}, got {value!r}")
+
+
+DISCOUNT_MODES = ("per-decision", "per-second")
+
+
+@dataclass
+class SACConfig:
+    """Shared soft actor-critic hyper-parameters.
+
+    Defaults are chosen so the racing task learns on 2 CPU cores within tens
+    of minutes (see README); the reference code's values are in brackets.
+
+    Parameters
+    ----------
+    hidden : tuple of int
+        Hidden widths of actor and critics [256, 256].
+    actor_lr, critic_lr, temperature_lr : float
+        Adam learning rates [2e-4, 3e-4].
+    batch_size : int
+        Minibatch size [256].
+    buffer_size : int
+        Replay capacity [1e5].
+    gamma : float
+        Discount in (0, 1) [0.95 per decision].
+    discount : str
+        ``"per-decision"`` (gamma each decision, the paper) or ``"per-second"``
+        (``gamma ** (D / dt_ref)``, semi-MDP-correct).
+    dt_ref : float
+        Reference duration (s) of one discount factor in per-second mode.
+    tau : float
+        Polyak averaging rate of the target critics [0.005].
+    temperature : float or "auto"
+        Fixed entropy temperature, or automatic tuning towards ``target_entropy``.
+    init_temperature : float
+        Initial temperature when automatic.
+    target_entropy : float or None
+        Entropy target; None means ``-act_dim``.
+    utd : float
+        Gradient updates per decision (update-to-data ratio).
+    k_init : int
+        Uniformly random warm-up decisions before learning [5000].
+    """
+
+    hidden: tuple[int, ...] = (64, 64)
+    actor_lr: float = 3e-4
+    critic_lr: float = 3e-4
+    temperature_lr: float = 3e-4
+    batch_size: int = 256
+    buffer_size: int = 100_000
+    gamma: float = 0.99
+    discount: str = "per-decision"
+    dt_ref: float = 0.05
+    tau: float = 0.005
+    temperature: float | str = "auto"
+    init_temperature: float = 0.1
+    target_entropy: float | None = None
+    utd: float = 1.0
+    k_init: int = 2000
+
+    def __post_init__(self) -> None:
+        self.hidden = tuple(int(h) for h in self.hidden)
+        if not self.hidden or any(h < 1 for h in self.hidden):
+            raise ValueError(f"hidden must be a non-empty tuple of positive ints, got {self.hidden}")
+        for name in ("actor_lr", "critic_lr", "temperature_lr", "dt_ref", "init_temperature"):
+            _check(name, getattr(self, name), gt=0)
+        _check("batch_size", self.batch_size, ge=1)
+        _check("buffer_size", self.buffer_size, ge=self.batch_size)
+        _check("gamma", self.gamma, gt=0, lt=1)
+        _check("tau", self.tau, gt=0, le=1)
+        _check("utd", self.utd, gt=0)
+        _check("k_init", self.k_init, ge=0)
+        if self.discount not in DISCOUNT_MODES:
+            raise ValueError(f"discount must be one of {DISCOUNT_MODES}, got {self.discount!r}")
+        if self.temperature != "auto":
+            _check("temperature", self.temperature, gt=0)
+        if self.target_entropy is not None:
+            _check("target_entropy", self.target_entropy)
+
+    def to_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        d["hidden"] = list(self.hidden)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]):
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = set(d) - names
+        if unknown:
+            raise ValueError(f"unknown {cls.__name__} parameters: {sorted(unknown)}; allowed: {sorted(names)}")
+        return cls(**d)
+
+
+@dataclass
+class MOSEACConfig(SACConfig):
+    """MOSEAC: ``R = alpha_m R_t D_min/D - alpha_eps(alpha_m)`` with the alpha_m schedule.
+
+    Parameters
+    ----------
+    alpha_m0, psi, alpha_max, window
+        :class:`lyap_rl.schedules.AlphaMSchedule` parameters [1, 1e-4, 10, 20];
+        the default psi is larger than the reference code's so alpha_m moves
+        within a short run.
+    eps_coef : float
+        ``c`` in ``alpha_eps = c (1 - sigmoid(alpha_m - 1))``: 0.2 (paper),
+        0.02 (Trackmania code).
+    relabel : bool
+        Score sampled batches with the current alpha_m (True) or use the
+        reward scored at collection time (False, paper-faithful).
+    """
+
+    alpha_m0: float = 1.0
+    psi: float = 0.01
+    alpha_max: float = 10.0
+    window: int = 20
+    eps_coef: float = 0.2
+    relabel: bool = False
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        _check("alpha_m0", self.alpha_m0, gt=0)
+        _check("psi", self.psi, gt=0)
+        _check("alpha_max", self.alpha_max, ge=self.alpha_m0)
+        if int(self.window) != self.window or self.window < 2:
+            raise ValueError(f"window must be an integer >= 2, got {self.window!r}")
+        _check("eps_coef", self.eps_coef, ge=0)
+
+
+@dataclass
+class SEACConfig(SACConfig):
+    """SEAC: ``R = w_task R_t - w_energy - w_time D`` (Trackmania weights by default)."""
+
+    w_task: float = 3.0
+    w_energy: float = 0.001
+    w_time: float = 0.01
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        for name in ("w_task", "w_energy", "w_time"):
+            _check(name, getattr(self, name), ge=0)
+
+
+@dataclass
+class FixedSACConfig(SACConfig):
+    """SAC at a fixed control rate: no duration head; ``R = R_t``."""
+
+    rate_hz: float = 20.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        _check("rate_hz", self.rate_hz, gt=0)
+
+
+@dataclass
+class TrainConfig:
+    """Trainer settings.
+
+    Parameters
+    ----------
+    steps : int
+        Total environment decisions.
+    seed : int
+        The one seed driving env, exploration, network init and sampling.
+    eval_every : int
+        Decisions between evaluations (0: only at the end).
+    eval_episodes : int
+        Episodes per evaluation.
+    checkpoint_every : int
+        A checkpoint is written at the first episode end after every this many
+        decisions, and at the end of training.
+    log_every : int
+        Updates between loss read-outs.
+    torch_threads : int
+        Threads for torch (the machine has 2 cores).
+    progress : bool
+        Show a live progress bar.
+    """
+
+    steps: int = 50_000
+    seed: int = 0
+    eval_every: int = 10_000
+    eval_episodes: int = 3
+    checkpoint_every: int = 10_000
+    log_every: int = 50
+    torch_threads: int = 1
+    progress: bool = True
+
+    def __post_init__(self) -> None:
+        _check("steps", self.steps, ge=1)
+        _check("seed", self.seed, ge=0)
+        _check("eval_every", self.eval_every, ge=0)
+        _check("eval_episodes", self.eval_episodes, ge=1)
+        _check("checkpoint_every", self.checkpoint_every, ge=1)
+        _check("log_every", self.log_every, ge=1)
+        _check("torch_threads", self.torch_threads, ge=1)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+ALGO_CONFIGS: dict[str, type[SACConfig]] = {"moseac": MOSEACConfig, "seac": SEACConfig, "sac": FixedSACConfig}
+
+
+def load_config_file(path: str | Path) -> dict[str, Any]:
+    """Read a JSON config file ``{"algo": {...}, "train": {...}, "env": {...}}``."""
+    d = json.loads(Path(path).read_text())
+    unknown = set(d) - {"algo", "train", "env"}
+    if unknown:
+        raise ValueError(f"config file {path}: unknown sections {sorted(unknown)}; allowed: algo, train, env")
+    return d

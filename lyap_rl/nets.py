@@ -1,0 +1,142 @@
+"""Networks: squashed-Gaussian actor with action and duration heads; fused twin critic.
+
+Squashing. The action head samples ``u ~ N(mu, sigma)`` and returns
+``a = tanh(u)`` in [-1, 1]. The duration head samples ``v ~ N(mu_d, sigma_d)``
+and returns ``D = d_lo + (d_hi - d_lo) (tanh(v) + 1) / 2`` in [D_min, D_max].
+The exact change of variables gives
+
+    log p(a) = log N(u) - sum log(1 - tanh(u)^2)
+    log p(D) = log N(v) - log(1 - tanh(v)^2) - log((d_hi - d_lo) / 2)
+
+with ``log(1 - tanh(u)^2) = 2 (log 2 - u - softplus(-2 u))`` (stable).
+SAC's entropy term uses the density of the duration normalised to [-1, 1]
+(``log p(D) + log((d_hi - d_lo) / 2)``), so the entropy target ``-dim`` is
+unit-free; :meth:`Actor.log_prob_physical` gives the density in seconds.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import nn
+from torch.nn import functional as F
+
+LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0
+
+
+def mlp(sizes: list[int], activation: type[nn.Module] = nn.ReLU) -> nn.Sequential:
+    layers: list[nn.Module] = []
+    for i in range(len(sizes) - 1):
+        layers.append(nn.Linear(sizes[i], sizes[i + 1]))
+        if i < len(sizes) - 2:
+            layers.append(activation())
+    return nn.Sequential(*layers)
+
+
+def tanh_log_det(u: torch.Tensor) -> torch.Tensor:
+    """``log(1 - tanh(u)^2)`` computed stably."""
+    return 2.0 * (math.log(2.0) - u - F.softplus(-2.0 * u))
+
+
+class Actor(nn.Module):
+    """Policy over (control, duration).
+
+    Parameters
+    ----------
+    obs_dim, ctrl_dim
+        Observation and control sizes.
+    hidden
+        Hidden layer widths of the shared trunk.
+    duration_bounds
+        ``(d_min, d_max)`` in seconds for the duration head, or None (fixed rate).
+    """
+
+    def __init__(self, obs_dim: int, ctrl_dim: int, hidden: tuple[int, ...],
+                 duration_bounds: tuple[float, float] | None = None) -> None:
+        super().__init__()
+        self.trunk = nn.Sequential(mlp([obs_dim, *hidden]), nn.ReLU())
+        self.action_head = nn.Linear(hidden[-1], 2 * ctrl_dim)
+        self.duration_head = nn.Linear(hidden[-1], 2) if duration_bounds is not None else None
+        self.ctrl_dim = ctrl_dim
+        self.duration_bounds = duration_bounds
+        self.act_dim = ctrl_dim + (1 if duration_bounds is not None else 0)
+
+    def _gaussian(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        h = self.trunk(obs)
+        mu, log_std = self.action_head(h).chunk(2, dim=-1)
+        if self.duration_head is not None:
+            d = self.duration_head(h)
+            mu = torch.cat([mu, d[..., :1]], dim=-1)
+            log_std = torch.cat([log_std, d[..., 1:]], dim=-1)
+        return mu, log_std.clamp(LOG_STD_MIN, LOG_STD_MAX)
+
+    def forward(self, obs: torch.Tensor, deterministic: bool = False,
+                generator: torch.Generator | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """Sample a normalised action in [-1, 1]^act_dim and its log-density (normalised units).
+
+        The last coordinate is the duration (when there is a duration head),
+        mapped to seconds by :meth:`to_seconds`.
+        """
+        mu, log_std = self._gaussian(obs)
+        std = log_std.exp()
+        if deterministic:
+            u = mu
+        else:
+            noise = torch.randn(mu.shape, generator=generator, dtype=mu.dtype)
+            u = mu + std * noise
+        logp = (-0.5 * ((u - mu) / std) ** 2 - log_std - 0.5 * math.log(2 * math.pi) - tanh_log_det(u)).sum(-1)
+        return torch.tanh(u), logp
+
+    def to_seconds(self, y: torch.Tensor) -> torch.Tensor:
+        """Map the normalised duration coordinate ``y`` in [-1, 1] to seconds."""
+        lo, hi = self.duration_bounds
+        return lo + (hi - lo) * (y + 1.0) * 0.5
+
+    def log_prob_physical(self, obs: torch.Tensor, ctrl: torch.Tensor, duration: torch.Tensor) -> torch.Tensor:
+        """Exact log-density of (control in (-1,1), duration in seconds) under the policy."""
+        mu, log_std = self._gaussian(obs)
+        parts = [ctrl]
+        if self.duration_bounds is not None:
+            lo, hi = self.duration_bounds
+            parts.append(((duration - lo) / (hi - lo) * 2.0 - 1.0).unsqueeze(-1))
+        y = torch.cat(parts, dim=-1).clamp(-1 + 1e-12, 1 - 1e-12)
+        u = torch.atanh(y)
+        logp = (-0.5 * ((u - mu) / log_std.exp()) ** 2 - log_std - 0.5 * math.log(2 * math.pi) - tanh_log_det(u)).sum(-1)
+        if self.duration_bounds is not None:
+            logp = logp - math.log((hi - lo) / 2.0)
+        return logp
+
+
+class EnsembleLinear(nn.Module):
+    """``E`` independent linear layers evaluated in one batched matmul."""
+
+    def __init__(self, n: int, d_in: int, d_out: int) -> None:
+        super().__init__()
+        self.weight = nn.Parameter(torch.empty(n, d_in, d_out))
+        self.bias = nn.Parameter(torch.empty(n, 1, d_out))
+        bound = 1.0 / math.sqrt(d_in)  # torch.nn.Linear's default init
+        nn.init.uniform_(self.weight, -bound, bound)
+        nn.init.uniform_(self.bias, -bound, bound)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.baddbmm(self.bias, x, self.weight)
+
+
+class TwinCritic(nn.Module):
+    """Two Q-networks ``Q_i(s, a)`` fused into one ensemble (one kernel per layer)."""
+
+    def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...], n: int = 2) -> None:
+        super().__init__()
+        sizes = [obs_dim + act_dim, *hidden, 1]
+        self.layers = nn.ModuleList(EnsembleLinear(n, sizes[i], sizes[i + 1]) for i in range(len(sizes) - 1))
+        self.n = n
+
+    def forward(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
+        """Return Q-values of shape ``(n, batch)``."""
+        x = torch.cat([obs, act], dim=-1).unsqueeze(0).expand(self.n, -1, -1)
+        for i, layer in enumerate(self.layers):
+            x = layer(x)
+            if i < len(self.layers) - 1:
+                x = F.relu(x)
+        return x.squeeze(-1)

@@ -1,0 +1,71 @@
+"""Reward shaping of the elastic-time-step algorithms.
+
+All functions take numpy arrays (or scalars) and return arrays of the same
+shape; the trainer and the verification code call these same functions, so a
+verified formula is the executed formula.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy.special import expit
+
+
+def r_tau(duration: ArrayLike, d_min: float) -> np.ndarray:
+    """Time term ``R_tau = D_min / D`` in (0, 1] (short holds score 1).
+
+    Parameters
+    ----------
+    duration
+        Executed hold durations ``D >= d_min`` (s).
+    d_min
+        Shortest admissible duration (s), > 0.
+    """
+    if not d_min > 0:
+        raise ValueError(f"d_min must be > 0, got {d_min}")
+    d = np.asarray(duration, dtype=np.float64)
+    if np.any(d <= 0):
+        raise ValueError("duration must be > 0")
+    return d_min / d
+
+
+def alpha_eps(alpha_m: ArrayLike, coef: float = 0.2) -> np.ndarray:
+    """Per-decision penalty ``alpha_eps = c (1 - sigmoid(alpha_m - 1))``.
+
+    With the paper's ``c = 0.2`` it is 0.1 at ``alpha_m = 1`` and decreases
+    towards 0 as ``alpha_m`` grows; ``c = 0.02`` reproduces the Trackmania code.
+    """
+    if not coef >= 0:
+        raise ValueError(f"coef must be >= 0, got {coef}")
+    return coef * (1.0 - expit(np.asarray(alpha_m, dtype=np.float64) - 1.0))
+
+
+def moseac_reward(
+    r_task: ArrayLike, duration: ArrayLike, *, alpha_m: ArrayLike, d_min: float, eps_coef: float = 0.2
+) -> np.ndarray:
+    """MOSEAC reward ``R = alpha_m R_t (D_min / D) - alpha_eps(alpha_m)``.
+
+    Parameters
+    ----------
+    r_task
+        Task rewards ``R_t`` of the decisions.
+    duration
+        Executed durations ``D`` (s).
+    alpha_m
+        Task-reward multiplier (scalar or broadcastable array).
+    d_min
+        Shortest admissible duration (s).
+    eps_coef
+        Coefficient ``c`` of :func:`alpha_eps`.
+    """
+    rt = np.asarray(r_task, dtype=np.float64)
+    out = np.asarray(alpha_m, dtype=np.float64) * rt * r_tau(duration, d_min) - alpha_eps(alpha_m, eps_coef)
+    return np.broadcast_to(out, np.broadcast_shapes(rt.shape, np.shape(duration))).copy()
+
+
+def seac_reward(r_task: ArrayLike, duration: ArrayLike, *, w_task: float, w_energy: float, w_time: float) -> np.ndarray:
+    """SEAC's linear reward ``R = w_task R_t - w_energy - w_time D``."""
+    rt = np.asarray(r_task, dtype=np.float64)
+    d = np.asarray(duration, dtype=np.float64)
+    return w_task * rt - w_energy - w_time * d

@@ -1,0 +1,175 @@
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+from lyap_rl.envs import DurationSpec, RacingConfig, Track, elastic_suite, make_racing
+from lyap_rl.envs.driver import ReferenceDriver, drive_lap
+from lyap_rl.envs.track import DEFAULT_SEGMENTS, close_chain
+
+
+@pytest.fixture(scope="module")
+def racing():
+    return make_racing(seed=0)
+
+
+def test_duration_quantisation_and_time_accounting(racing):
+    spec = racing.durations
+    assert (spec.n_min, spec.n_max) == (10, 60)
+    assert spec.quantise(0.05) == (15, pytest.approx(0.05))
+    assert spec.quantise(0.0512)[0] == 15  # rounds to the nearest physics step
+    assert spec.quantise(1.0)[0] == 60  # clipped to D_max
+    assert spec.quantise(0.0)[0] == 10  # clipped to D_min
+    racing.reset()
+    t0 = racing.physics.data.time
+    total = 0.0
+    for d in [0.05, 0.2, 1 / 30, 0.1234, 0.5]:
+        racing.step(np.array([0.0, -1.0, 0.0, d]))
+        n, executed = spec.quantise(d)
+        assert racing.info["duration"] == pytest.approx(executed)
+        assert racing.info["physics_steps"] == n
+        total += executed
+    assert racing.sim_time == pytest.approx(total)
+    assert racing.physics.data.time - t0 == pytest.approx(total, abs=1e-9)
+
+
+def test_reference_driver_completes_a_lap_and_lap_reward_sums_to_rule():
+    env = make_racing(RacingConfig(fixed_rate_hz=20.0), seed=1)
+    res = drive_lap(env)
+    assert res.lap_completed
+    n_points = env.track.n_points
+    assert n_points == round(env.track.length / 0.1)
+    assert res.total_reward == pytest.approx(n_points / 100 + 100, abs=0.011)
+    assert res.decisions == pytest.approx(res.lap_time * 20, abs=1e-6)
+
+
+def test_elastic_reference_driver_uses_fewer_decisions():
+    fixed = drive_lap(make_racing(RacingConfig(fixed_rate_hz=20.0), seed=1))
+    env = make_racing(seed=1)
+    elastic = drive_lap(env, ReferenceDriver(env, elastic=True))
+    assert elastic.lap_completed and elastic.decisions < fixed.decisions
+
+
+def test_full_throttle_fails_somewhere():
+    # a driver that never brakes must not complete the lap (speed must be managed)
+    env = make_racing(RacingConfig(fixed_rate_hz=20.0), seed=1)
+    drv = ReferenceDriver(env)
+    drv.v_ref[:] = 100.0
+    assert not drive_lap(env, drv).lap_completed
+
+
+def test_same_seed_same_episode():
+    def rollout(seed):
+        env = make_racing(seed=seed)
+        ts = env.reset()
+        rng = np.random.default_rng(5)
+        obs = [ts.observation["lidar"].copy()]
+        for _ in range(30):
+            a = np.append(rng.uniform(-1, 1, 3), rng.uniform(1 / 30, 0.2))
+            obs.append(env.step(a).observation["lidar"].copy())
+        return np.array(obs)
+
+    np.testing.assert_array_equal(rollout(3), rollout(3))
+    assert not np.array_equal(rollout(3), rollout(4))
+
+
+def test_no_progress_terminates_after_grace_in_seconds():
+    cfg = RacingConfig(no_progress_time=1.0, grace_time=3.5)
+    env = make_racing(cfg, seed=0)
+    env.reset()
+    ts = None
+    while ts is None or not ts.last():
+        ts = env.step(np.array([-1.0, 1.0, 0.0, 0.2]))  # brake, never move
+    assert env.info["no_progress"] and env.info["terminated"] and not env.info["truncated"]
+    assert ts.discount == 0.0
+    assert env.sim_time == pytest.approx(3.6)  # first whole hold past the grace period
+
+
+def test_time_limit_truncates_in_seconds():
+    env = make_racing(RacingConfig(time_limit=2.0, grace_time=10.0), seed=0)
+    env.reset()
+    ts = env.step(np.array([-1.0, 1.0, 0.0, 0.2]))
+    steps = 1
+    while not ts.last():
+        ts = env.step(np.array([-1.0, 1.0, 0.0, 0.2]))
+        steps += 1
+    assert steps == 10 and env.info["truncated"] and ts.discount == 1.0
+
+
+def test_nan_action_raises_and_out_of_range_is_clipped(racing):
+    racing.reset()
+    with pytest.raises(ValueError, match="finite"):
+        racing.step(np.array([np.nan, 0, 0, 0.05]))
+    racing.step(np.array([5.0, -5.0, 0.0, 9.0]))
+    assert racing.info["duration"] == pytest.approx(0.2)
+    with pytest.raises(ValueError, match="shape"):
+        racing.step(np.zeros(3))
+
+
+def test_diverging_simulation_ends_episode_with_flag():
+    env = make_racing(seed=0)
+    env.reset()
+    env.physics.data.qvel[:] = 1e30  # blow the state up
+    ts = env.step(np.array([0.0, 0.0, 0.0, 0.05]))
+    assert ts.last() and env.info["diverged"] and env.info["truncated"]
+
+
+def test_invalid_configuration_names_parameter():
+    with pytest.raises(ValueError, match="d_min"):
+        RacingConfig(d_min=0.2, d_max=0.1)
+    with pytest.raises(ValueError, match="d_max"):
+        RacingConfig(d_max=0.2011)
+    with pytest.raises(ValueError, match="name"):
+        elastic_suite("nonexistent_task")
+    with pytest.raises(ValueError, match="fixed"):
+        DurationSpec(0.1, 0.2, 0.01, fixed=0.5)
+
+
+def test_track_geometry():
+    t = Track()
+    assert t.length > 100
+    radii = sorted({round(seg[1], 3) for seg in t.segments if seg[0] == "arc"})
+    assert len(radii) >= 6
+    np.testing.assert_allclose(np.linalg.norm(np.diff(t.points, axis=0), axis=1), t.length / t.n_points, rtol=0.02)
+    with pytest.raises(ValueError, match="segments"):
+        Track(segments=DEFAULT_SEGMENTS[:-1])
+    assert close_chain(DEFAULT_SEGMENTS, (2, 14))[2][1] > 0
+
+
+@pytest.mark.parametrize("name", ["cartpole_swingup", "reacher_easy", "cheetah_run"])
+def test_elastic_suite_sums_substep_rewards(name):
+    env = elastic_suite(name, seed=0)
+    env.reset()
+    spec = env.action_spec()
+    a = np.zeros(spec.shape)
+    a[-1] = 3 * env.durations.d_min
+    ts = env.step(a)
+    assert env.info["physics_steps"] == round(3 * env.durations.d_min / env.durations.physics_dt)
+    assert env.info["reward_per_second"] == pytest.approx(ts.reward / env.info["duration"])
+    # reward summed over substeps: replay the same hold one physics step at a time
+    ref = elastic_suite(name, seed=0)
+    ref.reset()
+    total = 0.0
+    for _ in range(env.info["physics_steps"]):
+        ref.task.before_step(a[:-1], ref.physics)
+        ref.physics.step()
+        total += ref.task.get_reward(ref.physics)
+    assert ts.reward == pytest.approx(total)
+
+
+@pytest.mark.parametrize("env_id", ["lyap_rl/Racing-v0", "lyap_rl/RacingFixed20Hz-v0", "lyap_rl/ElasticCartpoleSwingup-v0"])
+def test_gymnasium_check_env_and_info(env_id):
+    env = gym.make(env_id)
+    check_env(env.unwrapped, skip_render_check=True)
+    obs, info = env.reset(seed=7)
+    obs2, _ = env.reset(seed=7)
+    np.testing.assert_array_equal(obs, obs2)
+    _, _, _, _, info = env.step(env.action_space.sample())
+    assert {"duration", "sim_time"} <= set(info)
+    if "Racing" in env_id:
+        assert {"progress", "lap_completed"} <= set(info)
+        if "Fixed" in env_id:
+            assert info["duration"] == pytest.approx(0.05)
+    assert math.isfinite(info["duration"])

@@ -1,0 +1,89 @@
+import math
+
+import numpy as np
+import pytest
+import torch
+from scipy import integrate
+
+from lyap_rl.nets import Actor, TwinCritic, tanh_log_det
+
+D_MIN, D_MAX = 1 / 30, 1 / 5
+
+
+@pytest.fixture
+def actor():
+    torch.manual_seed(0)
+    return Actor(obs_dim=5, ctrl_dim=2, hidden=(16,), duration_bounds=(D_MIN, D_MAX))
+
+
+def test_tanh_log_det_matches_direct_formula():
+    u = torch.linspace(-5, 5, 101, dtype=torch.float64)
+    np.testing.assert_allclose(tanh_log_det(u).numpy(), np.log(1 - np.tanh(u.numpy()) ** 2), rtol=1e-10, atol=1e-12)
+
+
+def _duration_density(actor, obs, d_values):
+    """Marginal density of D in seconds: integrate out the controls exactly by fixing them at the mode."""
+    obs_b = obs.expand(len(d_values), -1)
+    mu, log_std = actor._gaussian(obs_b)
+    # the coordinates are independent; evaluate the full joint and subtract the control part
+    ctrl = torch.tanh(mu[:, :2])
+    joint = actor.log_prob_physical(obs_b, ctrl, torch.as_tensor(d_values, dtype=torch.float32))
+    u = torch.atanh(ctrl)
+    ctrl_logp = (-0.5 * ((u - mu[:, :2]) / log_std[:, :2].exp()) ** 2 - log_std[:, :2] - 0.5 * math.log(2 * math.pi)
+                 - tanh_log_det(u)).sum(-1)
+    return (joint - ctrl_logp).exp().detach().double().numpy()
+
+
+def test_duration_density_integrates_to_one(actor):
+    obs = torch.randn(1, 5)
+    grid = np.linspace(D_MIN + 1e-7, D_MAX - 1e-7, 20001)
+    p = _duration_density(actor, obs, grid)
+    assert integrate.simpson(p, x=grid) == pytest.approx(1.0, abs=2e-3)
+
+
+def test_duration_density_matches_sampling(actor):
+    obs = torch.randn(1, 5)
+    gen = torch.Generator().manual_seed(3)
+    y, _ = actor(obs.expand(200_000, -1), generator=gen)
+    d = actor.to_seconds(y[:, -1]).detach().numpy()
+    assert d.min() >= D_MIN and d.max() <= D_MAX
+    edges = np.linspace(D_MIN, D_MAX, 21)
+    hist, _ = np.histogram(d, bins=edges, density=True)
+    centres = (edges[:-1] + edges[1:]) / 2
+    # bin-averaged analytic density
+    fine = np.linspace(D_MIN + 1e-7, D_MAX - 1e-7, 20 * 200)
+    pf = _duration_density(actor, obs, fine).reshape(20, 200).mean(1)
+    np.testing.assert_allclose(hist, pf, rtol=0.06, atol=0.05 * pf.max())
+    assert len(centres) == 20
+
+
+def test_normalised_log_prob_is_physical_plus_constant(actor):
+    obs = torch.randn(7, 5)
+    y, logp = actor(obs, generator=torch.Generator().manual_seed(1))
+    phys = actor.log_prob_physical(obs, y[:, :2], actor.to_seconds(y[:, -1]))
+    np.testing.assert_allclose((logp - phys).detach().numpy(), math.log((D_MAX - D_MIN) / 2), rtol=1e-4)
+
+
+def test_action_log_prob_matches_torch_distributions():
+    torch.manual_seed(0)
+    a = Actor(4, 3, (8,), None)
+    obs = torch.randn(11, 4)
+    y, logp = a(obs, generator=torch.Generator().manual_seed(2))
+    mu, log_std = a._gaussian(obs)
+    dist = torch.distributions.TransformedDistribution(
+        torch.distributions.Normal(mu, log_std.exp()), [torch.distributions.TanhTransform(cache_size=1)])
+    ref = dist.log_prob(y.clamp(-1 + 1e-6, 1 - 1e-6)).sum(-1)
+    np.testing.assert_allclose(logp.detach().numpy(), ref.detach().numpy(), rtol=1e-3, atol=1e-3)
+
+
+def test_twin_critic_members_are_independent_linear_stacks():
+    torch.manual_seed(0)
+    c = TwinCritic(3, 2, (5,))
+    obs, act = torch.randn(4, 3), torch.randn(4, 2)
+    q = c(obs, act)
+    assert q.shape == (2, 4)
+    x = torch.cat([obs, act], -1)
+    for j in range(2):
+        h = torch.relu(x @ c.layers[0].weight[j] + c.layers[0].bias[j])
+        ref = (h @ c.layers[1].weight[j] + c.layers[1].bias[j]).squeeze(-1)
+        np.testing.assert_allclose(q[j].detach().numpy(), ref.detach().numpy(), rtol=1e-6)
