@@ -130,14 +130,20 @@ class LapResult:
 
 
 def drive_lap(env: RacingEnvironment, driver: ReferenceDriver | None = None, frames: list | None = None,
-              render_kwargs: dict | None = None) -> LapResult:
-    """Run one episode with the reference driver; optionally collect rendered frames."""
+              render_kwargs: dict | None = None, durations: list | None = None) -> LapResult:
+    """Run one episode with the reference driver.
+
+    Optionally collects a rendered frame after every decision in ``frames`` and
+    the executed hold durations in ``durations``.
+    """
     driver = driver or ReferenceDriver(env)
     ts = env.reset()
     total = 0.0
     while not ts.last():
         ts = env.step(driver.act())
         total += ts.reward
+        if durations is not None:
+            durations.append(env.info["duration"])
         if frames is not None:
             frames.append(env.physics.render(**(render_kwargs or {"height": 240, "width": 320, "camera_id": "top"})))
     return LapResult(bool(env.info["lap_completed"]), env.sim_time, env.decisions, total, float(env.info["progress"]))

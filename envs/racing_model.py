@@ -104,6 +104,8 @@ def build_mjcf(track: Track, car: CarParams = CarParams(), physics_dt: float = 1
         wheels.append(body)
     floor_size = 2 * max(np.abs(track.points).max(), 10.0) + 20
     centre = (track.points.max(axis=0) + track.points.min(axis=0)) / 2
+    extent = float(np.ptp(track.points, axis=0).max()) + 2 * track.width
+    cam_height = 0.5 * extent / np.tan(np.deg2rad(30)) * 1.05  # fovy 60: the whole track in view
     return f"""<mujoco model="elastic_racing">
   <compiler angle="radian"/>
   <option timestep="{physics_dt!r}" integrator="implicitfast" cone="elliptic"/>
@@ -120,7 +122,7 @@ def build_mjcf(track: Track, car: CarParams = CarParams(), physics_dt: float = 1
   <worldbody>
     <light pos="{centre[0]:.2f} {centre[1]:.2f} 60" dir="0 0 -1" directional="true"/>
     <geom name="floor" type="plane" pos="{centre[0]:.2f} {centre[1]:.2f} 0" size="{floor_size:.1f} {floor_size:.1f} 0.1" material="grid"/>
-    <camera name="top" pos="{centre[0]:.2f} {centre[1]:.2f} {1.1 * floor_size / 2:.1f}" xyaxes="1 0 0 0 1 0" fovy="60"/>
+    <camera name="top" pos="{centre[0]:.2f} {centre[1]:.2f} {cam_height:.1f}" xyaxes="1 0 0 0 1 0" fovy="60"/>
     <site name="start_line" type="box" pos="{x0:.4f} {y0:.4f} 0.002" size="0.05 {track.width / 2:.3f} 0.002" euler="0 0 {yaw0:.5f}" rgba="1 1 1 1"/>
     {_wall_geoms(track)}
     <body name="car" pos="{x0:.4f} {y0:.4f} {z0:.4f}" euler="0 0 {yaw0:.6f}">

@@ -14,7 +14,7 @@ import math
 import sys
 from pathlib import Path
 
-from .config import ALGO_CONFIGS, TrainConfig, load_config_file
+from .config import ALGO_CONFIGS, TrainConfig, default_algo_config, load_config_file
 from .environments import ENV_NAMES
 
 DEFAULT_STEPS = 60_000
@@ -43,7 +43,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         result = trainer.run(resume=True)
     else:
         file_cfg = load_config_file(args.config) if args.config else {}
-        algo_cfg = ALGO_CONFIGS[args.algo].from_dict(file_cfg.get("algo", {}))
+        algo_cfg = default_algo_config(args.algo, args.env, **file_cfg.get("algo", {}))
         train_d = {"steps": DEFAULT_STEPS, **file_cfg.get("train", {})}
         if args.steps is not None:
             train_d["steps"] = args.steps

@@ -59,7 +59,9 @@ class SACConfig:
     temperature : float or "auto"
         Fixed entropy temperature, or automatic tuning towards ``target_entropy``.
     init_temperature : float
-        Initial temperature when automatic.
+        Initial temperature when automatic [0.01, the Trackmania code's fixed value]:
+        TMRL-scale rewards are ~0.01-0.05 per decision, so a larger start lets
+        the entropy bonus swamp the task for thousands of updates.
     target_entropy : float or None
         Entropy target; None means ``-act_dim``.
     utd : float
@@ -79,7 +81,7 @@ class SACConfig:
     dt_ref: float = 0.05
     tau: float = 0.005
     temperature: float | str = "auto"
-    init_temperature: float = 0.1
+    init_temperature: float = 0.01
     target_entropy: float | None = None
     utd: float = 1.0
     k_init: int = 2000
@@ -225,6 +227,24 @@ class TrainConfig:
 
 
 ALGO_CONFIGS: dict[str, type[SACConfig]] = {"moseac": MOSEACConfig, "seac": SEACConfig, "sac": FixedSACConfig}
+
+
+# Per-environment recommended overrides, applied on top of the dataclass
+# defaults when no configuration is given (documented in the README).
+ENV_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
+    # TMRL's progress reward is ~v/300 per decision at D_min; the paper's c = 0.2
+    # (alpha_eps = 0.1) would make every decision a loss and crashing optimal.
+    # c = 0.02 is the authors' Trackmania value.
+    "racing": {"moseac": {"eps_coef": 0.02}},
+}
+
+
+def default_algo_config(algo: str, env_name: str, **overrides: Any) -> SACConfig:
+    """The configuration used when none is given: dataclass defaults + ``ENV_PRESETS`` + ``overrides``."""
+    if algo not in ALGO_CONFIGS:
+        raise ValueError(f"algo must be one of {sorted(ALGO_CONFIGS)}, got {algo!r}")
+    preset = ENV_PRESETS.get(env_name, {}).get(algo, {})
+    return ALGO_CONFIGS[algo].from_dict({**preset, **overrides})
 
 
 def load_config_file(path: str | Path) -> dict[str, Any]:

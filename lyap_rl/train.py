@@ -27,7 +27,7 @@ import torch
 from . import checkpoint as ckpt
 from .algos import ALGORITHMS, NonFiniteLossError
 from .algos.agent import Agent
-from .config import ALGO_CONFIGS, SACConfig, TrainConfig
+from .config import ALGO_CONFIGS, SACConfig, TrainConfig, default_algo_config
 from .environments import env_durations, make_env
 from .evaluate import EvalResult, evaluate
 from .seeding import episode_seed
@@ -86,7 +86,8 @@ class Trainer:
         Run folder: config.json, metrics.csv, eval_metrics.csv, checkpoint.pt,
         TensorBoard events under tb/.
     algo_config, train_config
-        Configurations (defaults if None).
+        Configurations; None means :func:`~lyap_rl.config.default_algo_config`
+        (dataclass defaults plus the environment's preset) and ``TrainConfig()``.
     env_kwargs
         Extra environment configuration.
     """
@@ -97,7 +98,7 @@ class Trainer:
             raise ValueError(f"algo must be one of {sorted(ALGO_CONFIGS)}, got {algo!r}")
         self.algo = algo
         self.env_name = env_name
-        self.algo_config = algo_config if algo_config is not None else ALGO_CONFIGS[algo]()
+        self.algo_config = algo_config if algo_config is not None else default_algo_config(algo, env_name)
         self.train_config = train_config or TrainConfig()
         self.env_kwargs = dict(env_kwargs or {})
         self.out = Path(out_dir)

@@ -1,0 +1,39 @@
+"""Fast learning test: the trained policy clearly beats a random one on the point mass."""
+
+import numpy as np
+import pytest
+
+from lyap_rl import FixedSACConfig, MOSEACConfig, Trainer, TrainConfig
+from lyap_rl.envs import PointMassEnv
+from lyap_rl.evaluate import evaluate
+
+
+def _random_return(env, episodes, seed):
+    rng = np.random.default_rng(seed)
+    rets = []
+    for j in range(episodes):
+        env.reset(seed=seed + j)
+        done, ret = False, 0.0
+        while not done:
+            _, r, term, trunc, _ = env.step(rng.uniform(env.action_space.low, env.action_space.high))
+            ret += r
+            done = term or trunc
+        rets.append(ret)
+    return float(np.mean(rets))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("algo, cfg, env_kwargs", [
+    ("moseac", MOSEACConfig(k_init=500, eps_coef=0.02), {}),
+    ("sac", FixedSACConfig(k_init=500), {}),
+])
+def test_trained_policy_beats_random(tmp_path, algo, cfg, env_kwargs):
+    tr = Trainer(algo, "point_mass", tmp_path, cfg, TrainConfig(steps=3500, eval_every=0, eval_episodes=10, progress=False))
+    res = tr.run()
+    env = PointMassEnv(fixed_rate_hz=20.0 if algo == "sac" else None)
+    rand = _random_return(env, 20, 100)
+    trained = evaluate(tr.agent, env, 20, seed=100).summary()
+    # success pays 10; a random policy essentially never stops on the target
+    assert trained["mean_return"] > rand + 3.0, (trained, rand)
+    assert trained["lap_rate"] >= 0.5
+    assert res.updates > 0

@@ -1,0 +1,118 @@
+import csv
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from lyap_rl import MOSEACConfig, Trainer, TrainConfig
+from lyap_rl.algos import NonFiniteLossError
+from lyap_rl.cli import main
+
+TIMING = {"decisions_per_s", "wall_time"}
+
+
+def _rows(path):
+    with open(path) as f:
+        return [{k: v for k, v in r.items() if k not in TIMING} for r in csv.DictReader(f)]
+
+
+def _cfg(**kw):
+    return MOSEACConfig(hidden=(16, 16), batch_size=32, buffer_size=5000, k_init=100, psi=0.05, window=3, **kw)
+
+
+def _train(tmp, steps, **kw):
+    tc = TrainConfig(steps=steps, seed=3, eval_every=300, eval_episodes=2, checkpoint_every=150, progress=False, **kw)
+    return Trainer("moseac", "point_mass", tmp, _cfg(), tc)
+
+
+def test_same_seed_same_metrics(tmp_path):
+    _train(tmp_path / "a", 400).run()
+    _train(tmp_path / "b", 400).run()
+    assert _rows(tmp_path / "a/metrics.csv") == _rows(tmp_path / "b/metrics.csv")
+    assert _rows(tmp_path / "a/eval_metrics.csv") == _rows(tmp_path / "b/eval_metrics.csv")
+
+
+def test_interrupted_and_resumed_run_matches_uninterrupted(tmp_path, monkeypatch):
+    full = _train(tmp_path / "full", 700)
+    full.run()
+
+    # interrupt: crash the run partway through (after a periodic checkpoint was written)
+    part = _train(tmp_path / "part", 700)
+    calls = {"n": 0}
+    orig_update = type(part).run.__globals__["Agent"].update
+
+    def crashing_update(self):
+        calls["n"] += 1
+        if calls["n"] == 450:
+            raise KeyboardInterrupt
+        return orig_update(self)
+
+    monkeypatch.setattr("lyap_rl.algos.agent.Agent.update", crashing_update)
+    with pytest.raises(KeyboardInterrupt):
+        part.run()
+    monkeypatch.undo()
+    state = torch.load(tmp_path / "part/checkpoint.pt", weights_only=False)
+    assert 0 < state["loop"]["decision"] < 700 and state["loop"]["at_boundary"]
+    Trainer.from_run_dir(tmp_path / "part").run(resume=True)
+    assert _rows(tmp_path / "full/metrics.csv") == _rows(tmp_path / "part/metrics.csv")
+    assert _rows(tmp_path / "full/eval_metrics.csv") == _rows(tmp_path / "part/eval_metrics.csv")
+    a = torch.load(tmp_path / "full/checkpoint.pt", weights_only=False)["agent"]["sac"]["actor"]
+    b = torch.load(tmp_path / "part/checkpoint.pt", weights_only=False)["agent"]["sac"]["actor"]
+    for k in a:
+        torch.testing.assert_close(a[k], b[k], rtol=0, atol=0)
+
+
+def test_checkpoint_holds_schedules_buffer_and_rngs(tmp_path):
+    _train(tmp_path, 400).run()
+    state = torch.load(tmp_path / "checkpoint.pt", weights_only=False)
+    agent = state["agent"]
+    assert {"alpha_m", "buffer", "rng", "sac"} <= set(agent)
+    assert {"rewards", "alpha_m", "increases"} <= set(agent["alpha_m"])
+    assert agent["buffer"]["size"] == 400
+    assert {"generator", "actor_opt", "critic_opt", "temperature_opt", "critic_target"} <= set(agent["sac"])
+    assert state["loop"]["decision"] == 400
+
+
+def test_non_finite_loss_stops_and_keeps_last_checkpoint(tmp_path, monkeypatch):
+    tr = _train(tmp_path, 700)
+    calls = {"n": 0}
+    from lyap_rl.algos.sac_core import SoftActorCritic
+
+    orig = SoftActorCritic.update
+
+    def poisoned(self, *a):
+        calls["n"] += 1
+        out = orig(self, *a)
+        return out * float("nan") if calls["n"] >= 400 else out
+
+    monkeypatch.setattr(SoftActorCritic, "update", poisoned)
+    with pytest.raises(NonFiniteLossError, match="non-finite loss"):
+        tr.run()
+    state = torch.load(tmp_path / "checkpoint.pt", weights_only=False)
+    assert state["loop"]["decision"] < 500  # the last good periodic checkpoint, before the NaN
+    for v in state["agent"]["sac"]["actor"].values():
+        assert torch.isfinite(v).all()
+
+
+def test_cli_train_and_evaluate_smoke(tmp_path, capsys):
+    cfg = tmp_path / "cfg.json"
+    cfg.write_text(json.dumps({"algo": {"hidden": [16, 16], "batch_size": 32, "k_init": 50},
+                               "train": {"eval_every": 0, "eval_episodes": 1}}))
+    out = tmp_path / "run"
+    rc = main(["train", "--algo", "seac", "--env", "point_mass", "--steps", "200", "--seed", "1", "--out", str(out),
+               "--config", str(cfg), "--eval-episodes", "2", "--no-progress"])
+    assert rc == 0
+    for name in ("config.json", "metrics.csv", "checkpoint.pt", "curves.png", "eval.json"):
+        assert (out / name).exists(), name
+    ev = json.loads((out / "eval.json").read_text())
+    assert len(ev["episodes"]) == 2 and {"ret", "energy", "sim_time", "lap_completed"} <= set(ev["episodes"][0])
+    assert main(["evaluate", str(out), "--episodes", "1"]) == 0
+    assert "energy" in capsys.readouterr().out
+
+
+def test_cli_bad_config_is_a_clear_error(tmp_path, capsys):
+    cfg = tmp_path / "cfg.json"
+    cfg.write_text(json.dumps({"algo": {"psi": -1}}))
+    assert main(["train", "--env", "point_mass", "--steps", "10", "--config", str(cfg), "--out", str(tmp_path / "r")]) == 2
+    assert "psi" in capsys.readouterr().err
