@@ -63,7 +63,7 @@ class RacingConfig:
     time_limit: float = 45.0
     no_progress_time: float = 1.0
     grace_time: float = 3.5
-    track_width: float = 3.0
+    track_width: float = 3.5
     start_noise: float = 0.3
     pixels: bool = False
     camera: str = "chase"

@@ -98,7 +98,7 @@ def close_chain(segments: list[Segment], free: tuple[int, int]) -> list[Segment]
     return segs
 
 
-# A counter-clockwise circuit: six corners of distinct radii (3.0 m hairpin ...
+# A counter-clockwise circuit: seven corners of distinct radii (4.0 m hairpin ...
 # 14 m sweeper) joined by straights. The last two straights are solved to close it.
 DEFAULT_SEGMENTS: list[Segment] = [
     ("straight", 22.0),
@@ -108,7 +108,7 @@ DEFAULT_SEGMENTS: list[Segment] = [
     ("straight", 5.0),
     ("arc", 4.0, -np.pi / 2),
     ("straight", 4.0),
-    ("arc", 3.0, np.pi),  # hairpin: full throttle fails here
+    ("arc", 4.0, np.pi),  # hairpin: full throttle fails here
     ("straight", 8.0),
     ("arc", 6.5, -np.pi / 2),
     ("straight", 6.0),
@@ -137,7 +137,7 @@ class Track:
     """
 
     segments: list[Segment] = field(default_factory=lambda: close_chain(DEFAULT_SEGMENTS, DEFAULT_FREE))
-    width: float = 3.0
+    width: float = 3.5
     spacing: float = 0.1
 
     def __post_init__(self) -> None:
