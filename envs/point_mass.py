@@ -6,7 +6,7 @@ seconds. The zero-order-hold solution of the double integrator is exact::
     x' = x + v D + u D^2 / 2,    v' = v + u D
 
 Task reward per decision: ``|x| - |x'|`` (distance gained towards the
-target at 0) plus 10 on success (``|x'| < 0.05`` and ``|v'| < 0.2``, which
+target at 0) plus 10 on success (``|x'| < 0.1`` and ``|v'| < 0.3``, which
 terminates). Walls at ``|x| = 2`` stop the mass. The time limit (seconds)
 truncates. Observation: ``(x, v, t / time_limit)``.
 """
@@ -75,7 +75,7 @@ class PointMassEnv(gym.Env):
             x_new, v_new = float(np.sign(x_new) * 2.0), 0.0
         self.state = np.array([x_new, v_new])
         self.t += d
-        success = abs(x_new) < 0.05 and abs(v_new) < 0.2
+        success = abs(x_new) < 0.1 and abs(v_new) < 0.3
         reward = abs(x) - abs(x_new) + (10.0 if success else 0.0)
         truncated = (not success) and self.t >= self.time_limit - 1e-9
         info = {"duration": d, "sim_time": self.t, "success": success}

@@ -68,6 +68,11 @@ class SACConfig:
         Gradient updates per decision (update-to-data ratio).
     k_init : int
         Uniformly random warm-up decisions before learning [5000].
+    lr_decay_power_actor, lr_decay_power_critic, lr_decay_k0 : float
+        Step sizes ``lr_k = lr (k0 / (k + k0))^p`` over updates k; ``p = 0``
+        (default, as all public SAC code) is a constant rate, which violates
+        the Robbins-Monro conditions; ``1/2 < p <= 1`` satisfies them, and
+        ``p_actor > p_critic`` gives the two-timescale ratio ``b_k / a_k -> 0``.
     """
 
     hidden: tuple[int, ...] = (64, 64)
@@ -85,6 +90,9 @@ class SACConfig:
     target_entropy: float | None = None
     utd: float = 1.0
     k_init: int = 2000
+    lr_decay_power_actor: float = 0.0
+    lr_decay_power_critic: float = 0.0
+    lr_decay_k0: float = 1000.0
 
     def __post_init__(self) -> None:
         self.hidden = tuple(int(h) for h in self.hidden)
@@ -98,6 +106,9 @@ class SACConfig:
         _check("tau", self.tau, gt=0, le=1)
         _check("utd", self.utd, gt=0)
         _check("k_init", self.k_init, ge=0)
+        _check("lr_decay_power_actor", self.lr_decay_power_actor, ge=0, le=2)
+        _check("lr_decay_power_critic", self.lr_decay_power_critic, ge=0, le=2)
+        _check("lr_decay_k0", self.lr_decay_k0, gt=0)
         if self.discount not in DISCOUNT_MODES:
             raise ValueError(f"discount must be one of {DISCOUNT_MODES}, got {self.discount!r}")
         if self.temperature != "auto":

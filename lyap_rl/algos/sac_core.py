@@ -68,6 +68,13 @@ class SoftActorCritic:
         self.temperature_opt = _adam([self.log_temperature], cfg.temperature_lr) if self.auto_temperature else None
         self.target_entropy = float(-self.actor.act_dim if cfg.target_entropy is None else cfg.target_entropy)
         self.generator = torch.Generator().manual_seed(seed + 1)
+        from ..schedules import trainer_step_sizes
+
+        steps = trainer_step_sizes(cfg)
+        self.lr_schedulers = [
+            torch.optim.lr_scheduler.LambdaLR(self.actor_opt, steps["actor"].factor(cfg.actor_lr)),
+            torch.optim.lr_scheduler.LambdaLR(self.critic_opt, steps["critic"].factor(cfg.critic_lr)),
+        ]
         self._critic_params = list(self.critic.parameters())
         self._target_params = list(self.critic_target.parameters())
 
@@ -121,6 +128,8 @@ class SoftActorCritic:
             temp_loss = torch.zeros(())
         with torch.no_grad():
             torch._foreach_lerp_(self._target_params, self._critic_params, self.cfg.tau)
+        for sched in self.lr_schedulers:
+            sched.step()
         return torch.stack([critic_loss.detach(), actor_loss.detach(), temp_loss.detach(), -logp.mean()])
 
     def state_dict(self) -> dict:
@@ -133,6 +142,7 @@ class SoftActorCritic:
             "log_temperature": self.log_temperature.detach().clone(),
             "temperature_opt": self.temperature_opt.state_dict() if self.temperature_opt else None,
             "generator": self.generator.get_state(),
+            "lr_schedulers": [s.state_dict() for s in self.lr_schedulers],
         }
 
     def load_state_dict(self, state: dict) -> None:
@@ -146,3 +156,5 @@ class SoftActorCritic:
         if self.temperature_opt is not None:
             self.temperature_opt.load_state_dict(state["temperature_opt"])
         self.generator.set_state(state["generator"])
+        for sched, st in zip(self.lr_schedulers, state["lr_schedulers"]):
+            sched.load_state_dict(st)
