@@ -208,6 +208,14 @@ class RacingTask(base.Task):
             self._frames.append(gray)
 
     def get_observation(self, physics: RacingPhysics) -> dict:
+        """Speed, lateral/yaw rates, LIDAR history (normalised by its 20 m range), last actions and
+        durations, elapsed time / time limit, and lap progress in [0, 1].
+
+        ``progress`` is not in TMRL's LIDAR observation; without it the +100 lap bonus is
+        unpredictable from LIDAR alone and the critics' targets jump by 100 at an
+        unobservable point of the track (measured here: the critic loss then grows and
+        SAC's policy collapses after its first laps).
+        """
         obs = {
             "speed": np.array([physics.forward_speed() / SPEED_SCALE]),
             "rates": np.array([physics.lateral_speed() / LATERAL_SCALE, physics.yaw_rate() / YAW_RATE_SCALE]),
@@ -215,6 +223,7 @@ class RacingTask(base.Task):
             "last_actions": np.stack(self._prev_ctrl),
             "last_durations": np.array(self._prev_d),
             "time": np.array([self.sim_time / self.config.time_limit]),
+            "progress": np.array([self.idx / self.track.n_points]),
         }
         if self.config.pixels:
             if self._frames is None:
@@ -230,6 +239,7 @@ class RacingTask(base.Task):
             "last_actions": specs.Array((2, 3), np.float64, "last_actions"),
             "last_durations": specs.Array((2,), np.float64, "last_durations"),
             "time": specs.Array((1,), np.float64, "time"),
+            "progress": specs.Array((1,), np.float64, "progress"),
         }
         if self.config.pixels:
             spec["pixels"] = specs.Array((4, 64, 64), np.uint8, "pixels")

@@ -1,4 +1,4 @@
-"""Command line: ``lyap-rl train | evaluate``.
+"""Command line: ``lyap-rl train | evaluate | verify``.
 
 ``lyap-rl train`` with no arguments is the main job: MOSEAC on the racing task
 with the default budget (about 10 minutes on 2 cores), then an evaluation,
@@ -87,6 +87,12 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     return _evaluate(args.run_dir, args.episodes)
 
 
+def cmd_verify(args: argparse.Namespace) -> int:
+    from lyap_rl.proofs.runner import main as verify_main
+
+    return verify_main(quick=args.quick, out=args.out, seed=args.seed, only=args.only)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="lyap-rl", description=__doc__.split("\n\n")[0])
     sub = p.add_subparsers(dest="command")
@@ -105,6 +111,12 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("run_dir")
     e.add_argument("--episodes", type=int, default=10)
     e.set_defaults(func=cmd_evaluate)
+    v = sub.add_parser("verify", help="check the paper's mathematical claims; writes DIR/report.md and report.json")
+    v.add_argument("--quick", action="store_true", help="small instances (about a minute)")
+    v.add_argument("--out", default="verify_report")
+    v.add_argument("--seed", type=int, default=0)
+    v.add_argument("--only", nargs="*", default=None, help="claim module prefixes, e.g. claim3")
+    v.set_defaults(func=cmd_verify)
     return p
 
 

@@ -1,1 +1,20 @@
-"""Verification machinery (see lyap_rl.verify)."""
+"""Verification machinery: verdict objects, margin functions, falsifiers and exact testbeds.
+
+* :class:`VerificationResult` and the status rules (``holds`` only when exact,
+  analytic or exhaustive; ``refuted`` only with a re-verified counterexample).
+* :mod:`~lyap_rl.verify.margins`: conditions as margins (>= 0 exactly when they hold).
+* :func:`falsify`: seeded sampling + casadi/IPOPT multi-start minimisation of a margin.
+* :class:`FiniteSMDP`, :func:`soft_q_star`: finite semi-MDPs with exact soft Q*.
+* :class:`ElasticLQ`: the held double integrator with Riccati Q* (python-control).
+* :func:`check_robbins_monro`, :func:`check_two_timescale`: step-size conditions.
+"""
+
+from .falsify import FalsifyResult, falsify
+from .lq import ElasticLQ, closed_loop, zoh
+from .result import STATUSES, VerificationResult, verdict_from_margins
+from .smdp import FiniteSMDP, SoftQStar, soft_bellman, soft_policy_evaluation, soft_q_star, soft_value
+from .stepsizes import check_robbins_monro, check_two_timescale
+
+__all__ = ["STATUSES", "ElasticLQ", "FalsifyResult", "FiniteSMDP", "SoftQStar", "VerificationResult", "check_robbins_monro",
+           "check_two_timescale", "closed_loop", "falsify", "soft_bellman", "soft_policy_evaluation", "soft_q_star",
+           "soft_value", "verdict_from_margins", "zoh"]

@@ -1,0 +1,150 @@
+"""Robbins-Monro conditions ``sum a_k = inf`` and ``sum a_k^2 < inf`` for step-size schedules.
+
+Known families (``lyap_rl.schedules``) get exact verdicts from their closed
+forms; a refutation carries a concrete certificate: a finite value the series
+``sum a_k`` cannot exceed, or an index N by which the partial sum of ``a_k^2``
+exceeds a stated level. Black-box callables get a numerical tail analysis and
+are never given more than "inconclusive".
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Callable
+
+import numpy as np
+
+from ..schedules import Constant, Cosine, Exponential, LinearDecay, Piecewise, PowerDecay, StepDecay, StepSize
+from .result import VerificationResult
+
+STATEMENT = "sum_k a_k = inf and sum_k a_k^2 < inf (Robbins-Monro)"
+LEVEL = 1e6  # partial-sum level used to certify divergence
+
+
+def _power_sum_bound(c: float, p: float, k0: float) -> float:
+    """Upper bound of ``sum_{k>=0} c / (k + k0)^p`` for ``p > 1``: first term + integral."""
+    return c * (k0 ** (-p) + k0 ** (1 - p) / (p - 1))
+
+
+def _power_divergence_index(c: float, p: float, k0: float, level: float) -> int:
+    """Index N with ``sum_{k<N} c/(k+k0)^p >= level`` for ``p <= 1`` (integral lower bound)."""
+    # sum_{k<N} f(k) >= int_0^N f = c * ((N+k0)^{1-p} - k0^{1-p}) / (1-p)  (p<1),  c log((N+k0)/k0) (p=1)
+    if p == 1:
+        try:
+            return int(math.ceil(k0 * math.exp(level / c) - k0))
+        except OverflowError:  # log-divergence: the index is beyond floating point
+            return -1
+    return int(math.ceil((level * (1 - p) / c + k0 ** (1 - p)) ** (1 / (1 - p)) - k0))
+
+
+def _exact(schedule: StepSize) -> tuple[bool, bool, dict, str]:
+    """(sum a diverges, sum a^2 converges, certificate, reasoning) for a known family."""
+    if isinstance(schedule, Constant):
+        n = int(math.ceil(LEVEL / schedule.a**2))
+        return True, False, {"sum_a2_exceeds": LEVEL, "by_index": n}, "a_k = a > 0: both series diverge"
+    if isinstance(schedule, PowerDecay):
+        c, p, k0 = schedule.c, schedule.p, schedule.k0
+        sum_div = p <= 1
+        sq_conv = 2 * p > 1
+        cert: dict = {"p": p}
+        if not sum_div:
+            cert["sum_a_at_most"] = _power_sum_bound(c, p, k0)
+        if not sq_conv:
+            cert["sum_a2_exceeds"] = LEVEL
+            cert["by_index"] = _power_divergence_index(c * c, 2 * p, k0, LEVEL) if 2 * p <= 1 else None
+        return sum_div, sq_conv, cert, "p-series: sum (k+k0)^-p diverges iff p <= 1"
+    if isinstance(schedule, Exponential):
+        if schedule.r == 1:
+            return _exact(Constant(schedule.a0))
+        return False, True, {"sum_a_equals": schedule.a0 / (1 - schedule.r)}, "geometric series"
+    if isinstance(schedule, StepDecay):
+        if schedule.gamma == 1:
+            return _exact(Constant(schedule.a0))
+        return False, True, {"sum_a_equals": schedule.a0 * schedule.every / (1 - schedule.gamma)}, "geometric blocks"
+    if isinstance(schedule, (Cosine, LinearDecay)):
+        tail = schedule.a_min if isinstance(schedule, Cosine) else schedule.a_end
+        T = schedule.T
+        head = float(sum(schedule(k) for k in range(T)))
+        if tail > 0:
+            return True, False, {"tail_constant": tail, "sum_a2_exceeds": LEVEL,
+                                 "by_index": T + int(math.ceil(LEVEL / tail**2))}, "constant tail after T"
+        return False, True, {"sum_a_equals": head}, "zero after T steps: finite sum"
+    if isinstance(schedule, Piecewise):
+        s, q, cert, why = _exact(schedule.pieces[-1])
+        return s, q, {**cert, "decided_by": "last piece"}, "a finite prefix does not change convergence; " + why
+    raise TypeError(f"no exact rule for {type(schedule).__name__}")
+
+
+def check_robbins_monro(schedule: StepSize | Callable[[int], float], *, name: str = "schedule",
+                        k_max: int = 10**7) -> VerificationResult:
+    """Check the Robbins-Monro conditions for ``schedule``.
+
+    Parameters
+    ----------
+    schedule
+        A :mod:`lyap_rl.schedules` step-size object (exact verdict) or any
+        callable ``k -> a_k`` (numerical tail analysis: always "inconclusive",
+        with the fitted decay exponent as evidence).
+    name
+        Label in the result.
+    k_max
+        Largest index examined in the tail analysis of a black box.
+    """
+    t0 = time.perf_counter()
+    known = (Constant, PowerDecay, Exponential, StepDecay, Cosine, LinearDecay, Piecewise)
+    if isinstance(schedule, known):
+        sum_div, sq_conv, cert, why = _exact(schedule)
+        ok = sum_div and sq_conv
+        failed = [c for c, good in (("sum a_k = inf", sum_div), ("sum a_k^2 < inf", sq_conv)) if not good]
+        return VerificationResult(
+            claim_id=f"robbins-monro:{name}", statement=STATEMENT, status="holds" if ok else "refuted",
+            margin=1.0 if ok else -1.0, method=f"exact: closed form of {type(schedule).__name__} ({why})",
+            n_checked=1, counterexample=None if ok else {"violated": failed, **cert},
+            runtime=time.perf_counter() - t0, evidence=cert)
+    # black box: fit log a_k = log c - p log k on a log-spaced tail
+    ks = np.unique(np.logspace(3, math.log10(k_max), 60).astype(np.int64))
+    a = np.array([float(schedule(int(k))) for k in ks])
+    if np.any(~np.isfinite(a)) or np.any(a < 0):
+        raise ValueError(f"{name}: step sizes must be finite and >= 0")
+    if np.all(a == 0):
+        p_hat = float("inf")
+    else:
+        pos = a > 0
+        p_hat = float(-np.polyfit(np.log(ks[pos]), np.log(a[pos]), 1)[0])
+    lean = "holds" if 0.5 < p_hat <= 1 else "refuted"
+    near = min(abs(p_hat - 0.5), abs(p_hat - 1.0)) < 0.1
+    return VerificationResult(
+        claim_id=f"robbins-monro:{name}", statement=STATEMENT, status="inconclusive",
+        margin=float("nan"), method="numerical tail analysis of a black-box callable (no proof possible)",
+        n_checked=len(ks), runtime=time.perf_counter() - t0,
+        evidence={"fitted_exponent": p_hat, "evidence_leans": lean, "near_boundary": near,
+                  "k_range": [int(ks[0]), int(ks[-1])]})
+
+
+def check_two_timescale(actor: StepSize, critic: StepSize, *, name: str = "actor/critic") -> VerificationResult:
+    """Two-timescale condition ``b_k / a_k -> 0`` (actor steps ``b_k``, critic steps ``a_k``).
+
+    Exact for Constant and PowerDecay pairs: ``b_k/a_k ~ (c_b/c_a) k^(p_a - p_b)`` tends to 0
+    iff ``p_b > p_a``.
+    """
+    t0 = time.perf_counter()
+
+    def exponent(s: StepSize) -> tuple[float, float, float]:
+        if isinstance(s, Constant):
+            return s.a, 0.0, 1.0
+        if isinstance(s, PowerDecay):
+            return s.c, s.p, s.k0
+        raise TypeError(f"two-timescale check needs Constant or PowerDecay, got {type(s).__name__}")
+
+    cb, pb, _ = exponent(actor)
+    ca, pa, _ = exponent(critic)
+    ok = pb > pa
+    limit = 0.0 if ok else (cb / ca if pb == pa else float("inf"))
+    cert = None if ok else {"p_actor": pb, "p_critic": pa, "limit_of_ratio": limit,
+                            "ratio_at_k=1e9": actor(10**9) / critic(10**9)}
+    return VerificationResult(
+        claim_id=f"two-timescale:{name}", statement="b_k / a_k -> 0 (actor slower than critic)",
+        status="holds" if ok else "refuted", margin=(pb - pa) if pb != pa else -1.0, method="exact: ratio of power laws",
+        n_checked=1, counterexample=cert, runtime=time.perf_counter() - t0,
+        evidence={"p_actor": pb, "p_critic": pa})

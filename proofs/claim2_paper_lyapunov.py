@@ -1,0 +1,120 @@
+"""Claim 2: the paper's Lyapunov candidate V = 1/2 alpha_m^2 + sum (Q - Q*)^2 certifies stability.
+
+A real learning run on an exact testbed: relaxed soft Q-iteration
+``Q <- Q + a (T_alpha Q - Q)`` on a finite SMDP while alpha_m follows the
+library's AlphaMSchedule, fed with the mean MOSEAC reward of an episode
+simulated under the current soft policy after every iteration. V is evaluated
+along the run (sum over all (s, a, D), i.e. the counting measure) with the
+exact Q*. The paper's derivative ``dV/dt = alpha_m k + sum 2 (Q - Q*) dQ/dt``
+is compared with the exact finite-difference identity, which has the extra
+term ``-sum 2 (Q - Q*) dQ*/dt`` (Q* moves with alpha_m) and second-order terms.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from lyap_rl.schedules import AlphaMSchedule
+from lyap_rl.verify import FiniteSMDP, VerificationResult, soft_bellman, soft_q_star, soft_value
+from lyap_rl.verify.margins import decrease_margin
+
+PAPER = "V = 1/2 alpha_m^2 + sum (Q - Q*)^2 with dV/dt = alpha_m k + sum 2 (Q - Q*) dQ/dt; a stable state results"
+TEMP, GAMMA, EPS = 0.2, 0.9, 0.2
+
+
+def learning_run(seed: int, iterations: int, step: float = 0.5, psi: float = 0.1, alpha_max: float = 2.0,
+                 window: int = 3) -> dict[str, np.ndarray]:
+    """Soft Q-iteration under the MOSEAC schedule; returns the trajectory of alpha_m, Q and Q*."""
+    rng = np.random.default_rng(seed)
+    mdp = FiniteSMDP.random(6, 2, (1, 2, 3), seed=seed)
+    sched = AlphaMSchedule(1.0, psi, alpha_max, window)
+    g = mdp.discounts(GAMMA)
+    q = np.zeros(mdp.shape)
+    cache: dict[float, np.ndarray] = {}
+
+    def qstar(a: float) -> np.ndarray:
+        if a not in cache:
+            cache[a] = soft_q_star(mdp, alpha_m=a, temperature=TEMP, gamma=GAMMA, eps_coef=EPS, tol=1e-11).q
+        return cache[a]
+
+    alphas, qs, qstars = [], [], []
+    S, A, K = mdp.shape
+    for _ in range(iterations):
+        a = sched.alpha_m
+        alphas.append(a)
+        qs.append(q.copy())
+        qstars.append(qstar(a))
+        r = mdp.reward(a, EPS)
+        q = q + step * (soft_bellman(q, r, mdp.P, g, TEMP) - q)
+        # one simulated episode under the current soft policy feeds the trend test
+        pi = np.exp((q - soft_value(q, TEMP)[:, None, None]) / TEMP).reshape(S, A * K)
+        s, rewards = int(rng.integers(S)), []
+        for _ in range(20):
+            j = rng.choice(A * K, p=pi[s] / pi[s].sum())
+            ai, di = divmod(j, K)
+            rewards.append(r[s, ai, di])
+            s = int(rng.choice(S, p=mdp.P[s, ai, di]))
+        sched.observe_episode(float(np.mean(rewards)))
+    return {"alpha": np.array(alphas), "q": np.array(qs), "qstar": np.array(qstars)}
+
+
+def lyapunov(traj: dict[str, np.ndarray], fixed_qstar: bool) -> np.ndarray:
+    """V along the run; with ``fixed_qstar`` Q* is frozen at alpha_m0 (the paper writes Q*(s, a, D))."""
+    qstar = traj["qstar"][:1] if fixed_qstar else traj["qstar"]
+    return 0.5 * traj["alpha"] ** 2 + ((traj["q"] - qstar) ** 2).sum(axis=(1, 2, 3))
+
+
+def run(quick: bool = False, seed: int = 0) -> list[VerificationResult]:
+    t0 = time.perf_counter()
+    iters = 60 if quick else 300
+    traj = learning_run(seed, iters)
+    results = []
+    for fixed in (False, True):
+        V = lyapunov(traj, fixed)
+        margins = np.array([decrease_margin(V[k], V[k + 1]) for k in range(len(V) - 1)])
+        k = int(np.argmin(margins))
+        inc = np.flatnonzero(np.diff(traj["alpha"]) > 0)
+        status = "refuted" if margins[k] < 0 else "inconclusive"
+        results.append(VerificationResult(
+            "2a" if not fixed else "2b",
+            "V never increases along learning (V certifies stability)"
+            + (" [Q* frozen at alpha_m0]" if fixed else " [Q* at the current alpha_m]"),
+            status, float(margins[k]),
+            "exact: V evaluated along a soft Q-iteration run with exact Q* (value iteration to 1e-11)",
+            len(margins), seed,
+            {"iteration": k, "V_k": float(V[k]), "V_k+1": float(V[k + 1]), "alpha_m_k": float(traj["alpha"][k]),
+             "alpha_m_k+1": float(traj["alpha"][k + 1]), "V_trajectory_head": V[: min(len(V), 40)].round(6).tolist()}
+            if status == "refuted" else None,
+            time.perf_counter() - t0,
+            {"alpha_m_increases": int(len(inc)), "V_first": float(V[0]), "V_last": float(V[-1]),
+             "increase_steps_with_V_up": int(np.sum(margins[inc] < 0)) if len(inc) else 0,
+             "note": "0.5 alpha_m^2 grows by alpha_m psi + psi^2/2 at each increase; V is not even minimal at the "
+                     "intended equilibrium (alpha_m = alpha_max > 0, Q = Q*)"}))
+
+    # the paper's derivative vs the exact finite-difference identity
+    t0 = time.perf_counter()
+    a, q, qs = traj["alpha"], traj["q"], traj["qstar"]
+    dV = lyapunov(traj, False)[1:] - lyapunov(traj, False)[:-1]
+    da, dq, dqs = np.diff(a), np.diff(q, axis=0), np.diff(qs, axis=0)
+    err = q[:-1] - qs[:-1]
+    paper = a[:-1] * da + 2 * (err * dq).sum(axis=(1, 2, 3))
+    dropped = -2 * (err * dqs).sum(axis=(1, 2, 3))
+    second = 0.5 * da**2 + ((dq - dqs) ** 2).sum(axis=(1, 2, 3))
+    identity_residual = float(np.abs(dV - (paper + dropped + second)).max())
+    inc = np.flatnonzero(da > 0)
+    # the paper's expression misses the dQ*/dt term: at alpha_m increases it is first order in psi
+    gap = np.abs(dV - paper) - second  # what is left beyond second-order terms
+    k = int(inc[np.argmax(gap[inc])]) if len(inc) else int(np.argmax(gap))
+    status = "refuted" if len(inc) and gap[k] > 1e3 * identity_residual + 1e-9 else "inconclusive"
+    results.append(VerificationResult(
+        "2c", "dV/dt = alpha_m k + sum 2 (Q - Q*) dQ/dt (the paper's derivative) along the run",
+        status, float(-gap[k]),
+        "exact identity dV = alpha da + da^2/2 + sum 2 e (dQ - dQ*) + sum (dQ - dQ*)^2 (residual "
+        f"{identity_residual:.2e}); the paper's expression omits -sum 2 e dQ*",
+        len(dV), seed,
+        {"iteration": k, "dV_exact": float(dV[k]), "dV_paper": float(paper[k]), "dropped_dQstar_term": float(dropped[k]),
+         "second_order": float(second[k])} if status == "refuted" else None,
+        time.perf_counter() - t0, {"identity_residual": identity_residual}))
+    return results
