@@ -62,7 +62,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
-def _evaluate(run_dir: str | Path, episodes: int) -> int:
+def _evaluate(run_dir: str | Path, episodes: int, best: bool = False) -> int:
     from .evaluate import evaluate
     from .train import Trainer, build_agent, make_algo_env
     from . import checkpoint as ckpt
@@ -71,20 +71,27 @@ def _evaluate(run_dir: str | Path, episodes: int) -> int:
     trainer = Trainer.from_run_dir(run_dir)
     env = make_algo_env(trainer.algo, trainer.env_name, trainer.algo_config, trainer.env_kwargs)
     agent = build_agent(trainer.algo, env, trainer.algo_config, trainer.train_config.seed)
-    agent.load_state_dict(ckpt.load(run_dir / "checkpoint.pt")["agent"])
+    if best:
+        state = ckpt.load(run_dir / "best_checkpoint.pt")
+        agent.sac.actor.load_state_dict(state["agent_policy"])
+        label = f"best policy (evaluated best at decision {state['decision']})"
+    else:
+        agent.load_state_dict(ckpt.load(run_dir / "checkpoint.pt")["agent"])
+        label = "final policy"
     res = evaluate(agent, env, episodes, trainer.train_config.seed + 1)
-    (run_dir / "eval.json").write_text(json.dumps(res.to_dict(), indent=2))
+    out = run_dir / ("eval_best.json" if best else "eval.json")
+    out.write_text(json.dumps({"policy": label, **res.to_dict()}, indent=2))
     rows = [{"episode": i, "return": e.ret, "energy": e.energy, "sim_time": e.sim_time,
              "lap": e.lap_completed, "progress": e.progress} for i, e in enumerate(res.episodes)]
     print(format_table(rows, ["episode", "return", "energy", "sim_time", "lap", "progress"]))
     s = res.summary()
     print(f"laps {s['lap_rate'] * 100:.0f}%  energy/lap {_fmt(s['energy_per_lap'])}  lap time {_fmt(s['lap_time'])} s"
-          f"  -> {run_dir / 'eval.json'}")
+          f"  ({label}) -> {out}")
     return 0
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    return _evaluate(args.run_dir, args.episodes)
+    return _evaluate(args.run_dir, args.episodes, args.best)
 
 
 def cmd_verify(args: argparse.Namespace) -> int:
@@ -110,6 +117,7 @@ def build_parser() -> argparse.ArgumentParser:
     e = sub.add_parser("evaluate", help="evaluate a run folder's checkpoint; writes DIR/eval.json")
     e.add_argument("run_dir")
     e.add_argument("--episodes", type=int, default=10)
+    e.add_argument("--best", action="store_true", help="evaluate best_checkpoint.pt (writes eval_best.json)")
     e.set_defaults(func=cmd_evaluate)
     v = sub.add_parser("verify", help="check the paper's mathematical claims; writes DIR/report.md and report.json")
     v.add_argument("--quick", action="store_true", help="small instances (about a minute)")

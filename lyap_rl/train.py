@@ -38,6 +38,7 @@ METRIC_FIELDS = ["decision", "episode", "return", "shaped_return", "energy", "si
 EVAL_FIELDS = ["decision", "episode", "mean_return", "lap_rate", "energy_per_lap", "lap_time", "mean_energy",
                "mean_sim_time"]
 CHECKPOINT = "checkpoint.pt"
+BEST = "best_checkpoint.pt"
 
 
 @dataclass
@@ -145,7 +146,7 @@ class Trainer:
         eval_env = make_algo_env(self.algo, self.env_name, ac, self.env_kwargs)
         agent = build_agent(self.algo, env, ac, tc.seed)
         loop = {"decision": 0, "episode": 0, "updates": 0, "utd_acc": 0.0, "next_ckpt": tc.checkpoint_every,
-                "at_boundary": True, "wall_time": 0.0}
+                "at_boundary": True, "wall_time": 0.0, "best_return": -math.inf}
         if resume:
             state = ckpt.load(self.out / CHECKPOINT)
             agent.load_state_dict(state["agent"])
@@ -171,6 +172,7 @@ class Trainer:
         bar = _progress(tc.steps, loop["decision"], tc.progress)
 
         decision, episode, updates = loop["decision"], loop["episode"], loop["updates"]
+        self._best = loop["best_return"]
         utd_acc, next_ckpt = loop["utd_acc"], loop["next_ckpt"]
         wall0 = time.perf_counter() - loop["wall_time"]
         losses = torch.full((4,), float("nan"))
@@ -229,16 +231,19 @@ class Trainer:
                             next_ckpt += tc.checkpoint_every
                         self._save(agent, {"decision": decision, "episode": episode, "updates": updates,
                                            "utd_acc": utd_acc, "next_ckpt": next_ckpt, "at_boundary": True,
-                                           "wall_time": time.perf_counter() - wall0})
+                                           "wall_time": time.perf_counter() - wall0, "best_return": self._best})
                 if tc.eval_every and decision % tc.eval_every == 0 and decision < tc.steps:
-                    self._eval_row(evals, eval_f, tb, evaluate(agent, eval_env, tc.eval_episodes, tc.seed), decision, episode)
+                    res = evaluate(agent, eval_env, tc.eval_episodes, tc.seed)
+                    self._eval_row(evals, eval_f, tb, res, decision, episode)
+                    self._track_best(agent, res, decision)
                 if bar is not None:
                     bar.update(1)
-            self._save(agent, {"decision": decision, "episode": episode + (1 if ep_decisions else 0), "updates": updates,
-                               "utd_acc": utd_acc, "next_ckpt": next_ckpt, "at_boundary": ep_decisions == 0,
-                               "wall_time": time.perf_counter() - wall0})
             final_eval = evaluate(agent, eval_env, tc.eval_episodes, tc.seed)
             self._eval_row(evals, eval_f, tb, final_eval, decision, episode)
+            self._track_best(agent, final_eval, decision)
+            self._save(agent, {"decision": decision, "episode": episode + (1 if ep_decisions else 0), "updates": updates,
+                               "utd_acc": utd_acc, "next_ckpt": next_ckpt, "at_boundary": ep_decisions == 0,
+                               "wall_time": time.perf_counter() - wall0, "best_return": self._best})
         finally:
             if bar is not None:
                 bar.close()
@@ -251,6 +256,13 @@ class Trainer:
         self.agent = agent
         plot_curves(self.out)
         return TrainResult(self.out, decision, episode, updates, time.perf_counter() - wall0, final_eval)
+
+    def _track_best(self, agent: Agent, res: EvalResult, decision: int) -> None:
+        """Keep the policy with the best evaluation return in best_checkpoint.pt (ties: the earliest)."""
+        if res.mean_return > self._best:
+            self._best = res.mean_return
+            ckpt.save_atomic({"agent_policy": agent.sac.actor.state_dict(), "decision": decision,
+                              "eval": res.to_dict(), "config": self._config_dict()}, self.out / BEST)
 
     @staticmethod
     def _eval_row(writer, f, tb, res: EvalResult, decision: int, episode: int) -> None:

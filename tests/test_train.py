@@ -109,6 +109,9 @@ def test_cli_train_and_evaluate_smoke(tmp_path, capsys):
     assert len(ev["episodes"]) == 2 and {"ret", "energy", "sim_time", "lap_completed"} <= set(ev["episodes"][0])
     assert main(["evaluate", str(out), "--episodes", "1"]) == 0
     assert "energy" in capsys.readouterr().out
+    assert (out / "best_checkpoint.pt").exists()
+    assert main(["evaluate", str(out), "--episodes", "1", "--best"]) == 0
+    assert json.loads((out / "eval_best.json").read_text())["policy"].startswith("best policy")
 
 
 def test_cli_bad_config_is_a_clear_error(tmp_path, capsys):

@@ -33,9 +33,12 @@ def _power_divergence_index(c: float, p: float, k0: float, level: float) -> int:
     if p == 1:
         try:
             return int(math.ceil(k0 * math.exp(level / c) - k0))
-        except OverflowError:  # log-divergence: the index is beyond floating point
+        except OverflowError:  # the index is beyond floating point (-1 marks that)
             return -1
-    return int(math.ceil((level * (1 - p) / c + k0 ** (1 - p)) ** (1 / (1 - p)) - k0))
+    try:
+        return int(math.ceil((level * (1 - p) / c + k0 ** (1 - p)) ** (1 / (1 - p)) - k0))
+    except OverflowError:
+        return -1
 
 
 def _exact(schedule: StepSize) -> tuple[bool, bool, dict, str]:
