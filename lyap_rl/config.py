@@ -68,6 +68,11 @@ class SACConfig:
         Gradient updates per decision (update-to-data ratio).
     k_init : int
         Uniformly random warm-up decisions before learning [5000].
+    critic_loss : str
+        ``"huber"`` (default: twice the smooth L1 loss with threshold 1, equal to the squared
+        error for |TD error| <= 1, linear beyond) or ``"mse"`` (the SAC paper). Measured on
+        the racing task: with MSE the +100 lap bonus made the critic loss grow from 2e-4 to ~1
+        and SAC's policy collapse after its first laps; with Huber it stayed ~1e-3 and kept lapping.
     lr_decay_power_actor, lr_decay_power_critic, lr_decay_k0 : float
         Step sizes ``lr_k = lr (k0 / (k + k0))^p`` over updates k; ``p = 0``
         (default, as all public SAC code) is a constant rate, which violates
@@ -90,6 +95,7 @@ class SACConfig:
     target_entropy: float | None = None
     utd: float = 1.0
     k_init: int = 2000
+    critic_loss: str = "huber"
     lr_decay_power_actor: float = 0.0
     lr_decay_power_critic: float = 0.0
     lr_decay_k0: float = 1000.0
@@ -109,6 +115,8 @@ class SACConfig:
         _check("lr_decay_power_actor", self.lr_decay_power_actor, ge=0, le=2)
         _check("lr_decay_power_critic", self.lr_decay_power_critic, ge=0, le=2)
         _check("lr_decay_k0", self.lr_decay_k0, gt=0)
+        if self.critic_loss not in ("mse", "huber"):
+            raise ValueError(f"critic_loss must be 'mse' or 'huber', got {self.critic_loss!r}")
         if self.discount not in DISCOUNT_MODES:
             raise ValueError(f"discount must be one of {DISCOUNT_MODES}, got {self.discount!r}")
         if self.temperature != "auto":

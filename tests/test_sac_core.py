@@ -78,3 +78,14 @@ def test_seac_scores_its_linear_reward():
 def test_duration_head_mismatch_is_rejected(cls, bounds):
     with pytest.raises(ValueError, match="duration_bounds"):
         cls(2, 1, bounds)
+
+
+def test_critic_losses_by_hand():
+    from lyap_rl.algos.sac_core import critic_loss_fn
+
+    q = torch.tensor([[0.5, 3.0], [0.0, -2.0]])  # two critics, batch of two
+    y = torch.tensor([0.0, 0.0])
+    # mse: critic 1 mean(0.25, 9) + critic 2 mean(0, 4)
+    assert float(critic_loss_fn(q, y, "mse")) == pytest.approx((0.25 + 9) / 2 + 4 / 2)
+    # huber: e^2 inside |e| <= 1, 2|e| - 1 outside
+    assert float(critic_loss_fn(q, y, "huber")) == pytest.approx((0.25 + 5) / 2 + (0 + 3) / 2)
