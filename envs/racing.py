@@ -18,6 +18,8 @@ from dm_control import mujoco as dm_mujoco
 from dm_control.suite import base
 from dm_env import specs
 
+from lyap_rl.config import check_range
+
 from .elastic import DurationSpec, ElasticEnvironment, disable_sensors
 from .racing_model import LIDAR_RANGE, N_BEAMS, CarParams, build_mjcf
 from .track import Track
@@ -70,14 +72,11 @@ class RacingConfig:
 
     def __post_init__(self) -> None:
         for name in ("time_limit", "no_progress_time", "track_width"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
-        if self.grace_time < 0:
-            raise ValueError(f"grace_time must be >= 0, got {self.grace_time}")
-        if self.start_noise < 0:
-            raise ValueError(f"start_noise must be >= 0, got {self.start_noise}")
-        if self.fixed_rate_hz is not None and not self.fixed_rate_hz > 0:
-            raise ValueError(f"fixed_rate_hz must be > 0, got {self.fixed_rate_hz}")
+            check_range(name, getattr(self, name), gt=0)
+        check_range("grace_time", self.grace_time, ge=0)
+        check_range("start_noise", self.start_noise, ge=0)
+        if self.fixed_rate_hz is not None:
+            check_range("fixed_rate_hz", self.fixed_rate_hz, gt=0)
         if self.camera not in ("chase", "top"):
             raise ValueError(f"camera must be 'chase' or 'top', got {self.camera!r}")
         self.durations  # validates bounds vs physics_dt  # noqa: B018

@@ -15,8 +15,9 @@ from pathlib import Path
 from typing import Any
 
 
-def _check(name: str, value: float, *, gt: float | None = None, ge: float | None = None,
+def check_range(name: str, value: float, *, gt: float | None = None, ge: float | None = None,
            lt: float | None = None, le: float | None = None) -> None:
+    """Raise ValueError naming ``name`` and the allowed range unless ``value`` is a finite number in it."""
     ok = isinstance(value, (int, float)) and math.isfinite(value)
     ok = ok and (gt is None or value > gt) and (ge is None or value >= ge)
     ok = ok and (lt is None or value < lt) and (le is None or value <= le)
@@ -105,24 +106,24 @@ class SACConfig:
         if not self.hidden or any(h < 1 for h in self.hidden):
             raise ValueError(f"hidden must be a non-empty tuple of positive ints, got {self.hidden}")
         for name in ("actor_lr", "critic_lr", "temperature_lr", "dt_ref", "init_temperature"):
-            _check(name, getattr(self, name), gt=0)
-        _check("batch_size", self.batch_size, ge=1)
-        _check("buffer_size", self.buffer_size, ge=self.batch_size)
-        _check("gamma", self.gamma, gt=0, lt=1)
-        _check("tau", self.tau, gt=0, le=1)
-        _check("utd", self.utd, gt=0)
-        _check("k_init", self.k_init, ge=0)
-        _check("lr_decay_power_actor", self.lr_decay_power_actor, ge=0, le=2)
-        _check("lr_decay_power_critic", self.lr_decay_power_critic, ge=0, le=2)
-        _check("lr_decay_k0", self.lr_decay_k0, gt=0)
+            check_range(name, getattr(self, name), gt=0)
+        check_range("batch_size", self.batch_size, ge=1)
+        check_range("buffer_size", self.buffer_size, ge=self.batch_size)
+        check_range("gamma", self.gamma, gt=0, lt=1)
+        check_range("tau", self.tau, gt=0, le=1)
+        check_range("utd", self.utd, gt=0)
+        check_range("k_init", self.k_init, ge=0)
+        check_range("lr_decay_power_actor", self.lr_decay_power_actor, ge=0, le=2)
+        check_range("lr_decay_power_critic", self.lr_decay_power_critic, ge=0, le=2)
+        check_range("lr_decay_k0", self.lr_decay_k0, gt=0)
         if self.critic_loss not in ("mse", "huber"):
             raise ValueError(f"critic_loss must be 'mse' or 'huber', got {self.critic_loss!r}")
         if self.discount not in DISCOUNT_MODES:
             raise ValueError(f"discount must be one of {DISCOUNT_MODES}, got {self.discount!r}")
         if self.temperature != "auto":
-            _check("temperature", self.temperature, gt=0)
+            check_range("temperature", self.temperature, gt=0)
         if self.target_entropy is not None:
-            _check("target_entropy", self.target_entropy)
+            check_range("target_entropy", self.target_entropy)
 
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
@@ -165,12 +166,12 @@ class MOSEACConfig(SACConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        _check("alpha_m0", self.alpha_m0, gt=0)
-        _check("psi", self.psi, gt=0)
-        _check("alpha_max", self.alpha_max, ge=self.alpha_m0)
+        check_range("alpha_m0", self.alpha_m0, gt=0)
+        check_range("psi", self.psi, gt=0)
+        check_range("alpha_max", self.alpha_max, ge=self.alpha_m0)
         if int(self.window) != self.window or self.window < 2:
             raise ValueError(f"window must be an integer >= 2, got {self.window!r}")
-        _check("eps_coef", self.eps_coef, ge=0)
+        check_range("eps_coef", self.eps_coef, ge=0)
 
 
 @dataclass
@@ -184,7 +185,7 @@ class SEACConfig(SACConfig):
     def __post_init__(self) -> None:
         super().__post_init__()
         for name in ("w_task", "w_energy", "w_time"):
-            _check(name, getattr(self, name), ge=0)
+            check_range(name, getattr(self, name), ge=0)
 
 
 @dataclass
@@ -195,7 +196,7 @@ class FixedSACConfig(SACConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        _check("rate_hz", self.rate_hz, gt=0)
+        check_range("rate_hz", self.rate_hz, gt=0)
 
 
 @dataclass
@@ -215,8 +216,6 @@ class TrainConfig:
     checkpoint_every : int
         A checkpoint is written at the first episode end after every this many
         decisions, and at the end of training.
-    log_every : int
-        Updates between loss read-outs.
     torch_threads : int
         Threads for torch (the machine has 2 cores).
     progress : bool
@@ -228,18 +227,16 @@ class TrainConfig:
     eval_every: int = 10_000
     eval_episodes: int = 3
     checkpoint_every: int = 10_000
-    log_every: int = 50
     torch_threads: int = 1
     progress: bool = True
 
     def __post_init__(self) -> None:
-        _check("steps", self.steps, ge=1)
-        _check("seed", self.seed, ge=0)
-        _check("eval_every", self.eval_every, ge=0)
-        _check("eval_episodes", self.eval_episodes, ge=1)
-        _check("checkpoint_every", self.checkpoint_every, ge=1)
-        _check("log_every", self.log_every, ge=1)
-        _check("torch_threads", self.torch_threads, ge=1)
+        check_range("steps", self.steps, ge=1)
+        check_range("seed", self.seed, ge=0)
+        check_range("eval_every", self.eval_every, ge=0)
+        check_range("eval_episodes", self.eval_episodes, ge=1)
+        check_range("checkpoint_every", self.checkpoint_every, ge=1)
+        check_range("torch_threads", self.torch_threads, ge=1)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
