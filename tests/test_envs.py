@@ -173,3 +173,16 @@ def test_gymnasium_check_env_and_info(env_id):
         if "Fixed" in env_id:
             assert info["duration"] == pytest.approx(0.05)
     assert math.isfinite(info["duration"])
+
+
+def test_pixel_observations_stack_four_grayscale_frames():
+    env = make_racing(RacingConfig(pixels=True), seed=0)
+    ts = env.reset()
+    px = ts.observation["pixels"]
+    assert px.shape == (4, 64, 64) and px.dtype == np.uint8
+    for _ in range(3):
+        ts = env.step(np.array([1.0, -1.0, 0.0, 0.2]))
+    new = ts.observation["pixels"]
+    assert not np.array_equal(new[-1], px[-1])  # the car moved: the newest frame changed
+    np.testing.assert_array_equal(new[-2], env.task._frames[-2])
+    env.close()
