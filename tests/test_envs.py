@@ -186,3 +186,14 @@ def test_pixel_observations_stack_four_grayscale_frames():
     assert not np.array_equal(new[-1], px[-1])  # the car moved: the newest frame changed
     np.testing.assert_array_equal(new[-2], env.task._frames[-2])
     env.close()
+
+
+def test_third_party_sb3_sac_trains_on_the_gymnasium_env():
+    sb3 = pytest.importorskip("stable_baselines3")
+    env = gym.make("lyap_rl/Racing-v0")
+    model = sb3.SAC("MlpPolicy", env, learning_starts=50, batch_size=32, policy_kwargs={"net_arch": [16, 16]},
+                    device="cpu", seed=0, verbose=0)
+    model.learn(total_timesteps=150)
+    action, _ = model.predict(env.reset(seed=0)[0], deterministic=True)
+    assert env.action_space.contains(action.astype(np.float32))
+    assert model.num_timesteps == 150

@@ -250,3 +250,22 @@ def test_verify_runner_writes_reports_and_exit_codes(tmp_path, monkeypatch):
     monkeypatch.setattr(c6, "run", boom)
     assert main(["verify", "--quick", "--out", str(tmp_path / "e"), "--only", "claim6"]) == 1
     assert "planted" in (tmp_path / "e/report.md").read_text()
+
+
+def test_planted_growing_lyapunov_trajectory_is_reported():
+    from lyap_rl.proofs.claim2_paper_lyapunov import lyapunov
+    from lyap_rl.verify.margins import decrease_margin
+
+    q = np.zeros((3, 2, 2, 3))  # three iterations of a 2-state, 2-action, 3-duration SMDP
+    traj = {"alpha": np.array([1.0, 1.0, 1.5]), "q": q, "qstar": q.copy()}  # Q = Q*, alpha_m jumps
+    V = lyapunov(traj, fixed_qstar=False)
+    np.testing.assert_allclose(V, [0.5, 0.5, 1.125])
+    assert decrease_margin(V[1], V[2]) < 0 <= decrease_margin(V[0], V[1])
+
+
+def test_claim2_refutes_on_a_real_run():
+    from lyap_rl.proofs import claim2_paper_lyapunov as c2
+
+    a, b, c = c2.run(quick=True)
+    assert a.status == "refuted" and a.counterexample["alpha_m_k+1"] > a.counterexample["alpha_m_k"]
+    assert c.status == "refuted" and abs(c.counterexample["dropped_dQstar_term"]) > c.counterexample["second_order"]
