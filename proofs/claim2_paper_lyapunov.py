@@ -17,7 +17,7 @@ import time
 import numpy as np
 
 from lyap_rl.schedules import AlphaMSchedule
-from lyap_rl.verify import FiniteSMDP, VerificationResult, soft_bellman, soft_q_star, soft_value
+from lyap_rl.verify import ElasticLQ, FiniteSMDP, VerificationResult, soft_bellman, soft_q_star, soft_value, zoh
 from lyap_rl.verify.margins import decrease_margin
 
 PAPER = "V = 1/2 alpha_m^2 + sum (Q - Q*)^2 with dV/dt = alpha_m k + sum 2 (Q - Q*) dQ/dt; a stable state results"
@@ -64,6 +64,46 @@ def lyapunov(traj: dict[str, np.ndarray], fixed_qstar: bool) -> np.ndarray:
     """V along the run; with ``fixed_qstar`` Q* is frozen at alpha_m0 (the paper writes Q*(s, a, D))."""
     qstar = traj["qstar"][:1] if fixed_qstar else traj["qstar"]
     return 0.5 * traj["alpha"] ** 2 + ((traj["q"] - qstar) ** 2).sum(axis=(1, 2, 3))
+
+
+def lq_learning_run(seed: int, iterations: int, D: float = 0.1, step: float = 0.3, psi: float = 0.1,
+                    alpha_max: float = 2.0, window: int = 3) -> dict[str, np.ndarray]:
+    """Fitted Q-iteration on the held double integrator with a quadratic Q (the LQ testbed).
+
+    Q_H(x, u) = z'Hz with z = (x, u); the exact Bellman operator for the alpha_m-scaled cost is
+    T H = alpha blockdiag(Q, R) + gamma [A B]' P_H [A B] with P_H = H_xx - H_xu H_uu^-1 H_ux, so
+    Q*_alpha = alpha Q*_1 (the cost scales). V sums over a probe-state grid x controls {-1, 0, 1}.
+    """
+    lq = ElasticLQ(gamma=0.95)
+    A, B = zoh(D)
+    AB = np.hstack([A, B])
+    C = np.zeros((3, 3))
+    C[:2, :2], C[2:, 2:] = lq.Q, lq.R
+    P1, _ = lq.riccati(D)
+    H1 = C + lq.gamma * AB.T @ P1 @ AB  # Q*_1 as a quadratic form
+    probes = ElasticLQ.probe_states(7, 1.0)
+    Z = np.array([np.r_[x, u] for x in probes for u in (-1.0, 0.0, 1.0)])
+    rng = np.random.default_rng(seed)
+    sched = AlphaMSchedule(1.0, psi, alpha_max, window)
+    H = C.copy()
+    alphas, vs_err = [], []
+    for _ in range(iterations):
+        a = sched.alpha_m
+        alphas.append(a)
+        vs_err.append(float(np.sum((np.einsum("ni,ij,nj->n", Z, H - a * H1, Z)) ** 2)))
+        Hxx, Hxu, Huu = H[:2, :2], H[:2, 2:], H[2:, 2:]
+        P_H = Hxx - Hxu @ np.linalg.solve(Huu, Hxu.T)
+        H = H + step * (a * C + lq.gamma * AB.T @ P_H @ AB - H)
+        # one noisy episode under the greedy policy; reward = -alpha_m * cost
+        K = np.linalg.solve(H[2:, 2:], H[2:, :2])
+        x, costs = rng.uniform(-1, 1, 2), []
+        for _ in range(30):
+            u = -(K @ x) + rng.normal(0, 0.3, 1)
+            costs.append(a * float(x @ lq.Q @ x + u @ lq.R @ u))
+            x = A @ x + (B @ u)
+        sched.observe_episode(-float(np.mean(costs)))
+    alphas = np.array(alphas)
+    return {"alpha": alphas, "V": 0.5 * alphas**2 + np.array(vs_err)}
 
 
 def run(quick: bool = False, seed: int = 0) -> list[VerificationResult]:
@@ -117,4 +157,19 @@ def run(quick: bool = False, seed: int = 0) -> list[VerificationResult]:
         {"iteration": k, "dV_exact": float(dV[k]), "dV_paper": float(paper[k]), "dropped_dQstar_term": float(dropped[k]),
          "second_order": float(second[k])} if status == "refuted" else None,
         time.perf_counter() - t0, {"identity_residual": identity_residual}))
+
+    t0 = time.perf_counter()
+    lq = lq_learning_run(seed, 60 if quick else 300)
+    V = lq["V"]
+    margins = np.array([decrease_margin(V[k], V[k + 1]) for k in range(len(V) - 1)])
+    k = int(np.argmin(margins))
+    status = "refuted" if margins[k] < 0 else "inconclusive"
+    results.append(VerificationResult(
+        "2d", "V never increases along learning, on the LQ testbed (fitted Q-iteration, probe-state measure)",
+        status, float(margins[k]),
+        "exact: quadratic Q, Riccati Q* (python-control dare), V summed over a 7x7 probe grid x u in {-1, 0, 1}",
+        len(margins), seed,
+        {"iteration": k, "V_k": float(V[k]), "V_k+1": float(V[k + 1]), "alpha_m_k": float(lq["alpha"][k]),
+         "alpha_m_k+1": float(lq["alpha"][k + 1])} if status == "refuted" else None,
+        time.perf_counter() - t0, {"alpha_m_increases": int(np.sum(np.diff(lq["alpha"]) > 0))}))
     return results
