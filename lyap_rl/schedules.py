@@ -62,8 +62,12 @@ class AlphaMSchedule:
         self._rewards.append(float(mean_reward))
         if len(self._rewards) == self.window and trend_slope(np.array(self._rewards)) < 0:
             if self.alpha_m < self.alpha_max:
-                self.alpha_m = min(self.alpha_m + self.psi, self.alpha_max)
                 self.increases += 1
+                # from the count, not by accumulation: repeated += psi drifts below alpha_max in
+                # floating point (1 + 900 * 0.01 summed 900 times is 9.99999999999998) and would
+                # allow one increase more than ceil((alpha_max - alpha_m0) / psi)
+                a = self.alpha_m0 + self.increases * self.psi
+                self.alpha_m = self.alpha_max if a >= self.alpha_max - 1e-12 * abs(self.alpha_max) else a
             self._rewards.clear()
         return self.alpha_m
 

@@ -28,20 +28,27 @@ def _streams(rng: np.random.Generator, n: int) -> dict[str, np.ndarray]:
 
 
 def _one_step_branches(a0: float, psi: float, amax: float, window: int) -> float:
-    """Exhaust the one-step map's branches from boundary and interior states; return the worst margin."""
+    """Exhaust the one-step map's branches from boundary and interior states; return the worst margin.
+
+    A reachable state has made n increases and alpha_m = min(a0 + n psi, alpha_max); n runs over
+    0, an interior count, and the last two counts before the cap.
+    """
     worst = np.inf
-    for alpha in (a0, 0.5 * (a0 + amax), max(a0, amax - psi / 2), amax):
+    n_max = AlphaMSchedule(a0, psi, amax, window).max_increases
+    for n in sorted({0, n_max // 2, max(n_max - 1, 0), n_max}):
+        alpha = min(a0 + n * psi, amax) if n < n_max else amax
         for trend in (-1.0, 1.0):  # falling window -> increase branch; rising -> hold branch
             s = AlphaMSchedule(a0, psi, amax, window)
-            s.load_state_dict({"alpha_m": alpha, "increases": 0, "rewards": list(trend * np.arange(window - 1))})
+            s.load_state_dict({"alpha_m": alpha, "increases": n, "rewards": list(trend * np.arange(window - 1))})
             new = s.observe_episode(trend * (window - 1))
-            worst = min(worst, interval_margin([new], a0, amax), new - alpha, psi - (new - alpha) + 1e-15)
+            worst = min(worst, interval_margin([new], a0, amax), new - alpha, psi - (new - alpha) + 1e-12,
+                        count_margin(s.increases, n_max))
     return float(worst)
 
 
 def run(quick: bool = False, seed: int = 0) -> list[VerificationResult]:
     rng = np.random.default_rng(seed)
-    n = 2_000 if quick else 50_000
+    n = 20_000 if quick else 50_000  # >= 20 * 900: the falling stream reaches the cap for psi = 0.01
     t0 = time.perf_counter()
     worst, checked, tight = np.inf, 0, []
     for a0, psi, amax, w in PARAMS:

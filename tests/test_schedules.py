@@ -94,3 +94,12 @@ def test_state_round_trip():
 def test_bad_parameters_name_themselves(kwargs, name):
     with pytest.raises(ValueError, match=name):
         AlphaMSchedule(**kwargs)
+
+
+def test_increase_count_bound_is_exact_in_floating_point():
+    # accumulating alpha += 0.01 900 times lands below 10 and would allow a 901st increase
+    s = AlphaMSchedule(1.0, 0.01, 10.0, window=2)
+    for k in range(5000):
+        s.observe_episode(-float(k % 2))  # every full window falls
+    assert s.alpha_m == 10.0
+    assert s.increases == 900 == s.max_increases
