@@ -266,6 +266,7 @@ def test_planted_growing_lyapunov_trajectory_is_reported():
 def test_claim2_refutes_on_a_real_run():
     from lyap_rl.proofs import claim2_paper_lyapunov as c2
 
-    a, b, c = c2.run(quick=True)
+    a, b, c, d = c2.run(quick=True)
     assert a.status == "refuted" and a.counterexample["alpha_m_k+1"] > a.counterexample["alpha_m_k"]
     assert c.status == "refuted" and abs(c.counterexample["dropped_dQstar_term"]) > c.counterexample["second_order"]
+    assert d.status == "refuted" and d.counterexample["V_k+1"] > d.counterexample["V_k"]  # the LQ testbed
