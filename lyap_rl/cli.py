@@ -63,20 +63,15 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 
 def _evaluate(run_dir: str | Path, episodes: int, best: bool = False) -> int:
-    from .evaluate import evaluate
-    from .train import Trainer, build_agent, make_algo_env
     from . import checkpoint as ckpt
+    from .evaluate import evaluate
+    from .train import BEST, load_agent
 
     run_dir = Path(run_dir)
-    trainer = Trainer.from_run_dir(run_dir)
-    env = make_algo_env(trainer.algo, trainer.env_name, trainer.algo_config, trainer.env_kwargs)
-    agent = build_agent(trainer.algo, env, trainer.algo_config, trainer.train_config.seed)
+    agent, env, trainer = load_agent(run_dir, best)
     if best:
-        state = ckpt.load(run_dir / "best_checkpoint.pt")
-        agent.sac.actor.load_state_dict(state["agent_policy"])
-        label = f"best policy (evaluated best at decision {state['decision']})"
+        label = f"best policy (evaluated best at decision {ckpt.load(run_dir / BEST)['decision']})"
     else:
-        agent.load_state_dict(ckpt.load(run_dir / "checkpoint.pt")["agent"])
         label = "final policy"
     res = evaluate(agent, env, episodes, trainer.train_config.seed + 1)
     out = run_dir / ("eval_best.json" if best else "eval.json")

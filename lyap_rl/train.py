@@ -69,6 +69,25 @@ def build_agent(algo: str, env, config: SACConfig, seed: int) -> Agent:
     return ALGORITHMS[algo](obs_dim, act_dim, None, config, seed, fixed_duration=durations.fixed)
 
 
+def load_agent(run_dir: str | Path, best: bool = False):
+    """Rebuild the agent of a run folder from its final (or best) checkpoint.
+
+    Returns
+    -------
+    (agent, env, trainer)
+        The agent, a fresh environment of the run's kind, and the run's :class:`Trainer`.
+    """
+    run_dir = Path(run_dir)
+    trainer = Trainer.from_run_dir(run_dir)
+    env = make_algo_env(trainer.algo, trainer.env_name, trainer.algo_config, trainer.env_kwargs)
+    agent = build_agent(trainer.algo, env, trainer.algo_config, trainer.train_config.seed)
+    if best:
+        agent.sac.actor.load_state_dict(ckpt.load(run_dir / BEST)["agent_policy"])
+    else:
+        agent.load_state_dict(ckpt.load(run_dir / CHECKPOINT)["agent"])
+    return agent, env, trainer
+
+
 def make_algo_env(algo: str, env_name: str, config: SACConfig, env_kwargs: dict | None = None):
     rate = getattr(config, "rate_hz", None) if algo == "sac" else None
     return make_env(env_name, rate_hz=rate, **(env_kwargs or {}))

@@ -47,17 +47,10 @@ def first_lap(run: Path) -> tuple[float, float]:
 
 
 def evaluate_run(run: Path, episodes: int, best: bool) -> dict:
-    from lyap_rl import checkpoint as ckpt
     from lyap_rl.evaluate import evaluate
-    from lyap_rl.train import Trainer, build_agent, make_algo_env
+    from lyap_rl.train import load_agent
 
-    tr = Trainer.from_run_dir(run)
-    env = make_algo_env(tr.algo, tr.env_name, tr.algo_config, tr.env_kwargs)
-    agent = build_agent(tr.algo, env, tr.algo_config, tr.train_config.seed)
-    if best:
-        agent.sac.actor.load_state_dict(ckpt.load(run / "best_checkpoint.pt")["agent_policy"])
-    else:
-        agent.load_state_dict(ckpt.load(run / "checkpoint.pt")["agent"])
+    agent, env, _ = load_agent(run, best)
     return evaluate(agent, env, episodes, seed=10_000).summary()
 
 
