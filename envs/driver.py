@@ -95,7 +95,6 @@ class ReferenceDriver:
         xy, yaw, v = phys.car_xy(), phys.car_yaw(), max(phys.forward_speed(), 0.5)
         i = tr.nearest_ahead(xy, max(self.env.task.idx - 5, 0), 80) % tr.n_points
         ahead = int(round(max(v, 2.0) * self.p.preview / tr.spacing))
-        j = (i + ahead) % tr.n_points
         e_y = tr.lateral_error(xy, i)
         e_psi = (yaw - tr.headings[i] + np.pi) % (2 * np.pi) - np.pi
         k_gain = np.array([np.interp(v, self.speed_grid, self.gains[:, c]) for c in range(2)])

@@ -78,7 +78,7 @@ def main() -> None:
     def f(x, d=1):
         return "-" if x != x else f"{x:.{d}f}"
 
-    print(f"| method | decisions to first lap (train / eval) | policy | laps | energy per lap | lap time (s) |")
+    print("| method | decisions to first lap (train / eval) | policy | laps | energy per lap | lap time (s) |")
     print("|---|---|---|---|---|---|")
     for r in rows:
         for which in ("final", "best"):
