@@ -151,3 +151,12 @@ def build_mjcf(track: Track, car: CarParams = CarParams(), physics_dt: float = 1
   </sensor>
 </mujoco>
 """
+
+
+def main() -> None:
+    """Print the default model's MJCF (``python -m lyap_rl.envs.racing_model > envs/assets/elastic_racing.xml``)."""
+    print(build_mjcf(Track()), end="")
+
+
+if __name__ == "__main__":
+    main()

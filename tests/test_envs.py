@@ -197,3 +197,16 @@ def test_third_party_sb3_sac_trains_on_the_gymnasium_env():
     action, _ = model.predict(env.reset(seed=0)[0], deterministic=True)
     assert env.action_space.contains(action.astype(np.float32))
     assert model.num_timesteps == 150
+
+
+def test_committed_mjcf_asset_matches_the_generator():
+    from pathlib import Path
+
+    import mujoco
+
+    from lyap_rl.envs.racing_model import build_mjcf
+
+    asset = Path(__file__).resolve().parents[1] / "envs" / "assets" / "elastic_racing.xml"
+    assert asset.read_text() == build_mjcf(Track()), "regenerate: python -m lyap_rl.envs.racing_model > envs/assets/elastic_racing.xml"
+    model = mujoco.MjModel.from_xml_path(str(asset))
+    assert model.nu == 8 and model.nsensor == 21
