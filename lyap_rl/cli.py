@@ -1,4 +1,4 @@
-"""Command line: ``lyap-rl train | evaluate | verify``.
+"""Command line: ``lyap-rl train | evaluate | compare | verify``.
 
 ``lyap-rl train`` with no arguments is the main job: MOSEAC on the racing task
 with the default budget (about 10 minutes on 2 cores), then an evaluation,
@@ -89,6 +89,47 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     return _evaluate(args.run_dir, args.episodes, args.best)
 
 
+def cmd_compare(args: argparse.Namespace) -> int:
+    """Evaluate several runs on the same episode seeds; descriptives and paired tests against the first."""
+    import numpy as np
+
+    from .evaluate import evaluate
+    from .stats import describe, paired_test
+    from .train import load_agent
+
+    results = {}
+    for run in args.run_dirs:
+        agent, env, trainer = load_agent(run, args.best)
+        results[run] = evaluate(agent, env, args.episodes, seed=args.seed)
+        env.close()
+    ref = args.run_dirs[0]
+    out = {"episodes": args.episodes, "seed": args.seed, "reference": ref, "runs": {}}
+    rows = []
+    for run, res in results.items():
+        entry = {"lap_rate": res.lap_rate}
+        laps = res.laps()
+        for metric, get in (("energy", lambda e: e.energy), ("lap_time", lambda e: e.sim_time)):
+            if len(laps) >= 2:
+                entry[metric] = describe(np.array([get(e) for e in laps])).__dict__
+            # pairs: episodes in which both this run and the reference completed the lap
+            both = [(get(x), get(y)) for x, y in zip(res.episodes, results[ref].episodes)
+                    if x.lap_completed and y.lap_completed]
+            if run != ref and len(both) >= 2:
+                a, b = np.array(both).T
+                entry[f"{metric}_vs_reference"] = paired_test(a, b).to_dict()
+        out["runs"][run] = entry
+        e, t = entry.get("energy", {}), entry.get("lap_time", {})
+        rows.append({"run": run, "laps": f"{res.lap_rate * 100:.0f}%", "energy": e.get("mean", float("nan")),
+                     "energy_sd": e.get("sd", float("nan")), "lap_time": t.get("mean", float("nan")),
+                     "lap_time_sd": t.get("sd", float("nan")),
+                     "p_energy": entry.get("energy_vs_reference", {}).get("p_value", float("nan")),
+                     "p_time": entry.get("lap_time_vs_reference", {}).get("p_value", float("nan"))})
+    Path(args.out).write_text(json.dumps(out, indent=2))
+    print(format_table(rows, ["run", "laps", "energy", "energy_sd", "lap_time", "lap_time_sd", "p_energy", "p_time"]))
+    print(f"paired t-tests against {ref} on episodes both completed -> {args.out}")
+    return 0
+
+
 def cmd_verify(args: argparse.Namespace) -> int:
     from lyap_rl.proofs.runner import main as verify_main
 
@@ -114,6 +155,13 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--episodes", type=int, default=10)
     e.add_argument("--best", action="store_true", help="evaluate best_checkpoint.pt (writes eval_best.json)")
     e.set_defaults(func=cmd_evaluate)
+    c = sub.add_parser("compare", help="evaluate runs on the same seeds; descriptives and paired t-tests")
+    c.add_argument("run_dirs", nargs="+", help="run folders; the first is the reference")
+    c.add_argument("--episodes", type=int, default=30)
+    c.add_argument("--seed", type=int, default=12345)
+    c.add_argument("--best", action="store_true", help="use each run's best_checkpoint.pt")
+    c.add_argument("--out", default="compare.json")
+    c.set_defaults(func=cmd_compare)
     v = sub.add_parser("verify", help="check the paper's mathematical claims; writes DIR/report.md and report.json")
     v.add_argument("--quick", action="store_true", help="small instances (about a minute)")
     v.add_argument("--out", default="verify_report")

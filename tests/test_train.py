@@ -111,6 +111,10 @@ def test_cli_train_and_evaluate_smoke(tmp_path, capsys):
     assert (out / "best_checkpoint.pt").exists()
     assert main(["evaluate", str(out), "--episodes", "1", "--best"]) == 0
     assert json.loads((out / "eval_best.json").read_text())["policy"].startswith("best policy")
+    cmp_out = tmp_path / "cmp.json"
+    assert main(["compare", str(out), str(out), "--episodes", "3", "--out", str(cmp_out)]) == 0
+    cmp = json.loads(cmp_out.read_text())
+    assert cmp["reference"] == str(out) and cmp["episodes"] == 3
 
 
 def test_cli_bad_config_is_a_clear_error(tmp_path, capsys):
