@@ -39,6 +39,8 @@ def cmd_train(args: argparse.Namespace) -> int:
 
     if args.resume:
         overrides = {"steps": args.steps} if args.steps is not None else {}
+        if args.no_progress:
+            overrides["progress"] = False
         trainer = Trainer.from_run_dir(args.resume, **overrides)
         result = trainer.run(resume=True)
     else:

@@ -122,3 +122,16 @@ def test_cli_bad_config_is_a_clear_error(tmp_path, capsys):
     cfg.write_text(json.dumps({"algo": {"psi": -1}}))
     assert main(["train", "--env", "point_mass", "--steps", "10", "--config", str(cfg), "--out", str(tmp_path / "r")]) == 2
     assert "psi" in capsys.readouterr().err
+
+
+def test_cli_resume_extends_a_run(tmp_path):
+    cfg = tmp_path / "cfg.json"
+    cfg.write_text(json.dumps({"algo": {"hidden": [16, 16], "batch_size": 32, "k_init": 50},
+                               "train": {"eval_every": 0, "eval_episodes": 1, "checkpoint_every": 100}}))
+    out = tmp_path / "run"
+    assert main(["train", "--env", "point_mass", "--steps", "200", "--out", str(out), "--config", str(cfg),
+                 "--eval-episodes", "0", "--no-progress"]) == 0
+    assert main(["train", "--resume", str(out), "--steps", "400", "--eval-episodes", "0", "--no-progress"]) == 0
+    state = torch.load(out / "checkpoint.pt", weights_only=False)
+    assert state["loop"]["decision"] == 400
+    assert json.loads((out / "config.json").read_text())["train"]["steps"] == 400
