@@ -32,12 +32,18 @@ class Agent:
 
     name = "agent"
     config_cls: type[SACConfig] = SACConfig
+    elastic_only: bool | None = None  # True: needs duration bounds; False: fixed rate only; None: either
 
     def __init__(self, obs_dim: int, ctrl_dim: int, duration_bounds: tuple[float, float] | None,
                  config: SACConfig | None = None, seed: int = 0, fixed_duration: float | None = None) -> None:
         self.config = config if config is not None else self.config_cls()
         if not isinstance(self.config, self.config_cls):
             raise TypeError(f"config must be a {self.config_cls.__name__}, got {type(self.config).__name__}")
+        if self.elastic_only and duration_bounds is None:
+            raise ValueError(f"duration_bounds: {type(self).__name__} needs (d_min, d_max); use SAC for a fixed rate")
+        if self.elastic_only is False and duration_bounds is not None:
+            raise ValueError(f"duration_bounds: {type(self).__name__} runs at a fixed rate; pass None "
+                             "(use MOSEAC/SEAC for elastic durations)")
         if duration_bounds is not None and not 0 < duration_bounds[0] < duration_bounds[1]:
             raise ValueError(f"duration_bounds must satisfy 0 < d_min < d_max, got {duration_bounds}")
         self.duration_bounds = duration_bounds

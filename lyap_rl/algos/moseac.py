@@ -21,10 +21,9 @@ class MOSEAC(Agent):
 
     name = "moseac"
     config_cls = MOSEACConfig
+    elastic_only = True
 
     def __init__(self, obs_dim, ctrl_dim, duration_bounds, config=None, seed=0, fixed_duration=None) -> None:
-        if duration_bounds is None:
-            raise ValueError("duration_bounds: MOSEAC needs (d_min, d_max); use SAC for a fixed rate")
         super().__init__(obs_dim, ctrl_dim, duration_bounds, config, seed, fixed_duration)
         c = self.config
         self.alpha_m = AlphaMSchedule(c.alpha_m0, c.psi, c.alpha_max, c.window)

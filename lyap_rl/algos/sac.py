@@ -14,10 +14,9 @@ class SAC(Agent):
 
     name = "sac"
     config_cls = FixedSACConfig
+    elastic_only = False
 
     def __init__(self, obs_dim, ctrl_dim, duration_bounds=None, config=None, seed=0, fixed_duration=None) -> None:
-        if duration_bounds is not None:
-            raise ValueError("duration_bounds: SAC runs at a fixed rate; pass None (use MOSEAC/SEAC for elastic)")
-        super().__init__(obs_dim, ctrl_dim, None, config, seed, fixed_duration)
+        super().__init__(obs_dim, ctrl_dim, duration_bounds, config, seed, fixed_duration)
         if fixed_duration is None:
             self.fixed_duration = 1.0 / self.config.rate_hz

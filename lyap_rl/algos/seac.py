@@ -12,11 +12,7 @@ class SEAC(Agent):
 
     name = "seac"
     config_cls = SEACConfig
-
-    def __init__(self, obs_dim, ctrl_dim, duration_bounds, config=None, seed=0, fixed_duration=None) -> None:
-        if duration_bounds is None:
-            raise ValueError("duration_bounds: SEAC needs (d_min, d_max); use SAC for a fixed rate")
-        super().__init__(obs_dim, ctrl_dim, duration_bounds, config, seed, fixed_duration)
+    elastic_only = True
 
     def score(self, r_task, duration):
         c = self.config
