@@ -61,20 +61,26 @@ class AlphaMSchedule:
             raise ValueError(f"mean_reward must be finite, got {mean_reward}")
         self._rewards.append(float(mean_reward))
         if len(self._rewards) == self.window and trend_slope(np.array(self._rewards)) < 0:
-            if self.alpha_m < self.alpha_max:
+            if self.alpha_m < self._cap_threshold:
                 self.increases += 1
                 # from the count, not by accumulation: repeated += psi drifts below alpha_max in
                 # floating point (1 + 900 * 0.01 summed 900 times is 9.99999999999998) and would
                 # allow one increase more than ceil((alpha_max - alpha_m0) / psi)
                 a = self.alpha_m0 + self.increases * self.psi
-                self.alpha_m = self.alpha_max if a >= self.alpha_max - 1e-12 * abs(self.alpha_max) else a
+                self.alpha_m = self.alpha_max if a >= self._cap_threshold else a
             self._rewards.clear()
         return self.alpha_m
 
     @property
+    def _cap_threshold(self) -> float:
+        """alpha_m at or above this counts as capped (absorbs floating-point noise of 1e-12 relative)."""
+        return self.alpha_max - 1e-12 * max(1.0, abs(self.alpha_max))
+
+    @property
     def max_increases(self) -> int:
-        """Upper bound ``ceil((alpha_max - alpha_m0) / psi)`` on the number of increases."""
-        return int(np.ceil((self.alpha_max - self.alpha_m0) / self.psi - 1e-12))
+        """Number of increases that reach the cap: ``ceil((alpha_max - tol - alpha_m0) / psi)``,
+        at most ``ceil((alpha_max - alpha_m0) / psi)``."""
+        return max(0, int(np.ceil((self._cap_threshold - self.alpha_m0) / self.psi)))
 
     def state_dict(self) -> dict:
         return {"alpha_m": self.alpha_m, "increases": self.increases, "rewards": list(self._rewards)}

@@ -103,3 +103,11 @@ def test_increase_count_bound_is_exact_in_floating_point():
         s.observe_episode(-float(k % 2))  # every full window falls
     assert s.alpha_m == 10.0
     assert s.increases == 900 == s.max_increases
+
+
+def test_cap_one_ulp_above_start_allows_no_increase():
+    # found by hypothesis: alpha_max = alpha_m0 + 2.2e-16 used to allow one increase against a bound of 0
+    s = AlphaMSchedule(1.0, 1.0, 1.0 + 2.220446049250313e-16, window=2)
+    s.observe_episode(1.0)
+    s.observe_episode(0.0)
+    assert s.increases == 0 == s.max_increases
