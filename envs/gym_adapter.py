@@ -15,6 +15,8 @@ from typing import Any, Callable
 import gymnasium as gym
 import numpy as np
 
+from lyap_rl.durations import to_seconds
+
 from .elastic import ElasticEnvironment
 
 
@@ -65,7 +67,7 @@ class GymElasticEnv(gym.Env):
                 raise ValueError(f"action must be finite, got {a}")
             u = np.clip(a[-1], -1.0, 1.0)
             d = self.env.durations
-            a[-1] = d.d_min + (u + 1.0) * 0.5 * (d.d_max - d.d_min)
+            a[-1] = to_seconds(u, d.d_min, d.d_max)
         return a
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):

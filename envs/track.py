@@ -165,6 +165,7 @@ class Track:
         self.points = np.stack([np.interp(s_new, s, dense_pts[:, 0]), np.interp(s_new, s, dense_pts[:, 1])], axis=1)
         nxt = np.roll(self.points, -1, axis=0) - self.points
         self.headings = np.arctan2(nxt[:, 1], nxt[:, 0])
+        self._normals = np.stack([-np.sin(self.headings), np.cos(self.headings)], axis=1)
         self.curvature = np.interp(s_new, s, dense_k)
         self.arclength = s_new
         self._check_no_self_intersection()
@@ -187,7 +188,7 @@ class Track:
 
     def normals(self) -> np.ndarray:
         """Left-pointing unit normals at the path points."""
-        return np.stack([-np.sin(self.headings), np.cos(self.headings)], axis=1)
+        return self._normals
 
     def wall_segments(self, max_chord: float = 2.0, max_angle: float = np.deg2rad(12)) -> list[tuple[np.ndarray, np.ndarray]]:
         """Left and right wall polylines as (start, end) pairs.
@@ -228,4 +229,4 @@ class Track:
     def lateral_error(self, xy: np.ndarray, idx: int) -> float:
         """Signed distance of ``xy`` left of the centreline at path point ``idx``."""
         i = idx % self.n_points
-        return float(np.dot(xy - self.points[i], self.normals()[i]))
+        return float(np.dot(xy - self.points[i], self._normals[i]))

@@ -22,6 +22,8 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
+from . import durations
+
 LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0
 
 
@@ -37,6 +39,12 @@ def mlp(sizes: list[int], activation: type[nn.Module] = nn.ReLU) -> nn.Sequentia
 def tanh_log_det(u: torch.Tensor) -> torch.Tensor:
     """``log(1 - tanh(u)^2)`` computed stably."""
     return 2.0 * (math.log(2.0) - u - F.softplus(-2.0 * u))
+
+
+def squashed_log_density(u: torch.Tensor, mu: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
+    """``log N(u; mu, sigma) - log(1 - tanh(u)^2)`` summed over the last axis: the density of tanh(u)."""
+    gauss = -0.5 * ((u - mu) / log_std.exp()) ** 2 - log_std - 0.5 * math.log(2 * math.pi)
+    return (gauss - tanh_log_det(u)).sum(-1)
 
 
 class Actor(nn.Module):
@@ -85,13 +93,11 @@ class Actor(nn.Module):
         else:
             noise = torch.randn(mu.shape, generator=generator, dtype=mu.dtype)
             u = mu + std * noise
-        logp = (-0.5 * ((u - mu) / std) ** 2 - log_std - 0.5 * math.log(2 * math.pi) - tanh_log_det(u)).sum(-1)
-        return torch.tanh(u), logp
+        return torch.tanh(u), squashed_log_density(u, mu, log_std)
 
     def to_seconds(self, y: torch.Tensor) -> torch.Tensor:
         """Map the normalised duration coordinate ``y`` in [-1, 1] to seconds."""
-        lo, hi = self.duration_bounds
-        return lo + (hi - lo) * (y + 1.0) * 0.5
+        return durations.to_seconds(y, *self.duration_bounds)
 
     def log_prob_physical(self, obs: torch.Tensor, ctrl: torch.Tensor, duration: torch.Tensor) -> torch.Tensor:
         """Exact log-density of (control in (-1,1), duration in seconds) under the policy."""
@@ -99,10 +105,9 @@ class Actor(nn.Module):
         parts = [ctrl]
         if self.duration_bounds is not None:
             lo, hi = self.duration_bounds
-            parts.append(((duration - lo) / (hi - lo) * 2.0 - 1.0).unsqueeze(-1))
+            parts.append(durations.to_normalised(duration, lo, hi).unsqueeze(-1))
         y = torch.cat(parts, dim=-1).clamp(-1 + 1e-12, 1 - 1e-12)
-        u = torch.atanh(y)
-        logp = (-0.5 * ((u - mu) / log_std.exp()) ** 2 - log_std - 0.5 * math.log(2 * math.pi) - tanh_log_det(u)).sum(-1)
+        logp = squashed_log_density(torch.atanh(y), mu, log_std)
         if self.duration_bounds is not None:
             logp = logp - math.log((hi - lo) / 2.0)
         return logp

@@ -199,6 +199,12 @@ class Trainer:
         ep_task, ep_shaped, ep_rewards, ep_decisions = 0.0, 0.0, [], 0
         ep_t0, ep_dec0 = time.perf_counter(), decision
         final_eval = None
+
+        def loop_state(next_episode: int, at_boundary: bool) -> dict:
+            return {"decision": decision, "episode": next_episode, "updates": updates, "utd_acc": utd_acc,
+                    "next_ckpt": next_ckpt, "at_boundary": at_boundary, "wall_time": time.perf_counter() - wall0,
+                    "best_return": self._best}
+
         try:
             while decision < tc.steps:
                 y = agent.random_action() if decision < ac.k_init else agent.sac.act(obs)
@@ -248,9 +254,7 @@ class Trainer:
                     if decision >= next_ckpt:
                         while next_ckpt <= decision:
                             next_ckpt += tc.checkpoint_every
-                        self._save(agent, {"decision": decision, "episode": episode, "updates": updates,
-                                           "utd_acc": utd_acc, "next_ckpt": next_ckpt, "at_boundary": True,
-                                           "wall_time": time.perf_counter() - wall0, "best_return": self._best})
+                        self._save(agent, loop_state(episode, True))
                 if tc.eval_every and decision % tc.eval_every == 0 and decision < tc.steps:
                     res = evaluate(agent, eval_env, tc.eval_episodes, tc.seed)
                     self._eval_row(evals, eval_f, tb, res, decision, episode)
@@ -260,9 +264,7 @@ class Trainer:
             final_eval = evaluate(agent, eval_env, tc.eval_episodes, tc.seed)
             self._eval_row(evals, eval_f, tb, final_eval, decision, episode)
             self._track_best(agent, final_eval, decision)
-            self._save(agent, {"decision": decision, "episode": episode + (1 if ep_decisions else 0), "updates": updates,
-                               "utd_acc": utd_acc, "next_ckpt": next_ckpt, "at_boundary": ep_decisions == 0,
-                               "wall_time": time.perf_counter() - wall0, "best_return": self._best})
+            self._save(agent, loop_state(episode + (1 if ep_decisions else 0), ep_decisions == 0))
         finally:
             if bar is not None:
                 bar.close()

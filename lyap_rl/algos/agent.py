@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from .. import durations
 from ..buffer import ReplayBuffer
 from ..config import SACConfig
 from .sac_core import SoftActorCritic
@@ -63,13 +64,11 @@ class Agent:
         """Normalised action (duration last, in [-1, 1]) -> env action (duration in s)."""
         out = np.array(y, dtype=np.float64)
         if self.elastic:
-            lo, hi = self.duration_bounds
-            out[-1] = lo + (hi - lo) * (out[-1] + 1.0) * 0.5
+            out[-1] = durations.to_seconds(out[-1], *self.duration_bounds)
         return out
 
     def duration_to_normalised(self, duration: float) -> float:
-        lo, hi = self.duration_bounds
-        return float(np.clip((duration - lo) / (hi - lo) * 2.0 - 1.0, -1.0, 1.0))
+        return float(np.clip(durations.to_normalised(duration, *self.duration_bounds), -1.0, 1.0))
 
     def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
         """Env action for ``obs``: control in [-1, 1] (+ duration in seconds)."""
