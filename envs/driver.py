@@ -80,11 +80,11 @@ class ReferenceDriver:
     def __init__(self, env: RacingEnvironment, params: DriverParams = DriverParams(), elastic: bool = False) -> None:
         self.env = env
         self.p = params
-        self.elastic = elastic and env.durations.fixed is None
+        self.elastic = elastic and env.durations.fixed_duration is None
         track = env.track
         self.track = track
         self.v_ref = speed_profile(track.curvature, track.spacing, params)
-        dt = env.durations.fixed or 1 / 20
+        dt = env.durations.fixed_duration or 1 / 20
         self.speed_grid = np.linspace(1.0, params.v_max, 10)
         self.gains = lateral_gains(dt, params.wheelbase, self.speed_grid)
         self.max_steer = float(env.physics.model.actuator_ctrlrange[0, 1])
@@ -107,7 +107,7 @@ class ReferenceDriver:
         gas = np.clip(self.p.speed_gain * err, 0.0, 1.0) * 2 - 1
         brake = np.clip(-self.p.speed_gain * err, 0.0, 1.0) * 2 - 1
         action = [gas, brake, steer]
-        if self.env.durations.fixed is None:
+        if self.env.durations.fixed_duration is None:
             if self.elastic:
                 straight = np.all(np.abs(tr.curvature[window]) < 1e-6) and abs(e_y) < 0.5 and abs(e_psi) < 0.1
                 d = self.p.elastic_d_straight if straight else self.p.elastic_d_corner

@@ -21,7 +21,6 @@ simulation end it with discount 1 (``info["truncated"]``).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -31,62 +30,9 @@ import numpy as np
 from dm_control.rl import control
 from dm_env import specs
 
-
-@dataclass(frozen=True)
-class DurationSpec:
-    """Admissible hold durations.
-
-    Parameters
-    ----------
-    d_min, d_max : float
-        Bounds of D in seconds; both must be whole multiples of ``physics_dt``.
-    physics_dt : float
-        The simulator's timestep in seconds.
-    fixed : float or None
-        If set, the duration is fixed to this value and is not part of the action
-        (fixed-rate mode, e.g. ``1/20`` for the 20 Hz SAC baseline).
-    """
-
-    d_min: float
-    d_max: float
-    physics_dt: float
-    fixed: float | None = None
-
-    def __post_init__(self) -> None:
-        if not self.physics_dt > 0:
-            raise ValueError(f"physics_dt must be > 0, got {self.physics_dt}")
-        if not 0 < self.d_min < self.d_max:
-            raise ValueError(f"need 0 < d_min < d_max, got d_min={self.d_min}, d_max={self.d_max}")
-        for name in ("d_min", "d_max") + (("fixed",) if self.fixed is not None else ()):
-            v = getattr(self, name)
-            ratio = v / self.physics_dt
-            if abs(ratio - round(ratio)) > 1e-6 * max(1.0, ratio) or round(ratio) < 1:
-                raise ValueError(
-                    f"{name}={v} must be a whole multiple (>= 1) of physics_dt={self.physics_dt} (ratio {ratio:.6f})"
-                )
-        if self.fixed is not None and not self.d_min - 1e-12 <= self.fixed <= self.d_max + 1e-12:
-            raise ValueError(f"fixed={self.fixed} must lie in [d_min, d_max] = [{self.d_min}, {self.d_max}]")
-
-    @property
-    def n_min(self) -> int:
-        return int(round(self.d_min / self.physics_dt))
-
-    @property
-    def n_max(self) -> int:
-        return int(round(self.d_max / self.physics_dt))
-
-    def quantise(self, duration: float) -> tuple[int, float]:
-        """Physics steps and executed duration for a requested ``duration``.
-
-        ``n = clip(round(D / dt), n_min, n_max)``; the executed duration is ``n dt``.
-        """
-        if self.fixed is not None:
-            n = int(round(self.fixed / self.physics_dt))
-        else:
-            if not math.isfinite(duration):
-                raise ValueError(f"duration must be finite, got {duration}")
-            n = int(np.clip(round(duration / self.physics_dt), self.n_min, self.n_max))
-        return n, n * self.physics_dt
+from lyap_rl.config import ConfigBase, check_range
+from lyap_rl.durations import DurationSpec
+from lyap_rl.environments import SUITE_TASKS
 
 
 class ElasticEnvironment(dm_env.Environment):
@@ -97,7 +43,7 @@ class ElasticEnvironment(dm_env.Environment):
     physics, task
         A dm_control ``Physics`` and ``Task``.
     durations
-        The admissible durations; with ``durations.fixed`` set, the action has no
+        The admissible durations; with ``durations.fixed_duration`` set, the action has no
         duration entry.
     time_limit : float
         Episode length limit in simulated seconds (truncation).
@@ -151,7 +97,7 @@ class ElasticEnvironment(dm_env.Environment):
     def action_spec(self) -> specs.BoundedArray:
         lo = np.asarray(self._ctrl_spec.minimum, dtype=np.float64) * np.ones(self._ctrl_spec.shape)
         hi = np.asarray(self._ctrl_spec.maximum, dtype=np.float64) * np.ones(self._ctrl_spec.shape)
-        if self.durations.fixed is None:
+        if self.durations.fixed_duration is None:
             lo = np.append(lo, self.durations.d_min)
             hi = np.append(hi, self.durations.d_max)
         return specs.BoundedArray(lo.shape, np.float64, lo, hi, name="action")
@@ -175,17 +121,17 @@ class ElasticEnvironment(dm_env.Environment):
         return dm_env.restart(self._last_obs)
 
     def split_action(self, action: np.ndarray) -> tuple[np.ndarray, float]:
-        """Validate an action; return the clipped control and requested duration."""
+        """Validate an action; return the clipped control and the requested (unclipped) duration."""
         a = np.asarray(action, dtype=np.float64).reshape(-1)
         spec = self.action_spec()
         if a.shape != spec.shape:
             raise ValueError(f"action must have shape {spec.shape}, got {a.shape}")
         if not np.all(np.isfinite(a)):
             raise ValueError(f"action must be finite, got {a}")
-        a = np.clip(a, spec.minimum, spec.maximum)
-        if self.durations.fixed is None:
-            return a[:-1], float(a[-1])
-        return a, float(self.durations.fixed)
+        if self.durations.fixed_duration is None:
+            # the duration is reported as requested; DurationSpec.quantise clips it
+            return np.clip(a[:-1], spec.minimum[:-1], spec.maximum[:-1]), float(a[-1])
+        return np.clip(a, spec.minimum, spec.maximum), float(self.durations.fixed_duration)
 
     def step(self, action: np.ndarray) -> dm_env.TimeStep:
         if self._reset_next:
@@ -240,17 +186,35 @@ class ElasticEnvironment(dm_env.Environment):
         return dm_env.transition(reward, obs)
 
     def close(self) -> None:
-        self._physics.free()
+        """Free the physics and its render contexts (idempotent)."""
+        if not getattr(self, "_closed", False):
+            self._closed = True
+            self._physics.free()
 
 
-SUITE_TASKS = {
-    "cartpole_swingup": ("cartpole", "swingup"),
-    "reacher_easy": ("reacher", "easy"),
-    "reacher_hard": ("reacher", "hard"),
-    "cheetah_run": ("cheetah", "run"),
-    "pendulum_swingup": ("pendulum", "swingup"),
-    "walker_walk": ("walker", "walk"),
-}
+@dataclass(frozen=True)
+class SuiteConfig(ConfigBase):
+    """Settings of an elastic suite task (the ``env`` config section); None means the suite's own value.
+
+    Parameters
+    ----------
+    d_min, d_max : float or None
+        Duration bounds (s); default the suite's control timestep and ten times it.
+    time_limit : float or None
+        Seconds per episode; default the suite's own limit.
+    """
+
+    d_min: float | None = None
+    d_max: float | None = None
+    time_limit: float | None = None
+
+    def __post_init__(self) -> None:
+        self._coerce_fields()
+        for name in ("d_min", "d_max", "time_limit"):
+            if getattr(self, name) is not None:
+                check_range(name, getattr(self, name), gt=0)
+
+
 
 
 def elastic_suite(
@@ -258,7 +222,7 @@ def elastic_suite(
     *,
     d_min: float | None = None,
     d_max: float | None = None,
-    fixed: float | None = None,
+    fixed_rate_hz: float | None = None,
     time_limit: float | None = None,
     seed: int | None = None,
 ) -> ElasticEnvironment:
@@ -271,8 +235,8 @@ def elastic_suite(
     d_min, d_max
         Duration bounds in seconds; default the suite's control timestep and ten
         times it.
-    fixed
-        Fixed duration (fixed-rate mode) instead of an elastic one.
+    fixed_rate_hz
+        Fixed control rate (Hz) instead of elastic durations.
     time_limit
         Seconds per episode; default the suite's own limit.
     seed
@@ -282,6 +246,9 @@ def elastic_suite(
 
     if name not in SUITE_TASKS:
         raise ValueError(f"name must be one of {sorted(SUITE_TASKS)}, got {name!r}")
+    SuiteConfig(d_min, d_max, time_limit)  # types and ranges, before the suite is loaded
+    if fixed_rate_hz is not None:
+        check_range("fixed_rate_hz", fixed_rate_hz, gt=0)
     domain, task = SUITE_TASKS[name]
     base = suite.load(domain, task, task_kwargs={"random": seed})
     physics, t = base.physics, base.task
@@ -290,6 +257,7 @@ def elastic_suite(
     d_min = control_dt if d_min is None else d_min
     d_max = 10 * control_dt if d_max is None else d_max
     limit = base._step_limit * control_dt if time_limit is None else time_limit  # noqa: SLF001
+    fixed = None if fixed_rate_hz is None else 1.0 / fixed_rate_hz
     return ElasticEnvironment(physics, t, DurationSpec(d_min, d_max, dt, fixed), limit)
 
 

@@ -1,4 +1,4 @@
-"""A 1-D point mass reaching a target: a tiny elastic task with exact dynamics.
+"""A 1-D point mass reaching a target: a tiny elastic task with exact dynamics (no MuJoCo).
 
 State ``(x, v)``, control ``u in [-1, 1]`` (acceleration, m/s^2) held for ``D``
 seconds. The zero-order-hold solution of the double integrator is exact::
@@ -13,14 +13,21 @@ truncates. Observation: ``(x, v, t / time_limit)``.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import gymnasium as gym
 import numpy as np
 
-from .elastic import DurationSpec
+from lyap_rl.config import ConfigBase, check_range
+from lyap_rl.durations import DurationSpec, to_seconds
+
+SUCCESS_BONUS = 10.0
+WALL = 2.0
 
 
-class PointMassEnv(gym.Env):
-    """Elastic (or fixed-rate) double integrator; actions carry the duration in seconds.
+@dataclass(frozen=True)
+class PointMassConfig(ConfigBase):
+    """Settings of the point mass (the ``env`` config section).
 
     Parameters
     ----------
@@ -28,27 +35,58 @@ class PointMassEnv(gym.Env):
         Duration bounds (s), whole multiples of ``dt``.
     dt : float
         Time quantum (s).
-    fixed_rate_hz : float or None
-        Fixed-rate mode: the action is the control only.
     time_limit : float
         Seconds per episode.
+    """
+
+    d_min: float = 0.05
+    d_max: float = 0.25
+    dt: float = 0.05
+    time_limit: float = 8.0
+
+    def __post_init__(self) -> None:
+        self._coerce_fields()
+        check_range("time_limit", self.time_limit, gt=0)
+        DurationSpec(self.d_min, self.d_max, self.dt)  # bounds vs the time quantum
+
+
+class PointMassEnv(gym.Env):
+    """Elastic (or fixed-rate) double integrator.
+
+    Parameters
+    ----------
+    d_min, d_max, dt, time_limit
+        See :class:`PointMassConfig`.
+    fixed_rate_hz : float or None
+        Fixed-rate mode: the action is the control only.
+    duration_action : str
+        ``"seconds"`` (default: the last action entry is D in seconds) or ``"normalised"``
+        (in [-1, 1], mapped linearly onto [d_min, d_max], what third-party agents expect).
     """
 
     metadata = {"render_modes": []}
 
     def __init__(self, d_min: float = 0.05, d_max: float = 0.25, dt: float = 0.05,
-                 fixed_rate_hz: float | None = None, time_limit: float = 8.0) -> None:
-        if not time_limit > 0:
-            raise ValueError(f"time_limit must be > 0, got {time_limit}")
-        self.durations = DurationSpec(d_min, d_max, dt, None if fixed_rate_hz is None else 1.0 / fixed_rate_hz)
-        self.time_limit = float(time_limit)
-        elastic = self.durations.fixed is None
-        lo = np.array([-1.0] + ([d_min] if elastic else []), np.float32)
-        hi = np.array([1.0] + ([d_max] if elastic else []), np.float32)
+                 fixed_rate_hz: float | None = None, time_limit: float = 8.0,
+                 duration_action: str = "seconds") -> None:
+        cfg = PointMassConfig(d_min, d_max, dt, time_limit)
+        if fixed_rate_hz is not None:
+            check_range("fixed_rate_hz", fixed_rate_hz, gt=0)
+        if duration_action not in ("seconds", "normalised"):
+            raise ValueError(f"duration_action must be 'seconds' or 'normalised', got {duration_action!r}")
+        self.durations = DurationSpec(cfg.d_min, cfg.d_max, cfg.dt,
+                                      None if fixed_rate_hz is None else 1.0 / fixed_rate_hz)
+        self.time_limit = cfg.time_limit
+        self.duration_action = duration_action
+        self._elastic = self.durations.fixed_duration is None
+        normalised = duration_action == "normalised"
+        lo = np.array([-1.0] + ([-1.0 if normalised else cfg.d_min] if self._elastic else []), np.float32)
+        hi = np.array([1.0] + ([1.0 if normalised else cfg.d_max] if self._elastic else []), np.float32)
         self.action_space = gym.spaces.Box(lo, hi, dtype=np.float32)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (3,), np.float32)
         self.state = np.zeros(2)
         self.t = 0.0
+        self._needs_reset = True
 
     def _obs(self) -> np.ndarray:
         return np.array([self.state[0], self.state[1], self.t / self.time_limit], np.float32)
@@ -58,25 +96,36 @@ class PointMassEnv(gym.Env):
         x0 = self.np_random.uniform(0.5, 1.5) * self.np_random.choice([-1.0, 1.0])
         self.state = np.array([x0, 0.0])
         self.t = 0.0
-        return self._obs(), {"duration": 0.0, "sim_time": 0.0}
+        self._needs_reset = False
+        return self._obs(), {"duration": 0.0, "sim_time": 0.0, "success": False}
 
     def step(self, action):
-        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if self._needs_reset:
+            raise RuntimeError("step() called before reset() or after the episode ended; call reset() first")
+        a = np.asarray(action, dtype=np.float64)
         if a.shape != self.action_space.shape:
             raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
         if not np.all(np.isfinite(a)):
             raise ValueError(f"action must be finite, got {a}")
         u = float(np.clip(a[0], -1.0, 1.0))
-        _, d = self.durations.quantise(float(a[1]) if self.durations.fixed is None else 0.0)
+        requested = None
+        if self._elastic:
+            requested = float(a[1])
+            if self.duration_action == "normalised":
+                requested = float(to_seconds(requested, self.durations.d_min, self.durations.d_max))
+        _, d = self.durations.quantise(0.0 if requested is None else requested)
         x, v = self.state
         x_new = x + v * d + 0.5 * u * d * d
         v_new = v + u * d
-        if abs(x_new) > 2.0:
-            x_new, v_new = float(np.sign(x_new) * 2.0), 0.0
+        if abs(x_new) > WALL:
+            x_new, v_new = float(np.sign(x_new) * WALL), 0.0
         self.state = np.array([x_new, v_new])
         self.t += d
         success = abs(x_new) < 0.1 and abs(v_new) < 0.3
-        reward = abs(x) - abs(x_new) + (10.0 if success else 0.0)
+        reward = abs(x) - abs(x_new) + (SUCCESS_BONUS if success else 0.0)
         truncated = (not success) and self.t >= self.time_limit - 1e-9
+        self._needs_reset = success or truncated
         info = {"duration": d, "sim_time": self.t, "success": success}
+        if requested is not None:
+            info["requested_duration"] = requested
         return self._obs(), reward, success, truncated, info

@@ -11,16 +11,17 @@ in simulated seconds, truncates.
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 from dm_control import mujoco as dm_mujoco
 from dm_control.suite import base
 from dm_env import specs
 
-from lyap_rl.config import check_range
+from lyap_rl.config import ConfigBase, check_range
+from lyap_rl.durations import DurationSpec
 
-from .elastic import DurationSpec, ElasticEnvironment, disable_sensors
+from .elastic import ElasticEnvironment, disable_sensors
 from .racing_model import LIDAR_RANGE, N_BEAMS, CarParams, build_mjcf
 from .track import Track
 
@@ -32,7 +33,7 @@ LIDAR_HISTORY = 4
 
 
 @dataclass(frozen=True)
-class RacingConfig:
+class RacingConfig(ConfigBase):
     """Configuration of the racing task.
 
     Parameters
@@ -71,6 +72,7 @@ class RacingConfig:
     camera: str = "chase"
 
     def __post_init__(self) -> None:
+        self._coerce_fields()
         for name in ("time_limit", "no_progress_time", "track_width"):
             check_range(name, getattr(self, name), gt=0)
         check_range("grace_time", self.grace_time, ge=0)
@@ -86,8 +88,6 @@ class RacingConfig:
         fixed = None if self.fixed_rate_hz is None else 1.0 / self.fixed_rate_hz
         return DurationSpec(self.d_min, self.d_max, self.physics_dt, fixed)
 
-    def to_dict(self) -> dict:
-        return asdict(self)
 
 
 class RacingPhysics(dm_mujoco.Physics):
@@ -194,6 +194,7 @@ class RacingTask(base.Task):
             "progress": self.idx / self.track.n_points,
             "path_index": self.idx,
             "lap_completed": self.lap_completed,
+            "success": self.lap_completed,  # the contract's name (lyap_rl.durations)
             "no_progress": self.no_progress,
         }
 

@@ -1,13 +1,19 @@
-"""Atomic checkpoint files."""
+"""Atomic checkpoint files, and loading that says in one line what is wrong."""
 
 from __future__ import annotations
 
-import os
-import tempfile
+import pickle
+import zipfile
 from pathlib import Path
 from typing import Any
 
 import torch
+
+from .io import atomic_write
+
+
+class CheckpointError(ValueError):
+    """A checkpoint is missing or unreadable (truncated, not a checkpoint)."""
 
 
 def save_atomic(obj: Any, path: str | Path) -> None:
@@ -15,20 +21,23 @@ def save_atomic(obj: Any, path: str | Path) -> None:
 
     A crash at any point leaves either the previous complete file or the new one.
     """
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            torch.save(obj, f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    atomic_write(path, lambda f: torch.save(obj, f))
 
 
 def load(path: str | Path) -> Any:
-    # weights_only=False: the checkpoint holds numpy RNG states and buffer arrays we wrote ourselves
-    return torch.load(path, map_location="cpu", weights_only=False)
+    """Load a checkpoint written by :func:`save_atomic`.
+
+    Raises
+    ------
+    CheckpointError
+        The file is missing, truncated or not a checkpoint (one line naming the file).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"checkpoint {path}: no such file")
+    try:
+        # weights_only=False: the checkpoint holds numpy RNG states and buffer arrays we wrote ourselves
+        return torch.load(path, map_location="cpu", weights_only=False)
+    except (RuntimeError, EOFError, pickle.UnpicklingError, zipfile.BadZipFile, OSError) as exc:
+        raise CheckpointError(f"checkpoint {path}: unreadable ({type(exc).__name__}: "
+                              f"{str(exc).splitlines()[0] if str(exc) else 'truncated'})") from None

@@ -1,38 +1,120 @@
 """Typed, validated configuration of the algorithms and the trainer.
 
-Every numeric field is checked in ``__post_init__``; a bad value raises
-``ValueError`` naming the parameter and its allowed range. Configurations
-round-trip through JSON (``to_dict`` / ``from_dict``).
+Every field is checked in ``__post_init__``, first its type (strictly: a bool is
+not an int, a string is not a bool, a float with a fraction is not an int), then
+its range; a bad value raises ``ValueError`` naming the parameter and what is
+allowed. Configurations round-trip through JSON (``to_dict`` / ``from_dict``);
+``from_dict`` refuses unknown keys and sections that are not objects.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
+import types
+import typing
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+from .io import read_json
+from .rewards import DISCOUNT_MODES
 
 
 def check_range(name: str, value: float, *, gt: float | None = None, ge: float | None = None,
            lt: float | None = None, le: float | None = None) -> None:
     """Raise ValueError naming ``name`` and the allowed range unless ``value`` is a finite number in it."""
-    ok = isinstance(value, (int, float)) and math.isfinite(value)
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
     ok = ok and (gt is None or value > gt) and (ge is None or value >= ge)
     ok = ok and (lt is None or value < lt) and (le is None or value <= le)
     if not ok:
         lo = f"> {gt}" if gt is not None else (f">= {ge}" if ge is not None else "")
         hi = f"< {lt}" if lt is not None else (f"<= {le}" if le is not None else "")
-        rng = " and ".join(x for x in (lo, hi) if x)
+        rng = " and ".join(x for x in (lo, hi) if x) or "a finite number"
         raise ValueError(f"{name} must be {rng}, got {value!r}")
 
 
-DISCOUNT_MODES = ("per-decision", "per-second")
+def _describe(tp: Any) -> str:
+    if tp is type(None):
+        return "null"
+    origin = typing.get_origin(tp)
+    if origin in (typing.Union, types.UnionType):
+        return " or ".join(_describe(a) for a in typing.get_args(tp))
+    if origin is tuple:
+        return f"a list of {_describe(typing.get_args(tp)[0])}s"
+    return {int: "an integer", float: "a number", bool: "true or false", str: "a string"}.get(tp, str(tp))
+
+
+def coerce(name: str, value: Any, tp: Any) -> Any:
+    """``value`` as type ``tp`` under strict rules, or ValueError naming ``name``.
+
+    int: an int (not a bool) or a float without fraction; float: an int or float (not a
+    bool); bool: only true/false; str: only a string; ``tuple[T, ...]``: a list or tuple of
+    T; unions try each member in turn.
+    """
+    origin = typing.get_origin(tp)
+    if origin in (typing.Union, types.UnionType):
+        for member in typing.get_args(tp):
+            try:
+                return coerce(name, value, member)
+            except ValueError:
+                continue
+    elif tp is type(None):
+        if value is None:
+            return None
+    elif origin is tuple:
+        if isinstance(value, (list, tuple)):
+            inner = typing.get_args(tp)[0]
+            return tuple(coerce(f"{name}[{i}]", v, inner) for i, v in enumerate(value))
+    elif tp is bool:
+        if isinstance(value, bool):
+            return value
+    elif tp is int:
+        if isinstance(value, int) and not isinstance(value, bool):
+            return value
+        if isinstance(value, float) and math.isfinite(value) and value.is_integer():
+            return int(value)
+    elif tp is float:
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            return float(value)
+    elif tp is str:
+        if isinstance(value, str):
+            return value
+    else:  # pragma: no cover - a field type this module does not know is a programming error
+        raise TypeError(f"{name}: unsupported field type {tp!r}")
+    raise ValueError(f"{name} must be {_describe(tp)}, got {value!r}")
+
+
+class ConfigBase:
+    """Strict field types from the dataclass annotations, and a JSON round trip."""
+
+    def _coerce_fields(self) -> None:
+        hints = typing.get_type_hints(type(self))
+        for f in dataclasses.fields(self):  # type: ignore[arg-type]
+            object.__setattr__(self, f.name, coerce(f.name, getattr(self, f.name), hints[f.name]))
+
+    def to_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)  # type: ignore[call-overload]
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
+
+    @classmethod
+    def from_dict(cls, d: Any, section: str | None = None):
+        """Build from a dict; unknown keys, or ``d`` not a dict, raise ValueError naming them."""
+        label = section or cls.__name__
+        if not isinstance(d, dict):
+            raise ValueError(f"{label} must be an object of {cls.__name__} fields, got {d!r}")
+        names = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+        unknown = set(d) - names
+        if unknown:
+            raise ValueError(f"{label}: unknown {cls.__name__} parameters {sorted(map(str, unknown))}; "
+                             f"allowed: {sorted(names)}")
+        return cls(**d)
+
+
 
 
 @dataclass
-class SACConfig:
+class SACConfig(ConfigBase):
     """Shared soft actor-critic hyper-parameters.
 
     Defaults are chosen so the racing task learns on 2 CPU cores within tens
@@ -102,7 +184,7 @@ class SACConfig:
     lr_decay_k0: float = 1000.0
 
     def __post_init__(self) -> None:
-        self.hidden = tuple(int(h) for h in self.hidden)
+        self._coerce_fields()
         if not self.hidden or any(h < 1 for h in self.hidden):
             raise ValueError(f"hidden must be a non-empty tuple of positive ints, got {self.hidden}")
         for name in ("actor_lr", "critic_lr", "temperature_lr", "dt_ref", "init_temperature"):
@@ -125,18 +207,6 @@ class SACConfig:
         if self.target_entropy is not None:
             check_range("target_entropy", self.target_entropy)
 
-    def to_dict(self) -> dict[str, Any]:
-        d = dataclasses.asdict(self)
-        d["hidden"] = list(self.hidden)
-        return d
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]):
-        names = {f.name for f in dataclasses.fields(cls)}
-        unknown = set(d) - names
-        if unknown:
-            raise ValueError(f"unknown {cls.__name__} parameters: {sorted(unknown)}; allowed: {sorted(names)}")
-        return cls(**d)
 
 
 @dataclass
@@ -169,8 +239,7 @@ class MOSEACConfig(SACConfig):
         check_range("alpha_m0", self.alpha_m0, gt=0)
         check_range("psi", self.psi, gt=0)
         check_range("alpha_max", self.alpha_max, ge=self.alpha_m0)
-        if int(self.window) != self.window or self.window < 2:
-            raise ValueError(f"window must be an integer >= 2, got {self.window!r}")
+        check_range("window", self.window, ge=2)
         check_range("eps_coef", self.eps_coef, ge=0)
 
 
@@ -192,15 +261,15 @@ class SEACConfig(SACConfig):
 class FixedSACConfig(SACConfig):
     """SAC at a fixed control rate: no duration head; ``R = R_t``."""
 
-    rate_hz: float = 20.0
+    fixed_rate_hz: float = 20.0
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        check_range("rate_hz", self.rate_hz, gt=0)
+        check_range("fixed_rate_hz", self.fixed_rate_hz, gt=0)
 
 
 @dataclass
-class TrainConfig:
+class TrainConfig(ConfigBase):
     """Trainer settings.
 
     Parameters
@@ -216,6 +285,11 @@ class TrainConfig:
     checkpoint_every : int
         A checkpoint is written at the first episode end after every this many
         decisions, and at the end of training.
+    checkpoint_seconds : float
+        ... or after this many seconds of wall time since the last one, whichever
+        comes first, so a crash loses at most about ``min(checkpoint_every decisions,
+        checkpoint_seconds)`` of work plus the episode in progress. Checkpoints
+        consume no randomness: where they fall does not change the run.
     torch_threads : int
         Threads for torch (the machine has 2 cores).
     progress : bool
@@ -226,20 +300,21 @@ class TrainConfig:
     seed: int = 0
     eval_every: int = 10_000
     eval_episodes: int = 3
-    checkpoint_every: int = 10_000
+    checkpoint_every: int = 2_500
+    checkpoint_seconds: float = 120.0
     torch_threads: int = 1
     progress: bool = True
 
     def __post_init__(self) -> None:
+        self._coerce_fields()
         check_range("steps", self.steps, ge=1)
         check_range("seed", self.seed, ge=0)
         check_range("eval_every", self.eval_every, ge=0)
         check_range("eval_episodes", self.eval_episodes, ge=1)
         check_range("checkpoint_every", self.checkpoint_every, ge=1)
+        check_range("checkpoint_seconds", self.checkpoint_seconds, gt=0)
         check_range("torch_threads", self.torch_threads, ge=1)
 
-    def to_dict(self) -> dict[str, Any]:
-        return dataclasses.asdict(self)
 
 
 ALGO_CONFIGS: dict[str, type[SACConfig]] = {"moseac": MOSEACConfig, "seac": SEACConfig, "sac": FixedSACConfig}
@@ -260,13 +335,66 @@ def default_algo_config(algo: str, env_name: str, **overrides: Any) -> SACConfig
     if algo not in ALGO_CONFIGS:
         raise ValueError(f"algo must be one of {sorted(ALGO_CONFIGS)}, got {algo!r}")
     preset = ENV_PRESETS.get(env_name, {}).get(algo, {})
-    return ALGO_CONFIGS[algo].from_dict({**preset, **overrides})
+    return ALGO_CONFIGS[algo].from_dict({**preset, **overrides}, "algo")
 
 
-def load_config_file(path: str | Path) -> dict[str, Any]:
-    """Read a JSON config file ``{"algo": {...}, "train": {...}, "env": {...}}``."""
-    d = json.loads(Path(path).read_text())
-    unknown = set(d) - {"algo", "train", "env"}
+SECTIONS = ("algo", "train", "env")
+
+
+def load_config_file(path: str | Path) -> dict[str, dict[str, Any]]:
+    """Read a JSON config file ``{"algo": {...}, "train": {...}, "env": {...}}``.
+
+    Returns the sections present, each a dict; a missing file, malformed JSON, an
+    unknown section or a section that is not an object is a ValueError naming the file.
+    """
+    d = read_json(path, "config file")
+    if not isinstance(d, dict):
+        raise ValueError(f"config file {path}: must be an object with sections {', '.join(SECTIONS)}")
+    unknown = set(d) - set(SECTIONS)
     if unknown:
-        raise ValueError(f"config file {path}: unknown sections {sorted(unknown)}; allowed: algo, train, env")
+        raise ValueError(f"config file {path}: unknown sections {sorted(unknown)}; allowed: {', '.join(SECTIONS)}")
+    for name, section in d.items():
+        if not isinstance(section, dict):
+            raise ValueError(f"config file {path}: section {name!r} must be an object, got {section!r}")
     return d
+
+
+@dataclass
+class RunConfig:
+    """Everything that defines a training run: algorithm, environment and their configurations."""
+
+    algo_name: str
+    env_name: str
+    algo: SACConfig
+    train: TrainConfig
+    env: dict[str, Any]
+
+    @classmethod
+    def build(cls, algo_name: str, env_name: str, sections: dict[str, Any] | None = None,
+              **train_overrides: Any) -> "RunConfig":
+        """Validate ``sections`` (``algo`` / ``train`` / ``env``, as in a config file) for ``algo_name`` on
+        ``env_name``; the algorithm section goes on top of :func:`default_algo_config`."""
+        from .environments import validate_env_config
+
+        sections = dict(sections or {})
+        unknown = set(sections) - set(SECTIONS)
+        if unknown:
+            raise ValueError(f"unknown config sections {sorted(map(str, unknown))}; allowed: {', '.join(SECTIONS)}")
+        for name in SECTIONS:
+            if not isinstance(sections.get(name, {}), dict):
+                raise ValueError(f"config section {name!r} must be an object, got {sections[name]!r}")
+        env = validate_env_config(env_name, sections.get("env", {}))
+        algo = default_algo_config(algo_name, env_name, **sections.get("algo", {}))
+        train = TrainConfig.from_dict({**sections.get("train", {}), **train_overrides}, "train")
+        return cls(algo_name, env_name, algo, train, env)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"algo_name": self.algo_name, "env_name": self.env_name, "algo": self.algo.to_dict(),
+                "train": self.train.to_dict(), "env": dict(self.env)}
+
+    @classmethod
+    def from_dict(cls, d: Any) -> "RunConfig":
+        """Rebuild from :meth:`to_dict` output (a run folder's config.json)."""
+        if not isinstance(d, dict) or not {"algo_name", "env_name"} <= set(d):
+            raise ValueError("run config must be an object with algo_name, env_name, algo, train, env")
+        return cls.build(d["algo_name"], d["env_name"], {k: d.get(k, {}) for k in SECTIONS})

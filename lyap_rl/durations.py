@@ -1,10 +1,85 @@
-"""The affine map between a normalised duration y in [-1, 1] and seconds D in [d_min, d_max].
+"""Durations, the core of the agent-environment contract (no simulator needed).
 
-``D = d_min + (d_max - d_min) (y + 1) / 2``. Works on floats, numpy arrays and torch tensors,
-so the actor, the agents and the Gymnasium adapter share one definition.
+* :class:`DurationSpec`: the admissible hold durations of an environment, quantised to
+  its time step; every environment exposes one as ``env.unwrapped.durations``.
+* The affine map between a normalised duration y in [-1, 1] and seconds D in
+  [d_min, d_max], ``D = d_min + (d_max - d_min) (y + 1) / 2``. It works on floats, numpy
+  arrays and torch tensors, so the actor, the agents and the Gymnasium adapter share one
+  definition.
+
+The rest of the contract is in ``info``: ``info["duration"]`` (executed seconds),
+``info["sim_time"]`` and ``info["success"]`` (the episode reached its goal; for racing,
+the lap), read by :func:`lyap_rl.evaluate.episode_outcome`.
 """
 
 from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class DurationSpec:
+    """Admissible hold durations.
+
+    Parameters
+    ----------
+    d_min, d_max : float
+        Bounds of D in seconds; both must be whole multiples of ``physics_dt``.
+    physics_dt : float
+        The simulator's timestep in seconds.
+    fixed_duration : float or None
+        If set, the duration is fixed to this value and is not part of the action
+        (fixed-rate mode, e.g. ``1/20`` for the 20 Hz SAC baseline).
+    """
+
+    d_min: float
+    d_max: float
+    physics_dt: float
+    fixed_duration: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("d_min", "d_max", "physics_dt") + (("fixed_duration",) if self.fixed_duration is not None else ()):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ValueError(f"{name} must be a finite number of seconds, got {v!r}")
+        if not self.physics_dt > 0:
+            raise ValueError(f"physics_dt must be > 0, got {self.physics_dt}")
+        if not 0 < self.d_min < self.d_max:
+            raise ValueError(f"need 0 < d_min < d_max, got d_min={self.d_min}, d_max={self.d_max}")
+        for name in ("d_min", "d_max") + (("fixed_duration",) if self.fixed_duration_duration is not None else ()):
+            v = getattr(self, name)
+            ratio = v / self.physics_dt
+            if abs(ratio - round(ratio)) > 1e-6 * max(1.0, ratio) or round(ratio) < 1:
+                raise ValueError(
+                    f"{name}={v} must be a whole multiple (>= 1) of physics_dt={self.physics_dt} (ratio {ratio:.6f})"
+                )
+        if self.fixed_duration is not None and not self.d_min - 1e-12 <= self.fixed_duration <= self.d_max + 1e-12:
+            raise ValueError(f"fixed_duration={self.fixed_duration} must lie in [d_min, d_max] = [{self.d_min}, {self.d_max}]")
+
+    @property
+    def n_min(self) -> int:
+        return int(round(self.d_min / self.physics_dt))
+
+    @property
+    def n_max(self) -> int:
+        return int(round(self.d_max / self.physics_dt))
+
+    def quantise(self, duration: float) -> tuple[int, float]:
+        """Physics steps and executed duration for a requested ``duration``.
+
+        ``n = clip(round(D / dt), n_min, n_max)``; the executed duration is ``n dt``.
+        """
+        if self.fixed_duration is not None:
+            n = int(round(self.fixed_duration / self.physics_dt))
+        else:
+            if not math.isfinite(duration):
+                raise ValueError(f"duration must be finite, got {duration}")
+            n = int(np.clip(round(duration / self.physics_dt), self.n_min, self.n_max))
+        return n, n * self.physics_dt
+
 
 
 def to_seconds(y, d_min: float, d_max: float):

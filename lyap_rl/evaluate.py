@@ -1,12 +1,24 @@
-"""Deterministic evaluation: return, energy (decisions), simulated time, lap completion."""
+"""Deterministic evaluation: return, energy (decisions), simulated time, success.
+
+Generic over environments: "success" is the contract's ``info["success"]`` (for the
+racing task, a completed lap), and the per-success figures are what the paper reports
+per lap: energy = control decisions per successful episode, time = simulated seconds
+of a successful episode.
+"""
 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
+from typing import Any, Mapping
 
 import numpy as np
 
 from .seeding import episode_seed
+
+
+def episode_outcome(info: Mapping[str, Any]) -> bool:
+    """Whether the episode that produced ``info`` (its last step) succeeded."""
+    return bool(info.get("success", False))
 
 
 @dataclass
@@ -19,8 +31,16 @@ class EpisodeStats:
     ret: float
     energy: int
     sim_time: float
-    lap_completed: bool
+    success: bool
     progress: float
+
+
+def _mean(x: list[float]) -> float:
+    return float(np.mean(x)) if x else float("nan")
+
+
+def _sd(x: list[float]) -> float:
+    return float(np.std(x, ddof=1)) if len(x) > 1 else float("nan")
 
 
 @dataclass
@@ -29,28 +49,28 @@ class EvalResult:
 
     @property
     def mean_return(self) -> float:
-        return float(np.mean([e.ret for e in self.episodes]))
+        return _mean([e.ret for e in self.episodes])
 
     @property
-    def lap_rate(self) -> float:
-        return float(np.mean([e.lap_completed for e in self.episodes]))
+    def success_rate(self) -> float:
+        return _mean([float(e.success) for e in self.episodes])
 
-    def laps(self) -> list[EpisodeStats]:
-        return [e for e in self.episodes if e.lap_completed]
+    def successes(self) -> list[EpisodeStats]:
+        return [e for e in self.episodes if e.success]
 
     def summary(self) -> dict[str, float]:
-        """Means over episodes; energy/lap and lap time over completed laps only (NaN if none)."""
-        laps = self.laps()
+        """Means over episodes; energy and time per success over successful episodes only (NaN if none)."""
+        ok = self.successes()
         return {
             "episodes": len(self.episodes),
             "mean_return": self.mean_return,
-            "lap_rate": self.lap_rate,
-            "energy_per_lap": float(np.mean([e.energy for e in laps])) if laps else float("nan"),
-            "energy_per_lap_sd": float(np.std([e.energy for e in laps], ddof=1)) if len(laps) > 1 else float("nan"),
-            "lap_time": float(np.mean([e.sim_time for e in laps])) if laps else float("nan"),
-            "lap_time_sd": float(np.std([e.sim_time for e in laps], ddof=1)) if len(laps) > 1 else float("nan"),
-            "mean_energy": float(np.mean([e.energy for e in self.episodes])),
-            "mean_sim_time": float(np.mean([e.sim_time for e in self.episodes])),
+            "success_rate": self.success_rate,
+            "energy_per_success": _mean([e.energy for e in ok]),
+            "energy_per_success_sd": _sd([e.energy for e in ok]),
+            "time_per_success": _mean([e.sim_time for e in ok]),
+            "time_per_success_sd": _sd([e.sim_time for e in ok]),
+            "mean_energy": _mean([e.energy for e in self.episodes]),
+            "mean_sim_time": _mean([e.sim_time for e in self.episodes]),
         }
 
     def to_dict(self) -> dict:
@@ -66,7 +86,7 @@ def run_episode(agent, env, seed: int, deterministic: bool = True) -> EpisodeSta
         ret += r
         n += 1
         done = term or trunc
-    return EpisodeStats(float(ret), n, float(info.get("sim_time", np.nan)), bool(info.get("lap_completed", info.get("success", False))),
+    return EpisodeStats(float(ret), n, float(info.get("sim_time", np.nan)), episode_outcome(info),
                         float(info.get("progress", np.nan)))
 
 
@@ -76,6 +96,6 @@ def evaluate(agent, env, episodes: int, seed: int) -> EvalResult:
     Episode ``j`` uses ``episode_seed(seed, "eval", j)``: evaluations are
     reproducible and independent of the training stream.
     """
-    if episodes < 1:
-        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise ValueError(f"episodes must be an integer >= 1, got {episodes!r}")
     return EvalResult([run_episode(agent, env, episode_seed(seed, "eval", j)) for j in range(episodes)])

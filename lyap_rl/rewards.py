@@ -69,3 +69,36 @@ def seac_reward(r_task: ArrayLike, duration: ArrayLike, *, w_task: float, w_ener
     rt = np.asarray(r_task, dtype=np.float64)
     d = np.asarray(duration, dtype=np.float64)
     return w_task * rt - w_energy - w_time * d
+
+
+DISCOUNT_MODES = ("per-decision", "per-second")
+
+
+def decision_discount(duration: ArrayLike, *, gamma: float, mode: str, dt_ref: float = 1.0) -> np.ndarray:
+    """Discount of one decision that lasted ``duration``.
+
+    ``"per-decision"``: ``gamma`` whatever D (the paper and its code); ``"per-second"``:
+    ``gamma ** (D / dt_ref)``, the semi-MDP discount, so a hold of ``k dt_ref`` seconds is
+    discounted like ``k`` decisions of ``dt_ref``.
+
+    Parameters
+    ----------
+    duration
+        Executed durations ``D`` (in the units of ``dt_ref``).
+    gamma
+        Discount in (0, 1) per decision, or per ``dt_ref``.
+    mode
+        One of ``DISCOUNT_MODES``.
+    dt_ref
+        Reference duration of one factor ``gamma`` (per-second mode).
+    """
+    if not 0 < gamma < 1:
+        raise ValueError(f"gamma must be in (0, 1), got {gamma}")
+    d = np.asarray(duration, dtype=np.float64)
+    if mode == "per-decision":
+        return np.full_like(d, gamma)
+    if mode == "per-second":
+        if not dt_ref > 0:
+            raise ValueError(f"dt_ref must be > 0, got {dt_ref}")
+        return gamma ** (d / dt_ref)
+    raise ValueError(f"discount must be one of {DISCOUNT_MODES}, got {mode!r}")

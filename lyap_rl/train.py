@@ -64,9 +64,9 @@ def build_agent(algo: str, env, config: SACConfig, seed: int) -> Agent:
     durations = env_durations(env)
     obs_dim = int(np.prod(env.observation_space.shape))
     act_dim = int(np.prod(env.action_space.shape))
-    if durations.fixed is None:
+    if durations.fixed_duration is None:
         return ALGORITHMS[algo](obs_dim, act_dim - 1, (durations.d_min, durations.d_max), config, seed)
-    return ALGORITHMS[algo](obs_dim, act_dim, None, config, seed, fixed_duration=durations.fixed)
+    return ALGORITHMS[algo](obs_dim, act_dim, None, config, seed, fixed_duration=durations.fixed_duration)
 
 
 def load_agent(run_dir: str | Path, best: bool = False):

@@ -124,7 +124,7 @@ def test_invalid_configuration_names_parameter():
     with pytest.raises(ValueError, match="name"):
         elastic_suite("nonexistent_task")
     with pytest.raises(ValueError, match="fixed"):
-        DurationSpec(0.1, 0.2, 0.01, fixed=0.5)
+        DurationSpec(0.1, 0.2, 0.01, fixed_duration=0.5)
 
 
 def test_track_geometry():

@@ -9,6 +9,7 @@ import numpy as np
 import torch
 
 from .. import durations
+from ..rewards import decision_discount
 from ..buffer import ReplayBuffer
 from ..config import SACConfig
 from .sac_core import SoftActorCritic
@@ -88,10 +89,8 @@ class Agent:
 
     def discount(self, duration: np.ndarray) -> np.ndarray:
         """Per-transition discount: ``gamma`` (per decision) or ``gamma ** (D / dt_ref)`` (per second)."""
-        d = np.asarray(duration, dtype=np.float64)
-        if self.config.discount == "per-decision":
-            return np.full_like(d, self.config.gamma)
-        return self.config.gamma ** (d / self.config.dt_ref)
+        c = self.config
+        return decision_discount(duration, gamma=c.gamma, mode=c.discount, dt_ref=c.dt_ref)
 
     def on_episode_end(self, rewards: np.ndarray) -> dict[str, float]:
         """Hook at each episode end (``rewards``: the episode's scored rewards)."""

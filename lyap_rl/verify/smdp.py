@@ -23,10 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import logsumexp
 
-from ..rewards import moseac_reward
-
-DISCOUNTS = ("per-decision", "per-second")
-
+from ..rewards import decision_discount, moseac_reward
 
 @dataclass
 class FiniteSMDP:
@@ -90,14 +87,9 @@ class FiniteSMDP:
         return moseac_reward(self.r_task, d, alpha_m=alpha_m, d_min=self.d_min, eps_coef=eps_coef)
 
     def discounts(self, gamma: float, discount: str = "per-decision") -> np.ndarray:
-        """Per-duration discount ``g[d]``."""
-        if not 0 < gamma < 1:
-            raise ValueError(f"gamma must be in (0, 1), got {gamma}")
-        if discount == "per-decision":
-            return np.full(len(self.durations), gamma)
-        if discount == "per-second":
-            return gamma**self.durations
-        raise ValueError(f"discount must be one of {DISCOUNTS}, got {discount!r}")
+        """Per-duration discount ``g[d]`` (the library's :func:`~lyap_rl.rewards.decision_discount`,
+        durations in time units)."""
+        return decision_discount(self.durations, gamma=gamma, mode=discount)
 
 
 def soft_value(q: np.ndarray, temperature: float) -> np.ndarray:
