@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pickle
+import time
 import zipfile
 from pathlib import Path
 from typing import Any
@@ -41,3 +42,58 @@ def load(path: str | Path) -> Any:
     except (RuntimeError, EOFError, pickle.UnpicklingError, zipfile.BadZipFile, OSError) as exc:
         raise CheckpointError(f"checkpoint {path}: unreadable ({type(exc).__name__}: "
                               f"{str(exc).splitlines()[0] if str(exc) else 'truncated'})") from None
+
+
+CHECKPOINT = "checkpoint.pt"
+BEST = "best_checkpoint.pt"
+
+
+class CheckpointManager:
+    """When and where a run's checkpoints are written.
+
+    A periodic checkpoint is due at the first episode end after every ``every`` decisions
+    or ``seconds`` of wall time since the last one, whichever comes first. Saving consumes
+    no randomness, so where checkpoints fall never changes the run.
+
+    Parameters
+    ----------
+    out
+        The run folder (``checkpoint.pt``, ``best_checkpoint.pt``).
+    every
+        Decisions between periodic checkpoints.
+    seconds
+        Wall-time seconds between periodic checkpoints.
+    """
+
+    def __init__(self, out: str | Path, every: int, seconds: float) -> None:
+        self.out = Path(out)
+        self.every, self.seconds = int(every), float(seconds)
+        self._last = time.monotonic()
+
+    @property
+    def path(self) -> Path:
+        return self.out / CHECKPOINT
+
+    @property
+    def best_path(self) -> Path:
+        return self.out / BEST
+
+    def first_due(self, decision: int) -> int:
+        """The decision count at which the next decision-triggered checkpoint falls."""
+        return (decision // self.every + 1) * self.every
+
+    def due(self, decision: int, next_due: int) -> bool:
+        return decision >= next_due or time.monotonic() - self._last >= self.seconds
+
+    def save(self, state: dict[str, Any]) -> None:
+        save_atomic(state, self.path)
+        self._last = time.monotonic()
+
+    def load(self) -> dict[str, Any]:
+        if not self.path.is_file():
+            raise CheckpointError(f"no checkpoint in {self.out}: the run stopped before its first checkpoint; "
+                                  "start it again with --overwrite")
+        state = load(self.path)
+        if not isinstance(state, dict) or not {"agent", "loop", "torch_rng"} <= set(state):
+            raise CheckpointError(f"checkpoint {self.path}: not a training checkpoint (missing agent/loop state)")
+        return state

@@ -49,7 +49,7 @@ class DurationSpec:
             raise ValueError(f"physics_dt must be > 0, got {self.physics_dt}")
         if not 0 < self.d_min < self.d_max:
             raise ValueError(f"need 0 < d_min < d_max, got d_min={self.d_min}, d_max={self.d_max}")
-        for name in ("d_min", "d_max") + (("fixed_duration",) if self.fixed_duration_duration is not None else ()):
+        for name in ("d_min", "d_max") + (("fixed_duration",) if self.fixed_duration is not None else ()):
             v = getattr(self, name)
             ratio = v / self.physics_dt
             if abs(ratio - round(ratio)) > 1e-6 * max(1.0, ratio) or round(ratio) < 1:

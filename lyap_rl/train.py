@@ -1,44 +1,50 @@
-"""Training loop: collect, update, evaluate, log, checkpoint, resume.
+"""Training loop: collect, update, evaluate, end the episode; logs and checkpoints are separate objects.
 
 Determinism. Training episode ``k`` resets its env with
 ``episode_seed(seed, "train", k)``; warm-up actions, policy noise, network
 initialisation and batch sampling come from generators seeded by ``seed`` and
-saved in every checkpoint. Periodic checkpoints are taken at the first episode
-end after every ``checkpoint_every`` decisions, so no mid-episode simulator
-state is needed: a run interrupted and resumed from its last checkpoint gives
-the same metrics as an uninterrupted one (same machine, same seed). The final
-checkpoint at ``steps`` may fall mid-episode; extending a finished run with
-``--resume`` starts a fresh episode there.
+saved in every checkpoint. Checkpoints are taken at episode ends (so no
+mid-episode simulator state is needed) when :class:`~lyap_rl.checkpoint.CheckpointManager`
+says one is due, at the start of a run and at its end: a run interrupted at any moment
+and resumed from its last checkpoint gives the same metrics as an uninterrupted one
+(same machine, same seed). The final checkpoint at ``steps`` may fall mid-episode;
+extending a finished run with ``--resume --steps N`` starts a fresh episode there.
 """
 
 from __future__ import annotations
 
-import csv
-import json
+import dataclasses
 import math
+import shutil
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
 
-from . import checkpoint as ckpt
 from .algos import ALGORITHMS, NonFiniteLossError
 from .algos.agent import Agent
-from .config import ALGO_CONFIGS, SACConfig, TrainConfig, default_algo_config
-from .environments import env_durations, make_env
-from .evaluate import EvalResult, evaluate
+from .checkpoint import BEST, CHECKPOINT, CheckpointError, CheckpointManager, load, save_atomic
+from .config import ALGO_CONFIGS, RunConfig, SACConfig, TrainConfig, default_algo_config
+from .environments import env_durations, make_env, validate_env_config
+from .evaluate import EvalResult, episode_outcome, evaluate
+from .io import read_json, remove_stale_temporaries, write_json
+from .runlog import EVAL_FIELDS, METRIC_FIELDS, RunLog, plot_curves, truncate_to_checkpoint
 from .seeding import episode_seed
 
-METRIC_FIELDS = ["decision", "episode", "return", "shaped_return", "energy", "sim_time", "lap_completed", "progress",
-                 "alpha_m", "alpha_eps", "critic_loss", "actor_loss", "temperature", "entropy", "updates",
-                 "decisions_per_s", "wall_time"]
-EVAL_FIELDS = ["decision", "episode", "mean_return", "lap_rate", "energy_per_lap", "lap_time", "mean_energy",
-               "mean_sim_time"]
-CHECKPOINT = "checkpoint.pt"
-BEST = "best_checkpoint.pt"
+__all__ = ["BEST", "CHECKPOINT", "EVAL_FIELDS", "METRIC_FIELDS", "RunDirError", "TrainResult", "Trainer",
+           "build_agent", "load_agent", "make_algo_env", "plot_curves"]
+
+CONFIG = "config.json"
+# what a run writes into its folder (--overwrite removes exactly these)
+RUN_FILES = (CONFIG, "metrics.csv", "eval_metrics.csv", CHECKPOINT, BEST, "curves.png", "eval.json", "eval_best.json",
+             "tb")
+
+
+class RunDirError(ValueError):
+    """A run folder is missing, is not a run folder, or cannot be used as asked."""
 
 
 @dataclass
@@ -57,6 +63,43 @@ class TrainResult:
         return self.decisions / self.wall_time if self.wall_time > 0 else float("nan")
 
 
+@dataclass
+class LoopState:
+    """Everything the loop carries between decisions that a checkpoint must restore."""
+
+    decision: int = 0
+    episode: int = 0  # index of the next training episode
+    updates: int = 0
+    utd_acc: float = 0.0  # fractional updates owed (update-to-data ratio)
+    next_ckpt: int = 0  # decision count at which the next decision-triggered checkpoint is due
+    at_boundary: bool = True  # saved at an episode end (False only for the final, mid-episode one)
+    wall_time: float = 0.0
+    best_return: float = -math.inf
+    metric_rows: int = 0
+    eval_rows: int = 0
+    last_episode: int = -1  # episode index of the last metrics row
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any], path: Path) -> "LoopState":
+        names = {f.name for f in dataclasses.fields(cls)}
+        if not isinstance(d, dict) or set(d) != names:
+            raise CheckpointError(f"checkpoint {path}: its loop state {sorted(d) if isinstance(d, dict) else d!r} is "
+                                  f"not this version's ({sorted(names)})")
+        return cls(**d)
+
+
+@dataclass
+class _Episode:
+    """Accumulators of the training episode in progress."""
+
+    t0: float
+    decision0: int
+    task: float = 0.0
+    shaped: float = 0.0
+    decisions: int = 0
+    rewards: list[float] = field(default_factory=list)
+
+
 def build_agent(algo: str, env, config: SACConfig, seed: int) -> Agent:
     """Instantiate algorithm ``algo`` for ``env`` (sizes and duration bounds from the env)."""
     if algo not in ALGORITHMS:
@@ -69,6 +112,12 @@ def build_agent(algo: str, env, config: SACConfig, seed: int) -> Agent:
     return ALGORITHMS[algo](obs_dim, act_dim, None, config, seed, fixed_duration=durations.fixed_duration)
 
 
+def make_algo_env(algo: str, env_name: str, config: SACConfig, env_kwargs: dict | None = None):
+    """The environment ``algo`` trains on: at its fixed rate if it has one, elastic otherwise."""
+    rate = getattr(config, "fixed_rate_hz", None) if ALGORITHMS[algo].elastic_only is False else None
+    return make_env(env_name, fixed_rate_hz=rate, **(env_kwargs or {}))
+
+
 def load_agent(run_dir: str | Path, best: bool = False):
     """Rebuild the agent of a run folder from its final (or best) checkpoint.
 
@@ -79,18 +128,19 @@ def load_agent(run_dir: str | Path, best: bool = False):
     """
     run_dir = Path(run_dir)
     trainer = Trainer.from_run_dir(run_dir)
+    path = run_dir / (BEST if best else CHECKPOINT)
+    state = load(path)  # before building anything: a missing or truncated file is one line
     env = make_algo_env(trainer.algo, trainer.env_name, trainer.algo_config, trainer.env_kwargs)
     agent = build_agent(trainer.algo, env, trainer.algo_config, trainer.train_config.seed)
-    if best:
-        agent.sac.actor.load_state_dict(ckpt.load(run_dir / BEST)["agent_policy"])
-    else:
-        agent.load_state_dict(ckpt.load(run_dir / CHECKPOINT)["agent"])
+    try:
+        if best:
+            agent.sac.actor.load_state_dict(state["agent_policy"])
+        else:
+            agent.load_state_dict(state["agent"])
+    except (KeyError, RuntimeError, TypeError) as exc:
+        env.close()
+        raise CheckpointError(f"checkpoint {path}: does not fit this run's agent ({type(exc).__name__})") from None
     return agent, env, trainer
-
-
-def make_algo_env(algo: str, env_name: str, config: SACConfig, env_kwargs: dict | None = None):
-    rate = getattr(config, "rate_hz", None) if algo == "sac" else None
-    return make_env(env_name, rate_hz=rate, **(env_kwargs or {}))
 
 
 class Trainer:
@@ -101,15 +151,15 @@ class Trainer:
     algo
         ``"moseac"``, ``"seac"`` or ``"sac"``.
     env_name
-        Environment name (see :func:`lyap_rl.environments.make_env`).
+        Environment name (see :data:`lyap_rl.environments.ENVS`).
     out_dir
         Run folder: config.json, metrics.csv, eval_metrics.csv, checkpoint.pt,
-        TensorBoard events under tb/.
+        best_checkpoint.pt, curves.png, TensorBoard events under tb/.
     algo_config, train_config
         Configurations; None means :func:`~lyap_rl.config.default_algo_config`
         (dataclass defaults plus the environment's preset) and ``TrainConfig()``.
     env_kwargs
-        Extra environment configuration.
+        The environment's configuration (validated here).
     """
 
     def __init__(self, algo: str, env_name: str, out_dir: str | Path, algo_config: SACConfig | None = None,
@@ -118,239 +168,190 @@ class Trainer:
             raise ValueError(f"algo must be one of {sorted(ALGO_CONFIGS)}, got {algo!r}")
         self.algo = algo
         self.env_name = env_name
+        self.env_kwargs = validate_env_config(env_name, dict(env_kwargs or {}))
         self.algo_config = algo_config if algo_config is not None else default_algo_config(algo, env_name)
+        if not isinstance(self.algo_config, ALGO_CONFIGS[algo]):
+            raise ValueError(f"algo_config must be a {ALGO_CONFIGS[algo].__name__} for {algo!r}, "
+                             f"got {type(self.algo_config).__name__}")
         self.train_config = train_config or TrainConfig()
-        self.env_kwargs = dict(env_kwargs or {})
         self.out = Path(out_dir)
 
-    # -- persistence -------------------------------------------------------------
-    def _config_dict(self) -> dict:
-        return {"algo_name": self.algo, "env_name": self.env_name, "algo": self.algo_config.to_dict(),
-                "train": self.train_config.to_dict(), "env": self.env_kwargs}
+    # -- the run folder ----------------------------------------------------------
+    @property
+    def run_config(self) -> RunConfig:
+        return RunConfig(self.algo, self.env_name, self.algo_config, self.train_config, self.env_kwargs)
 
     @classmethod
-    def from_run_dir(cls, run_dir: str | Path, **overrides: Any) -> "Trainer":
-        """Rebuild the trainer of an existing run folder (for ``--resume``)."""
-        d = json.loads((Path(run_dir) / "config.json").read_text())
-        train = {**d["train"], **overrides}
-        return cls(d["algo_name"], d["env_name"], run_dir, ALGO_CONFIGS[d["algo_name"]].from_dict(d["algo"]),
-                   TrainConfig(**train), d["env"])
+    def from_run_dir(cls, run_dir: str | Path, **train_overrides: Any) -> "Trainer":
+        """Rebuild the trainer of an existing run folder (for ``--resume``, evaluation)."""
+        run_dir = Path(run_dir)
+        if not run_dir.is_dir():
+            raise RunDirError(f"run folder {run_dir}: no such folder")
+        if not (run_dir / CONFIG).is_file():
+            raise RunDirError(f"{run_dir} is not a run folder (no {CONFIG})")
+        d = read_json(run_dir / CONFIG, "run config")
+        try:
+            rc = RunConfig.from_dict(d)
+            if train_overrides:
+                rc.train = TrainConfig.from_dict({**rc.train.to_dict(), **train_overrides}, "train")
+        except ValueError as exc:
+            raise RunDirError(f"{run_dir / CONFIG}: {exc}") from None
+        return cls(rc.algo_name, rc.env_name, run_dir, rc.algo, rc.train, rc.env)
 
-    def _save(self, agent: Agent, state: dict) -> None:
-        torch_state = torch.get_rng_state()
-        ckpt.save_atomic({"agent": agent.state_dict(), "loop": state, "torch_rng": torch_state,
-                          "config": self._config_dict()}, self.out / CHECKPOINT)
+    def _prepare_folder(self, resume: bool, overwrite: bool) -> None:
+        if self.out.exists() and not self.out.is_dir():
+            raise RunDirError(f"run folder {self.out} is a file, not a folder")
+        if resume:
+            if not (self.out / CONFIG).is_file():
+                raise RunDirError(f"cannot resume {self.out}: not a run folder (no {CONFIG})")
+        else:
+            present = [n for n in RUN_FILES if (self.out / n).exists()]
+            if present and not overwrite:
+                raise RunDirError(f"{self.out} already holds a run ({', '.join(present)}); resume it with --resume "
+                                  "or replace it with --overwrite")
+            for n in present:
+                p = self.out / n
+                shutil.rmtree(p) if p.is_dir() else p.unlink()
+        self.out.mkdir(parents=True, exist_ok=True)
+        remove_stale_temporaries(self.out)  # what a crash during an atomic write left behind
 
-    @staticmethod
-    def _truncate_csv(path: Path, keep) -> None:
-        if not path.exists():
-            return
-        with path.open() as f:
-            rows = list(csv.DictReader(f))
-            fields = rows[0].keys() if rows else None
-        with path.open("w", newline="") as f:
-            if fields is None:
-                return
-            w = csv.DictWriter(f, fieldnames=list(fields))
-            w.writeheader()
-            w.writerows(r for r in rows if keep(r))
+    def _save(self, ckpts: CheckpointManager, agent: Agent, s: LoopState) -> None:
+        ckpts.save({"agent": agent.state_dict(), "loop": dataclasses.asdict(s), "torch_rng": torch.get_rng_state(),
+                    "config": self.run_config.to_dict()})
+
+    def _restore(self, ckpts: CheckpointManager, agent: Agent) -> LoopState:
+        state = ckpts.load()
+        s = LoopState.from_dict(state["loop"], ckpts.path)
+        saved, now = dict(state.get("config", {})), self.run_config.to_dict()
+        for d in (saved, now):  # what a resume may change: the budget and the progress bar
+            d.get("train", {}).pop("steps", None)
+            d.get("train", {}).pop("progress", None)
+        if saved != now:
+            raise RunDirError(f"{self.out / CONFIG} differs from the configuration its checkpoint was trained with; "
+                              "a run folder holds one run")
+        if s.decision >= self.train_config.steps:
+            raise RunDirError(f"run {self.out} has done {s.decision} decisions, steps={self.train_config.steps}: "
+                              f"to extend it pass --steps N with N > {s.decision}")
+        agent.load_state_dict(state["agent"])
+        torch.set_rng_state(state["torch_rng"])
+        if not s.at_boundary:  # a fresh episode starts here: no update is owed
+            s.utd_acc = 0.0
+        truncate_to_checkpoint(self.out, s.metric_rows, s.eval_rows, s.last_episode)
+        return s
 
     # -- the loop ----------------------------------------------------------------
-    def run(self, resume: bool = False) -> TrainResult:
-        """Train until ``train_config.steps`` decisions; returns a :class:`TrainResult`."""
-        tc, ac = self.train_config, self.algo_config
+    def run(self, resume: bool = False, overwrite: bool = False) -> TrainResult:
+        """Train until ``train_config.steps`` decisions; returns a :class:`TrainResult`.
+
+        Parameters
+        ----------
+        resume
+            Continue the run in ``out_dir`` from its checkpoint.
+        overwrite
+            Replace a run already in ``out_dir`` (without it, that is an error).
+        """
+        tc = self.train_config
         torch.set_num_threads(tc.torch_threads)
-        self.out.mkdir(parents=True, exist_ok=True)
-        env = make_algo_env(self.algo, self.env_name, ac, self.env_kwargs)
-        eval_env = make_algo_env(self.algo, self.env_name, ac, self.env_kwargs)
-        agent = build_agent(self.algo, env, ac, tc.seed)
-        loop = {"decision": 0, "episode": 0, "updates": 0, "utd_acc": 0.0, "next_ckpt": tc.checkpoint_every,
-                "at_boundary": True, "wall_time": 0.0, "best_return": -math.inf}
-        if resume:
-            state = ckpt.load(self.out / CHECKPOINT)
-            agent.load_state_dict(state["agent"])
-            torch.set_rng_state(state["torch_rng"])
-            loop.update(state["loop"])
-            loop["utd_acc"] = loop["utd_acc"] if loop["at_boundary"] else 0.0
-            self._truncate_csv(self.out / "metrics.csv", lambda r: int(r["episode"]) < loop["episode"])
-            self._truncate_csv(self.out / "eval_metrics.csv", lambda r: int(r["decision"]) <= loop["decision"])
-        else:
-            for name in ("metrics.csv", "eval_metrics.csv"):
-                (self.out / name).unlink(missing_ok=True)
-        (self.out / "config.json").write_text(json.dumps(self._config_dict(), indent=2))
-
-        metrics_f = (self.out / "metrics.csv").open("a", newline="")
-        metrics = csv.DictWriter(metrics_f, fieldnames=METRIC_FIELDS)
-        if metrics_f.tell() == 0:
-            metrics.writeheader()
-        eval_f = (self.out / "eval_metrics.csv").open("a", newline="")
-        evals = csv.DictWriter(eval_f, fieldnames=EVAL_FIELDS)
-        if eval_f.tell() == 0:
-            evals.writeheader()
-        tb = _tensorboard(self.out / "tb", purge_step=loop["decision"] if resume else None)
-        bar = _progress(tc.steps, loop["decision"], tc.progress)
-
-        decision, episode, updates = loop["decision"], loop["episode"], loop["updates"]
-        self._best = loop["best_return"]
-        utd_acc, next_ckpt = loop["utd_acc"], loop["next_ckpt"]
-        wall0 = time.perf_counter() - loop["wall_time"]
-        losses = torch.full((4,), float("nan"))
-        obs, info = env.reset(seed=episode_seed(tc.seed, "train", episode))
-        ep_task, ep_shaped, ep_rewards, ep_decisions = 0.0, 0.0, [], 0
-        ep_t0, ep_dec0 = time.perf_counter(), decision
-        final_eval = None
-
-        def loop_state(next_episode: int, at_boundary: bool) -> dict:
-            return {"decision": decision, "episode": next_episode, "updates": updates, "utd_acc": utd_acc,
-                    "next_ckpt": next_ckpt, "at_boundary": at_boundary, "wall_time": time.perf_counter() - wall0,
-                    "best_return": self._best}
-
+        self._prepare_folder(resume, overwrite)
+        ckpts = CheckpointManager(self.out, tc.checkpoint_every, tc.checkpoint_seconds)
+        env = make_algo_env(self.algo, self.env_name, self.algo_config, self.env_kwargs)
+        eval_env = make_algo_env(self.algo, self.env_name, self.algo_config, self.env_kwargs)
         try:
-            while decision < tc.steps:
-                y = agent.random_action() if decision < ac.k_init else agent.sac.act(obs)
-                next_obs, r_task, term, trunc, info = env.step(agent.normalised_to_env(y))
-                decision += 1
-                ep_decisions += 1
-                ep_task += r_task
-                if not info.get("diverged", False):
-                    shaped = agent.store(obs, y, float(info["duration"]), float(r_task), bool(term), bool(trunc), next_obs)
-                    ep_shaped += shaped
-                    ep_rewards.append(shaped)
-                obs = next_obs
-                if decision > ac.k_init and agent.buffer.size >= ac.batch_size:
-                    utd_acc += ac.utd
-                    while utd_acc >= 1.0:
-                        losses = agent.update()
-                        updates += 1
-                        utd_acc -= 1.0
-                        if not bool(torch.isfinite(losses).all()):
-                            raise NonFiniteLossError(
-                                f"non-finite loss at decision {decision} (critic, actor, temperature, entropy = "
-                                f"{losses.tolist()}); the last good checkpoint is {self.out / CHECKPOINT}")
-                if term or trunc:
-                    sched = agent.on_episode_end(np.array(ep_rewards if ep_rewards else [0.0]))
-                    now = time.perf_counter()
-                    row = {
-                        "decision": decision, "episode": episode, "return": ep_task, "shaped_return": ep_shaped,
-                        "energy": ep_decisions, "sim_time": info.get("sim_time", math.nan),
-                        "lap_completed": int(bool(info.get("lap_completed", info.get("success", False)))),
-                        "progress": info.get("progress", math.nan),
-                        "alpha_m": sched.get("alpha_m", math.nan), "alpha_eps": sched.get("alpha_eps", math.nan),
-                        "critic_loss": float(losses[0]), "actor_loss": float(losses[1]),
-                        "temperature": agent.sac.temperature, "entropy": float(losses[3]), "updates": updates,
-                        "decisions_per_s": (decision - ep_dec0) / max(now - ep_t0, 1e-9),
-                        "wall_time": now - wall0,
-                    }
-                    metrics.writerow(row)
-                    metrics_f.flush()
-                    _tb_write(tb, row, decision)
-                    if bar is not None:
-                        bar.set_postfix(ret=f"{ep_task:.2f}", alpha_m=f"{sched.get('alpha_m', math.nan):.3f}",
-                                        lap=row["lap_completed"], refresh=False)
-                    episode += 1
-                    obs, info = env.reset(seed=episode_seed(tc.seed, "train", episode))
-                    ep_task, ep_shaped, ep_rewards, ep_decisions = 0.0, 0.0, [], 0
-                    ep_t0, ep_dec0 = time.perf_counter(), decision
-                    if decision >= next_ckpt:
-                        while next_ckpt <= decision:
-                            next_ckpt += tc.checkpoint_every
-                        self._save(agent, loop_state(episode, True))
-                if tc.eval_every and decision % tc.eval_every == 0 and decision < tc.steps:
-                    res = evaluate(agent, eval_env, tc.eval_episodes, tc.seed)
-                    self._eval_row(evals, eval_f, tb, res, decision, episode)
-                    self._track_best(agent, res, decision)
-                if bar is not None:
-                    bar.update(1)
-            final_eval = evaluate(agent, eval_env, tc.eval_episodes, tc.seed)
-            self._eval_row(evals, eval_f, tb, final_eval, decision, episode)
-            self._track_best(agent, final_eval, decision)
-            self._save(agent, loop_state(episode + (1 if ep_decisions else 0), ep_decisions == 0))
+            agent = build_agent(self.algo, env, self.algo_config, tc.seed)
+            if resume:
+                s = self._restore(ckpts, agent)
+            else:
+                s = LoopState(next_ckpt=ckpts.first_due(0))
+                self._save(ckpts, agent, s)  # from here on, --resume always has something to continue
+            write_json(self.out / CONFIG, self.run_config.to_dict())
+            with RunLog(self.out, tc.steps, s.decision, tc.progress, s.metric_rows, s.eval_rows) as log:
+                wall0 = time.perf_counter() - s.wall_time
+                final_eval = self._loop(agent, env, eval_env, s, log, ckpts, wall0)
         finally:
-            if bar is not None:
-                bar.close()
-            metrics_f.close()
-            eval_f.close()
-            if tb is not None:
-                tb.close()
             env.close()
             eval_env.close()
         self.agent = agent
         plot_curves(self.out)
-        return TrainResult(self.out, decision, episode, updates, time.perf_counter() - wall0, final_eval)
+        return TrainResult(self.out, s.decision, s.episode, s.updates, time.perf_counter() - wall0, final_eval)
 
-    def _track_best(self, agent: Agent, res: EvalResult, decision: int) -> None:
-        """Keep the policy with the best evaluation return in best_checkpoint.pt (ties: the earliest)."""
-        if res.mean_return > self._best:
-            self._best = res.mean_return
-            ckpt.save_atomic({"agent_policy": agent.sac.actor.state_dict(), "decision": decision,
-                              "eval": res.to_dict(), "config": self._config_dict()}, self.out / BEST)
+    def _loop(self, agent: Agent, env, eval_env, s: LoopState, log: RunLog, ckpts: CheckpointManager,
+              wall0: float) -> EvalResult:
+        tc, ac = self.train_config, self.algo_config
+        losses = torch.full((4,), float("nan"))
+        obs, _ = env.reset(seed=episode_seed(tc.seed, "train", s.episode))
+        ep = _Episode(time.perf_counter(), s.decision)
+        while s.decision < tc.steps:
+            # collect one decision
+            y = agent.random_action() if s.decision < ac.k_init else agent.sac.act(obs)
+            next_obs, r_task, term, trunc, info = env.step(agent.normalised_to_env(y))
+            s.decision += 1
+            ep.decisions += 1
+            ep.task += r_task
+            if not info.get("diverged", False):
+                shaped = agent.store(obs, y, float(info["duration"]), float(r_task), bool(term), bool(trunc), next_obs)
+                ep.shaped += shaped
+                ep.rewards.append(shaped)
+            obs = next_obs
+            # learn
+            if s.decision > ac.k_init and agent.buffer.size >= ac.batch_size:
+                losses = self._update(agent, s, losses)
+            # evaluate
+            if tc.eval_every and s.decision % tc.eval_every == 0 and s.decision < tc.steps:
+                self._evaluate(agent, eval_env, s, log, ckpts)
+            # end of episode: log it, start the next, checkpoint if due
+            if term or trunc:
+                self._end_episode(agent, s, ep, info, losses, log, wall0)
+                obs, _ = env.reset(seed=episode_seed(tc.seed, "train", s.episode))
+                ep = _Episode(time.perf_counter(), s.decision)
+                if ckpts.due(s.decision, s.next_ckpt):
+                    s.next_ckpt = ckpts.first_due(s.decision)
+                    s.wall_time = time.perf_counter() - wall0
+                    self._save(ckpts, agent, s)
+            log.advance()
+        final_eval = self._evaluate(agent, eval_env, s, log, ckpts)
+        if ep.decisions:  # the final checkpoint falls mid-episode: a resume starts a fresh one
+            s.episode += 1
+            s.at_boundary = False
+        s.wall_time = time.perf_counter() - wall0
+        self._save(ckpts, agent, s)
+        return final_eval
 
-    @staticmethod
-    def _eval_row(writer, f, tb, res: EvalResult, decision: int, episode: int) -> None:
-        s = res.summary()
-        row = {"decision": decision, "episode": episode, **{k: s[k] for k in EVAL_FIELDS[2:]}}
-        writer.writerow(row)
-        f.flush()
-        if tb is not None:
-            for k in EVAL_FIELDS[2:]:
-                tb.add_scalar(f"eval/{k}", s[k], decision)
+    def _update(self, agent: Agent, s: LoopState, losses: torch.Tensor) -> torch.Tensor:
+        s.utd_acc += self.algo_config.utd
+        while s.utd_acc >= 1.0:
+            losses = agent.update()
+            s.updates += 1
+            s.utd_acc -= 1.0
+            if not bool(torch.isfinite(losses).all()):
+                raise NonFiniteLossError(
+                    f"non-finite loss at decision {s.decision} (critic, actor, temperature, entropy = "
+                    f"{losses.tolist()}); the last good checkpoint is {self.out / CHECKPOINT}")
+        return losses
 
+    def _end_episode(self, agent: Agent, s: LoopState, ep: _Episode, info: dict, losses: torch.Tensor, log: RunLog,
+                     wall0: float) -> None:
+        sched = agent.on_episode_end(np.array(ep.rewards if ep.rewards else [0.0]))
+        now = time.perf_counter()
+        log.episode({
+            "decision": s.decision, "episode": s.episode, "return": ep.task, "shaped_return": ep.shaped,
+            "energy": ep.decisions, "sim_time": info.get("sim_time", math.nan), "success": int(episode_outcome(info)),
+            "progress": info.get("progress", math.nan),
+            "alpha_m": sched.get("alpha_m", math.nan), "alpha_eps": sched.get("alpha_eps", math.nan),
+            "critic_loss": float(losses[0]), "actor_loss": float(losses[1]), "temperature": agent.sac.temperature,
+            "entropy": float(losses[3]), "updates": s.updates,
+            "decisions_per_s": (s.decision - ep.decision0) / max(now - ep.t0, 1e-9), "wall_time": now - wall0,
+        })
+        s.metric_rows, s.last_episode = log.metric_rows, s.episode
+        s.episode += 1
 
-def _tensorboard(path: Path, purge_step: int | None):
-    try:
-        from torch.utils.tensorboard import SummaryWriter
-    except ImportError:  # tensorboard is a dependency; tolerate a minimal install
-        return None
-    return SummaryWriter(str(path), purge_step=purge_step)
-
-
-def _tb_write(tb, row: dict, step: int) -> None:
-    if tb is None:
-        return
-    for k in ("return", "shaped_return", "energy", "sim_time", "lap_completed", "alpha_m", "alpha_eps", "critic_loss",
-              "actor_loss", "temperature", "entropy", "decisions_per_s"):
-        v = row[k]
-        if v == v:  # skip NaN
-            tb.add_scalar(f"train/{k}", v, step)
-
-
-def _progress(total: int, initial: int, enabled: bool):
-    if not enabled:
-        return None
-    from tqdm.auto import tqdm
-
-    return tqdm(total=total, initial=initial, unit="dec", dynamic_ncols=True, mininterval=1.0)
-
-
-def plot_curves(run_dir: str | Path) -> Path | None:
-    """Write run_dir/curves.png: episode return and alpha_m against decisions."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    run_dir = Path(run_dir)
-    with (run_dir / "metrics.csv").open() as f:
-        rows = list(csv.DictReader(f))
-    if not rows:
-        return None
-    x = np.array([float(r["decision"]) for r in rows])
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.5))
-    axes[0].plot(x, [float(r["return"]) for r in rows], lw=0.8, label="train (task return)")
-    ev_path = run_dir / "eval_metrics.csv"
-    if ev_path.exists():
-        with ev_path.open() as f:
-            ev = list(csv.DictReader(f))
-        if ev:
-            axes[0].plot([float(r["decision"]) for r in ev], [float(r["mean_return"]) for r in ev], "o-", label="eval")
-    axes[0].set_xlabel("decisions")
-    axes[0].set_ylabel("episode return")
-    axes[0].legend()
-    axes[1].plot(x, [float(r["alpha_m"]) for r in rows])
-    axes[1].set_xlabel("decisions")
-    axes[1].set_ylabel("alpha_m")
-    fig.tight_layout()
-    out = run_dir / "curves.png"
-    fig.savefig(out, dpi=90)
-    plt.close(fig)
-    return out
+    def _evaluate(self, agent: Agent, eval_env, s: LoopState, log: RunLog, ckpts: CheckpointManager) -> EvalResult:
+        """Evaluate the deterministic policy; keep it in best_checkpoint.pt if its return is the best so far
+        (ties: the earliest)."""
+        res = evaluate(agent, eval_env, self.train_config.eval_episodes, self.train_config.seed)
+        log.evaluation(res, s.decision, s.episode)
+        s.eval_rows = log.eval_rows
+        if res.mean_return > s.best_return:
+            s.best_return = res.mean_return
+            save_atomic({"agent_policy": agent.sac.actor.state_dict(), "decision": s.decision, "eval": res.to_dict(),
+                         "config": self.run_config.to_dict()}, ckpts.best_path)
+        return res

@@ -12,6 +12,7 @@ import time
 import traceback
 from pathlib import Path
 
+from lyap_rl.io import atomic_write_text, write_json
 from lyap_rl.verify import VerificationResult
 
 CLAIMS = [
@@ -27,6 +28,9 @@ CLAIMS = [
 
 def run_all(quick: bool = False, seed: int = 0, only: list[str] | None = None) -> tuple[list[dict], list[dict]]:
     """Run the claim modules; returns (results, errors) as JSON-ready dicts."""
+    unmatched = [o for o in only or [] if not any(name.startswith(o) for name in CLAIMS)]
+    if unmatched:
+        raise ValueError(f"only: {unmatched} match no claim module; choose prefixes of {CLAIMS}")
     results, errors = [], []
     for name in CLAIMS:
         if only and not any(name.startswith(o) for o in only):
@@ -54,8 +58,7 @@ def _short(x, n: int = 160) -> str:
 
 def write_report(results: list[dict], errors: list[dict], out: Path, quick: bool, runtime: float) -> None:
     out.mkdir(parents=True, exist_ok=True)
-    (out / "report.json").write_text(json.dumps({"quick": quick, "runtime": runtime, "results": results,
-                                                 "errors": errors}, indent=2))
+    write_json(out / "report.json", {"quick": quick, "runtime": runtime, "results": results, "errors": errors})
     lines = [f"# lyap_rl verification report ({'quick' if quick else 'full'} run, {runtime:.1f} s)", "",
              "Verdicts: **holds** = exact computation, encoded analytic argument or exhausted finite domain; "
              "**refuted** = re-verified counterexample; **inconclusive** = no counterexample found.", "",
@@ -68,7 +71,7 @@ def write_report(results: list[dict], errors: list[dict], out: Path, quick: bool
             _short(ev, 220).replace("|", "/"), _short(r["counterexample"]).replace("|", "/") if r["counterexample"] else ""))
     if errors:
         lines += ["", "## Checks that errored", ""] + [f"- {e['module']}: {e['error']}" for e in errors]
-    (out / "report.md").write_text("\n".join(lines) + "\n")
+    atomic_write_text(out / "report.md", "\n".join(lines) + "\n")
 
 
 def main(quick: bool = False, out: str | Path = "verify_report", seed: int = 0, only: list[str] | None = None) -> int:

@@ -18,7 +18,7 @@ from lyap_rl.envs import DurationSpec, RacingConfig
         (SACConfig, {"discount": "weird"}, "discount"),
         (SACConfig, {"tau": 0.0}, "tau"),
         (SEACConfig, {"w_time": -1.0}, "w_time"),
-        (FixedSACConfig, {"rate_hz": 0.0}, "rate_hz"),
+        (FixedSACConfig, {"fixed_rate_hz": 0.0}, "fixed_rate_hz"),
         (TrainConfig, {"steps": 0}, "steps"),
         (RacingConfig, {"d_min": 0.2, "d_max": 0.1}, "d_min"),
         (RacingConfig, {"d_min": 0.011}, "d_min"),  # not a whole multiple of 1/300 s

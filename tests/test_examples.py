@@ -16,5 +16,5 @@ def test_notebook_cells_run(tmp_path, monkeypatch):
     for cell in nb["cells"]:
         if cell["cell_type"] == "code":
             exec(compile("".join(cell["source"]), str(NOTEBOOK), "exec"), env)
-    assert env["res"].final_eval.summary()["lap_rate"] >= 0.8
+    assert env["res"].final_eval.summary()["success_rate"] >= 0.8
     assert (tmp_path / "runs/notebook/metrics.csv").exists()

@@ -25,15 +25,15 @@ def _random_return(env, episodes, seed):
 @pytest.mark.slow
 @pytest.mark.parametrize("algo, cfg, steps", [
     ("moseac", MOSEACConfig(k_init=500, eps_coef=0.02), 3500),
-    ("sac", FixedSACConfig(k_init=500, rate_hz=10.0), 4000),
+    ("sac", FixedSACConfig(k_init=500, fixed_rate_hz=10.0), 4000),
 ])
 def test_trained_policy_beats_random(tmp_path, algo, cfg, steps):
     tr = Trainer(algo, "point_mass", tmp_path, cfg, TrainConfig(steps=steps, eval_every=0, eval_episodes=10, progress=False))
     res = tr.run()
-    env = PointMassEnv(fixed_rate_hz=cfg.rate_hz if algo == "sac" else None)
+    env = PointMassEnv(fixed_rate_hz=cfg.fixed_rate_hz if algo == "sac" else None)
     rand = _random_return(env, 20, 100)
     trained = evaluate(tr.agent, env, 20, seed=100).summary()
     # success pays 10; a random policy essentially never stops on the target
     assert trained["mean_return"] > rand + 3.0, (trained, rand)
-    assert trained["lap_rate"] >= 0.8
+    assert trained["success_rate"] >= 0.8
     assert res.updates > 0

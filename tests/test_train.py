@@ -105,7 +105,7 @@ def test_cli_train_and_evaluate_smoke(tmp_path, capsys):
     for name in ("config.json", "metrics.csv", "checkpoint.pt", "curves.png", "eval.json"):
         assert (out / name).exists(), name
     ev = json.loads((out / "eval.json").read_text())
-    assert len(ev["episodes"]) == 2 and {"ret", "energy", "sim_time", "lap_completed"} <= set(ev["episodes"][0])
+    assert len(ev["episodes"]) == 2 and {"ret", "energy", "sim_time", "success"} <= set(ev["episodes"][0])
     assert main(["evaluate", str(out), "--episodes", "1"]) == 0
     assert "energy" in capsys.readouterr().out
     assert (out / "best_checkpoint.pt").exists()

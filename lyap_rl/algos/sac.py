@@ -7,7 +7,7 @@ from .agent import Agent
 
 
 class SAC(Agent):
-    """Soft actor-critic without a duration head: every decision lasts ``1 / rate_hz``.
+    """Soft actor-critic without a duration head: every decision lasts ``1 / fixed_rate_hz``.
 
     Reward is the task reward; the discount modes apply with ``D = 1 / rate_hz``.
     """
@@ -19,4 +19,4 @@ class SAC(Agent):
     def __init__(self, obs_dim, ctrl_dim, duration_bounds=None, config=None, seed=0, fixed_duration=None) -> None:
         super().__init__(obs_dim, ctrl_dim, duration_bounds, config, seed, fixed_duration)
         if fixed_duration is None:
-            self.fixed_duration = 1.0 / self.config.rate_hz
+            self.fixed_duration = 1.0 / self.config.fixed_rate_hz

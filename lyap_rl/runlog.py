@@ -1,0 +1,189 @@
+"""A run's logs: metrics.csv (one row per training episode), eval_metrics.csv (one row per
+evaluation), TensorBoard events under tb/, and the progress bar.
+
+Rows are appended and flushed as they come; the only rewrite, cutting the logs back to a
+checkpoint on resume, is atomic (:mod:`lyap_rl.io`) and checked against the row counts the
+checkpoint recorded, so a resume never continues from logs that do not match its state.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from pathlib import Path
+from typing import Any
+
+from .evaluate import EvalResult
+from .io import atomic_write, atomic_write_text
+
+METRIC_FIELDS = ["decision", "episode", "return", "shaped_return", "energy", "sim_time", "success", "progress",
+                 "alpha_m", "alpha_eps", "critic_loss", "actor_loss", "temperature", "entropy", "updates",
+                 "decisions_per_s", "wall_time"]
+EVAL_FIELDS = ["decision", "episode", "mean_return", "success_rate", "energy_per_success", "time_per_success",
+               "mean_energy", "mean_sim_time"]
+METRICS, EVALS = "metrics.csv", "eval_metrics.csv"
+_TB_TRAIN = ("return", "shaped_return", "energy", "sim_time", "success", "alpha_m", "alpha_eps", "critic_loss",
+             "actor_loss", "temperature", "entropy", "decisions_per_s")
+
+
+class LogMismatchError(ValueError):
+    """The logs of a run folder do not match its checkpoint."""
+
+
+def read_rows(path: Path) -> list[dict[str, str]]:
+    if not path.exists():
+        return []
+    with path.open(newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def _rewrite(path: Path, fields: list[str], rows: list[dict[str, str]]) -> None:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=fields)
+    w.writeheader()
+    w.writerows(rows)
+    atomic_write_text(path, buf.getvalue())
+
+
+def truncate_to_checkpoint(out: Path, metric_rows: int, eval_rows: int, last_episode: int) -> None:
+    """Cut metrics.csv and eval_metrics.csv back to the rows a checkpoint recorded.
+
+    Raises
+    ------
+    LogMismatchError
+        A log has fewer rows than the checkpoint recorded, or its last kept episode is not
+        ``last_episode`` (the logs were lost, truncated or belong to another run).
+    """
+    for name, fields, n in ((METRICS, METRIC_FIELDS, metric_rows), (EVALS, EVAL_FIELDS, eval_rows)):
+        path = out / name
+        rows = read_rows(path)
+        if len(rows) < n:
+            raise LogMismatchError(f"{path}: {len(rows)} rows, but the checkpoint recorded {n}; the log was lost or "
+                                   "truncated, so this run cannot be resumed consistently (start it again with "
+                                   "--overwrite)")
+        if name == METRICS and n and int(rows[n - 1]["episode"]) != last_episode:
+            raise LogMismatchError(f"{path}: row {n} is episode {rows[n - 1]['episode']}, the checkpoint expects "
+                                   f"episode {last_episode}; the log belongs to another run")
+        if len(rows) != n or not path.exists():
+            _rewrite(path, fields, rows[:n])
+
+
+class RunLog:
+    """Append-only CSV logs, TensorBoard and a progress bar for one training run.
+
+    Parameters
+    ----------
+    out
+        The run folder.
+    total, initial
+        Decisions in all and already done (progress bar, TensorBoard purge step).
+    progress
+        Show a progress bar.
+    metric_rows, eval_rows
+        Rows already in the logs (after :func:`truncate_to_checkpoint`).
+    """
+
+    def __init__(self, out: Path, total: int, initial: int, progress: bool, metric_rows: int = 0,
+                 eval_rows: int = 0) -> None:
+        self.out = out
+        self.metric_rows, self.eval_rows = metric_rows, eval_rows
+        self._files = []
+        self._metrics = self._open(METRICS, METRIC_FIELDS)
+        self._evals = self._open(EVALS, EVAL_FIELDS)
+        self.tb = _tensorboard(out / "tb", purge_step=initial if initial else None)
+        self.bar = _progress(total, initial) if progress else None
+
+    def _open(self, name: str, fields: list[str]) -> csv.DictWriter:
+        f = (self.out / name).open("a", newline="")
+        self._files.append(f)
+        w = csv.DictWriter(f, fieldnames=fields)
+        if f.tell() == 0:
+            w.writeheader()
+            f.flush()
+        return w
+
+    def episode(self, row: dict[str, Any]) -> None:
+        """One training episode (``row`` has :data:`METRIC_FIELDS`)."""
+        self._metrics.writerow(row)
+        self._files[0].flush()
+        self.metric_rows += 1
+        if self.tb is not None:
+            for k in _TB_TRAIN:
+                if isinstance(row[k], (int, float)) and math.isfinite(row[k]):
+                    self.tb.add_scalar(f"train/{k}", row[k], row["decision"])
+        if self.bar is not None:
+            self.bar.set_postfix(ret=f"{row['return']:.2f}", alpha_m=f"{row['alpha_m']:.3f}", success=row["success"],
+                                 refresh=False)
+
+    def evaluation(self, res: EvalResult, decision: int, episode: int) -> None:
+        s = res.summary()
+        self._evals.writerow({"decision": decision, "episode": episode, **{k: s[k] for k in EVAL_FIELDS[2:]}})
+        self._files[1].flush()
+        self.eval_rows += 1
+        if self.tb is not None:
+            for k in EVAL_FIELDS[2:]:
+                self.tb.add_scalar(f"eval/{k}", s[k], decision)
+
+    def advance(self, n: int = 1) -> None:
+        if self.bar is not None:
+            self.bar.update(n)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+        for f in self._files:
+            f.close()
+        if self.tb is not None:
+            self.tb.close()
+
+    def __enter__(self) -> "RunLog":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def _tensorboard(path: Path, purge_step: int | None):
+    try:
+        from torch.utils.tensorboard import SummaryWriter
+    except ImportError:  # tensorboard is a dependency; tolerate a minimal install
+        return None
+    return SummaryWriter(str(path), purge_step=purge_step)
+
+
+def _progress(total: int, initial: int):
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, initial=initial, unit="dec", dynamic_ncols=True, mininterval=1.0)
+
+
+def plot_curves(run_dir: str | Path) -> Path | None:
+    """Write run_dir/curves.png: episode return (training and evaluation) and alpha_m against decisions."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    run_dir = Path(run_dir)
+    rows = read_rows(run_dir / METRICS)
+    if not rows:
+        return None
+    x = np.array([float(r["decision"]) for r in rows])
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.5))
+    axes[0].plot(x, [float(r["return"]) for r in rows], lw=0.8, label="train (task return)")
+    ev = read_rows(run_dir / EVALS)
+    if ev:
+        axes[0].plot([float(r["decision"]) for r in ev], [float(r["mean_return"]) for r in ev], "o-", label="eval")
+    axes[0].set_xlabel("decisions")
+    axes[0].set_ylabel("episode return")
+    axes[0].legend()
+    axes[1].plot(x, [float(r["alpha_m"]) for r in rows])
+    axes[1].set_xlabel("decisions")
+    axes[1].set_ylabel("alpha_m")
+    fig.tight_layout()
+    out = run_dir / "curves.png"
+    atomic_write(out, lambda f: fig.savefig(f, format="png", dpi=90))
+    plt.close(fig)
+    return out
