@@ -115,7 +115,7 @@ class ElasticEnvironment(dm_env.Environment):
         self.decisions = 0
         with self._physics.reset_context():
             self._task.initialize_episode(self._physics)
-        self.info = {"duration": 0.0, "sim_time": 0.0, "truncated": False, "diverged": False}
+        self.info = {"duration": 0.0, "sim_time": 0.0, "truncated": False, "diverged": False, "success": False}
         self.info.update(getattr(self._task, "episode_info", lambda: {})())
         self._last_obs = self._task.get_observation(self._physics)
         return dm_env.restart(self._last_obs)
@@ -170,6 +170,7 @@ class ElasticEnvironment(dm_env.Environment):
             "truncated": bool(truncated),
             "terminated": discount is not None,
             "diverged": diverged,
+            "success": False,  # tasks with a goal (racing: the lap) report it in episode_info
         }
         self.info.update(getattr(self._task, "episode_info", lambda: {})())
         if diverged:

@@ -99,6 +99,17 @@ class PointMassEnv(gym.Env):
         self._needs_reset = False
         return self._obs(), {"duration": 0.0, "sim_time": 0.0, "success": False}
 
+    def set_state(self, x: float, v: float, t: float = 0.0) -> np.ndarray:
+        """Place the mass at position ``x`` with velocity ``v`` at time ``t``; returns the observation.
+
+        For analyses that evaluate a policy at chosen states (the proofs): the env then
+        steps from there as from a reset.
+        """
+        self.state = np.array([float(x), float(v)])
+        self.t = float(t)
+        self._needs_reset = False
+        return self._obs()
+
     def step(self, action):
         if self._needs_reset:
             raise RuntimeError("step() called before reset() or after the episode ended; call reset() first")

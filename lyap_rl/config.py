@@ -24,7 +24,10 @@ from .rewards import DISCOUNT_MODES
 def check_range(name: str, value: float, *, gt: float | None = None, ge: float | None = None,
            lt: float | None = None, le: float | None = None) -> None:
     """Raise ValueError naming ``name`` and the allowed range unless ``value`` is a finite number in it."""
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    try:
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    except OverflowError:  # an int too large for a float
+        ok = False
     ok = ok and (gt is None or value > gt) and (ge is None or value >= ge)
     ok = ok and (lt is None or value < lt) and (le is None or value <= le)
     if not ok:

@@ -60,8 +60,16 @@ def moseac_reward(
         Coefficient ``c`` of :func:`alpha_eps`.
     """
     rt = np.asarray(r_task, dtype=np.float64)
-    out = np.asarray(alpha_m, dtype=np.float64) * rt * r_tau(duration, d_min) - alpha_eps(alpha_m, eps_coef)
+    r_tau(duration, d_min)  # validates d_min and the durations
+    out = moseac_formula(rt, np.asarray(duration, dtype=np.float64), np.asarray(alpha_m, dtype=np.float64), d_min,
+                         alpha_eps(alpha_m, eps_coef))
     return np.broadcast_to(out, np.broadcast_shapes(rt.shape, np.shape(duration))).copy()
+
+
+def moseac_formula(r_task, duration, alpha_m, d_min, penalty):
+    """``alpha_m r_task (d_min / duration) - penalty``: the arithmetic of :func:`moseac_reward`, without
+    validation, so it also evaluates on symbolic types (casadi) for the proofs."""
+    return alpha_m * r_task * (d_min / duration) - penalty
 
 
 def seac_reward(r_task: ArrayLike, duration: ArrayLike, *, w_task: float, w_energy: float, w_time: float) -> np.ndarray:

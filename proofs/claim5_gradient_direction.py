@@ -1,9 +1,12 @@
 """Claim 5: "scaling by alpha_m * R_tau does not change the direction of the policy gradient".
 
-Setting: a one-step decision with policy parameters theta = (a, u); the duration is
-D = D_min + (D_max - D_min) sigmoid(u) and the task reward
+Setting: a one-step decision with policy parameters theta = (a, u); the duration is the
+library's duration head, D = to_seconds(tanh(u)) on the racing task's [D_min, D_max]
+(:func:`lyap_rl.durations.to_seconds`), and the task reward
 R_t(a, D) = D (1 - (a - 1)^2) + 0.5 D^2 (progress grows with the hold). The
-unscaled objective is J = R_t; MOSEAC's is J_m = alpha_m R_t D_min / D.
+unscaled objective is J = R_t; MOSEAC's is the library's reward
+J_m = alpha_m R_t D_min / D - alpha_eps(alpha_m) (:func:`lyap_rl.rewards.moseac_formula`,
+the arithmetic of :func:`~lyap_rl.rewards.moseac_reward`, evaluated on casadi symbols).
 Gradients are symbolic (casadi); IPOPT minimises the cosine between them.
 """
 
@@ -14,17 +17,27 @@ import time
 import casadi as ca
 import numpy as np
 
+from lyap_rl.config import ENV_PRESETS
+from lyap_rl.durations import to_seconds
+from lyap_rl.envs.racing import RacingConfig
+from lyap_rl.rewards import alpha_eps, moseac_formula
 from lyap_rl.verify import VerificationResult, falsify
 
 PAPER = "scaling the reward by alpha_m * R_tau does not change the direction of the policy gradient"
-D_MIN, D_MAX, ALPHA_M = 1 / 30, 1 / 5, 1.7
+D_MIN, D_MAX = RacingConfig().d_min, RacingConfig().d_max
+ALPHA_M = 1.7
+PENALTY = float(alpha_eps(ALPHA_M, ENV_PRESETS["racing"]["moseac"]["eps_coef"]))
+
+
+def _duration(u):
+    return to_seconds(ca.tanh(u) if isinstance(u, (ca.SX, ca.MX, ca.DM)) else np.tanh(u), D_MIN, D_MAX)
 
 
 def _objectives(theta):
     a, u = theta[0], theta[1]
-    D = D_MIN + (D_MAX - D_MIN) / (1 + ca.exp(-u))
+    D = _duration(u)
     r_t = D * (1 - (a - 1) ** 2) + 0.5 * D**2
-    return r_t, ALPHA_M * r_t * D_MIN / D
+    return r_t, moseac_formula(r_t, D, ALPHA_M, D_MIN, PENALTY)
 
 
 def _cosine(theta, scaled_fn):
@@ -50,7 +63,7 @@ def run(quick: bool = False, seed: int = 0) -> list[VerificationResult]:
         "refuted" if res.found else "inconclusive", res.min_margin,
         "casadi symbolic gradients; seeded sampling + IPOPT multi-start minimisation of the cosine", res.n_evaluated,
         seed,
-        {"theta": res.argmin.tolist(), "duration": float(D_MIN + (D_MAX - D_MIN) / (1 + np.exp(-res.argmin[1]))),
+        {"theta": res.argmin.tolist(), "duration": float(_duration(float(res.argmin[1]))),
          "cosine": float(cos_f(theta)), "grad_unscaled": np.asarray(g1).ravel().tolist(),
          "grad_moseac": np.asarray(g2).ravel().tolist()} if res.found else None,
         time.perf_counter() - t0,

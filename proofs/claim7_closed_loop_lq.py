@@ -23,11 +23,13 @@ import time
 import control
 import numpy as np
 
+from lyap_rl.envs.point_mass import PointMassConfig, PointMassEnv
 from lyap_rl.verify import VerificationResult, closed_loop, zoh
 from lyap_rl.verify.margins import decrease_margin, psd_margin
 
 PAPER = "(implicit) elastic durations keep the closed loop stable; the paper offers V as the certificate"
-D_MIN, D_MAX, D0 = 0.05, 0.25, 0.1
+D_MIN, D_MAX = PointMassConfig().d_min, PointMassConfig().d_max  # the point-mass testbed's bounds
+D0 = 0.1
 Q, R = np.eye(2), np.array([[0.1]])
 
 
@@ -105,13 +107,13 @@ def run(quick: bool = False, seed: int = 0, policy_steps: int | None = None) -> 
     xs = cand[np.einsum("ni,ij,nj->n", cand, P, cand) <= c_sat][:n]
     n = len(xs)
     worst, worst_case = np.inf, None
+    env = PointMassEnv()  # the testbed itself: its observation, quantisation and exact ZOH step
     for x in xs:
-        obs = np.array([x[0], x[1], 0.0], dtype=np.float32)
+        obs = env.set_state(x[0], x[1])
         act = agent.act(obs, deterministic=True)
-        u, D = float(np.clip(act[0], -1, 1)), float(np.clip(act[1], D_MIN, D_MAX))
-        D = round(D / 0.05) * 0.05  # the env's quantisation
-        A, B = zoh(D)
-        xn = A @ x + (B * u).ravel()
+        _, _, _, _, info = env.step(act)
+        u, D = float(np.clip(act[0], -1, 1)), float(info["duration"])
+        xn = env.state.copy()
         m = decrease_margin(float(x @ P @ x), float(xn @ P @ xn), kappa)
         if m < worst:
             worst, worst_case = m, {"x": x.tolist(), "u": u, "D": D, "V_x": float(x @ P @ x), "V_next": float(xn @ P @ xn)}

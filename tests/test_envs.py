@@ -3,8 +3,10 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
+import torch
 from gymnasium.utils.env_checker import check_env
 
+from lyap_rl.environments import gym_ids
 from lyap_rl.envs import DurationSpec, RacingConfig, Track, elastic_suite, make_racing
 from lyap_rl.envs.driver import ReferenceDriver, drive_lap
 from lyap_rl.envs.track import DEFAULT_SEGMENTS, close_chain
@@ -24,13 +26,14 @@ def test_duration_quantisation_and_time_accounting(racing):
     assert spec.quantise(0.0)[0] == 10  # clipped to D_min
     racing.reset()
     t0 = racing.physics.data.time
-    total = 0.0
-    for d in [0.05, 0.2, 1 / 30, 0.1234, 0.5]:
+    # requested D -> physics steps of 1/300 s, by hand: round(D * 300) clipped to [10, 60]
+    cases = [(0.05, 15), (0.2, 60), (1 / 30, 10), (0.1234, 37), (0.5, 60)]
+    for d, n in cases:
         racing.step(np.array([0.0, -1.0, 0.0, d]))
-        n, executed = spec.quantise(d)
-        assert racing.info["duration"] == pytest.approx(executed)
         assert racing.info["physics_steps"] == n
-        total += executed
+        assert racing.info["duration"] == pytest.approx(n / 300)
+        assert racing.info["requested_duration"] == d  # what was asked, before clipping
+    total = sum(n for _, n in cases) / 300
     assert racing.sim_time == pytest.approx(total)
     assert racing.physics.data.time - t0 == pytest.approx(total, abs=1e-9)
 
@@ -159,7 +162,7 @@ def test_elastic_suite_sums_substep_rewards(name):
     assert ts.reward == pytest.approx(total)
 
 
-@pytest.mark.parametrize("env_id", ["lyap_rl/Racing-v0", "lyap_rl/RacingFixed20Hz-v0", "lyap_rl/ElasticCartpoleSwingup-v0"])
+@pytest.mark.parametrize("env_id", sorted(gym_ids()))
 def test_gymnasium_check_env_and_info(env_id):
     env = gym.make(env_id)
     check_env(env.unwrapped, skip_render_check=True)
@@ -167,7 +170,7 @@ def test_gymnasium_check_env_and_info(env_id):
     obs2, _ = env.reset(seed=7)
     np.testing.assert_array_equal(obs, obs2)
     _, _, _, _, info = env.step(env.action_space.sample())
-    assert {"duration", "sim_time"} <= set(info)
+    assert {"duration", "sim_time", "success"} <= set(info)
     if "Racing" in env_id:
         assert {"progress", "lap_completed"} <= set(info)
         if "Fixed" in env_id:
@@ -182,21 +185,47 @@ def test_pixel_observations_stack_four_grayscale_frames():
     assert px.shape == (4, 64, 64) and px.dtype == np.uint8
     for _ in range(3):
         ts = env.step(np.array([1.0, -1.0, 0.0, 0.2]))
+    before = px
+    for _ in range(2):
+        before = ts.observation["pixels"]
+        ts = env.step(np.array([1.0, -1.0, 0.0, 0.2]))
     new = ts.observation["pixels"]
     assert not np.array_equal(new[-1], px[-1])  # the car moved: the newest frame changed
-    np.testing.assert_array_equal(new[-2], env.task._frames[-2])
+    np.testing.assert_array_equal(new[:-1], before[1:])  # the stack shifts by one frame per decision
+    # the newest frame is the camera's view in ITU-R 601 luma, as PIL computes it (PIL rounds, we truncate)
+    from PIL import Image
+
+    rgb = env.physics.render(64, 64, camera_id="chase")
+    luma = np.asarray(Image.fromarray(rgb).convert("L"), dtype=np.int16)
+    assert np.abs(new[-1].astype(np.int16) - luma).max() <= 1
     env.close()
 
 
 def test_third_party_sb3_sac_trains_on_the_gymnasium_env():
     sb3 = pytest.importorskip("stable_baselines3")
-    env = gym.make("lyap_rl/Racing-v0")
+
+    class Recorder(gym.Wrapper):  # what the env itself saw, independent of SB3's bookkeeping
+        def __init__(self, env):
+            super().__init__(env)
+            self.steps, self.durations = 0, []
+
+        def step(self, action):
+            out = self.env.step(action)
+            self.steps += 1
+            self.durations.append(out[4]["duration"])
+            return out
+
+    env = Recorder(gym.make("lyap_rl/Racing-v0"))
     model = sb3.SAC("MlpPolicy", env, learning_starts=50, batch_size=32, policy_kwargs={"net_arch": [16, 16]},
                     device="cpu", seed=0, verbose=0)
+    before = [p.detach().clone() for p in model.actor.parameters()]
     model.learn(total_timesteps=150)
+    assert env.steps == 150
+    assert all(1 / 30 - 1e-9 <= d <= 1 / 5 + 1e-9 for d in env.durations)
+    assert len(set(np.round(env.durations, 6))) > 1  # the agent's duration entry reaches the env
+    assert any(not torch.equal(a, b) for a, b in zip(before, model.actor.parameters()))  # it learned
     action, _ = model.predict(env.reset(seed=0)[0], deterministic=True)
     assert env.action_space.contains(action.astype(np.float32))
-    assert model.num_timesteps == 150
 
 
 def test_committed_mjcf_asset_matches_the_generator():

@@ -49,12 +49,14 @@ def test_duration_density_matches_sampling(actor):
     assert d.min() >= D_MIN and d.max() <= D_MAX
     edges = np.linspace(D_MIN, D_MAX, 21)
     hist, _ = np.histogram(d, bins=edges, density=True)
-    centres = (edges[:-1] + edges[1:]) / 2
     # bin-averaged analytic density
     fine = np.linspace(D_MIN + 1e-7, D_MAX - 1e-7, 20 * 200)
     pf = _duration_density(actor, obs, fine).reshape(20, 200).mean(1)
     np.testing.assert_allclose(hist, pf, rtol=0.06, atol=0.05 * pf.max())
-    assert len(centres) == 20
+    # the sample mean against the mean of the analytic density, by Simpson's rule (SE of the mean ~1e-4 s)
+    grid = np.linspace(D_MIN + 1e-7, D_MAX - 1e-7, 20001)
+    mean_exact = integrate.simpson(grid * _duration_density(actor, obs, grid), x=grid)
+    assert d.mean() == pytest.approx(mean_exact, abs=6e-4)
 
 
 def test_normalised_log_prob_is_physical_plus_constant(actor):

@@ -154,12 +154,15 @@ def test_lqr_decrease_inside_interval_matches_eigenvalues(D):
 
     P, K = lqr_at(D0)
     Acl = closed_loop(D, K)
+    # claim 7a certifies P - Acl' P Acl >= 0 on the whole interval; check it here by direct eigenvalues
+    lam = np.linalg.eigvalsh(P - Acl.T @ P @ Acl).min()
+    assert lam >= 0
+    assert M.psd_margin(P - Acl.T @ P @ Acl) == pytest.approx(lam, abs=1e-12)
     rng = np.random.default_rng(0)
     for x in rng.normal(size=(20, 2)):
         xn = Acl @ x
-        # decrease (kappa = 0) exactly when the PSD margin allows it
-        if M.psd_margin(P - Acl.T @ P @ Acl) >= 0:
-            assert M.decrease_margin(x @ P @ x, xn @ P @ xn) >= -1e-12
+        assert x @ P @ x - xn @ P @ xn >= lam * (x @ x) - 1e-9  # Rayleigh: the decrease is at least lam |x|^2
+        assert M.decrease_margin(x @ P @ x, xn @ P @ xn) == pytest.approx(x @ P @ x - xn @ P @ xn)
 
 
 # -- planted violations: no checker may pass vacuously --------------------------------

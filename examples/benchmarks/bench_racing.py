@@ -14,10 +14,11 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import math
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+
+from lyap_rl.io import write_json
 
 ALGOS = ("moseac", "seac", "sac")
 
@@ -40,9 +41,9 @@ def train_one(algo: str, steps: int, seed: int, out: str, eval_every: int) -> st
 
 def first_lap(run: Path) -> tuple[float, float]:
     with (run / "metrics.csv").open() as f:
-        train = [int(r["decision"]) for r in csv.DictReader(f) if r["lap_completed"] == "1"]
+        train = [int(r["decision"]) for r in csv.DictReader(f) if r["success"] == "1"]
     with (run / "eval_metrics.csv").open() as f:
-        ev = [int(r["decision"]) for r in csv.DictReader(f) if float(r["lap_rate"]) > 0]
+        ev = [int(r["decision"]) for r in csv.DictReader(f) if float(r["success_rate"]) > 0]
     return (train[0] if train else math.nan), (ev[0] if ev else math.nan)
 
 
@@ -73,7 +74,7 @@ def main() -> None:
         final = evaluate_run(run, a.episodes, best=False)
         best = evaluate_run(run, a.episodes, best=True)
         rows.append({"algo": algo, "first_lap_train": tr_lap, "first_lap_eval": ev_lap, "final": final, "best": best})
-    Path(a.out, "results.json").write_text(json.dumps({"steps": a.steps, "seed": a.seed, "rows": rows}, indent=2))
+    write_json(Path(a.out, "results.json"), {"steps": a.steps, "seed": a.seed, "rows": rows})
 
     def f(x, d=1):
         return "-" if x != x else f"{x:.{d}f}"
@@ -84,8 +85,8 @@ def main() -> None:
         for which in ("final", "best"):
             s = r[which]
             print(f"| {r['algo']} | {f(r['first_lap_train'], 0)} / {f(r['first_lap_eval'], 0)} | {which} | "
-                  f"{s['lap_rate'] * 100:.0f}% of {s['episodes']} | {f(s['energy_per_lap'])} +- {f(s['energy_per_lap_sd'])} | "
-                  f"{f(s['lap_time'], 2)} +- {f(s['lap_time_sd'], 2)} |")
+                  f"{s['success_rate'] * 100:.0f}% of {s['episodes']} | {f(s['energy_per_success'])} +- {f(s['energy_per_success_sd'])} | "
+                  f"{f(s['time_per_success'], 2)} +- {f(s['time_per_success_sd'], 2)} |")
 
 
 if __name__ == "__main__":
