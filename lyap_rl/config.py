@@ -116,6 +116,9 @@ class ConfigBase:
 
 
 
+DEVICES = ("cpu", "cuda", "auto")
+
+
 @dataclass
 class SACConfig(ConfigBase):
     """Shared soft actor-critic hyper-parameters.
@@ -159,6 +162,9 @@ class SACConfig(ConfigBase):
         error for |TD error| <= 1, linear beyond) or ``"mse"`` (the SAC paper). Measured on
         the racing task: with MSE the +100 lap bonus made the critic loss grow from 2e-4 to ~1
         and SAC's policy collapse after its first laps; with Huber it stayed ~1e-3 and kept lapping.
+    device : str
+        ``"cpu"`` (default), ``"cuda"`` or ``"auto"`` (CUDA when available): where networks,
+        batches and updates live. The environment and the replay buffer stay on the CPU.
     lr_decay_power_actor, lr_decay_power_critic, lr_decay_k0 : float
         Step sizes ``lr_k = lr (k0 / (k + k0))^p`` over updates k; ``p = 0``
         (default, as all public SAC code) is a constant rate, which violates
@@ -185,6 +191,7 @@ class SACConfig(ConfigBase):
     lr_decay_power_actor: float = 0.0
     lr_decay_power_critic: float = 0.0
     lr_decay_k0: float = 1000.0
+    device: str = "cpu"
 
     def __post_init__(self) -> None:
         self._coerce_fields()
@@ -201,6 +208,8 @@ class SACConfig(ConfigBase):
         check_range("lr_decay_power_actor", self.lr_decay_power_actor, ge=0, le=2)
         check_range("lr_decay_power_critic", self.lr_decay_power_critic, ge=0, le=2)
         check_range("lr_decay_k0", self.lr_decay_k0, gt=0)
+        if self.device not in DEVICES:
+            raise ValueError(f"device must be one of {DEVICES}, got {self.device!r}")
         if self.critic_loss not in ("mse", "huber"):
             raise ValueError(f"critic_loss must be 'mse' or 'huber', got {self.critic_loss!r}")
         if self.discount not in DISCOUNT_MODES:

@@ -91,9 +91,18 @@ class Actor(nn.Module):
         if deterministic:
             u = mu
         else:
-            noise = torch.randn(mu.shape, generator=generator, dtype=mu.dtype)
+            noise = torch.randn(mu.shape, generator=generator, dtype=mu.dtype, device=mu.device)
             u = mu + std * noise
         return torch.tanh(u), squashed_log_density(u, mu, log_std)
+
+    def sample(self, obs: torch.Tensor, deterministic: bool = False,
+               generator: torch.Generator | None = None) -> torch.Tensor:
+        """The action of :meth:`forward` without its log-density (acting needs none), same noise stream."""
+        mu, log_std = self._gaussian(obs)
+        if deterministic:
+            return torch.tanh(mu)
+        noise = torch.randn(mu.shape, generator=generator, dtype=mu.dtype, device=mu.device)
+        return torch.tanh(mu + log_std.exp() * noise)
 
     def to_seconds(self, y: torch.Tensor) -> torch.Tensor:
         """Map the normalised duration coordinate ``y`` in [-1, 1] to seconds."""

@@ -89,3 +89,70 @@ def test_critic_losses_by_hand():
     assert float(critic_loss_fn(q, y, "mse")) == pytest.approx((0.25 + 9) / 2 + 4 / 2)
     # huber: e^2 inside |e| <= 1, 2|e| - 1 outside
     assert float(critic_loss_fn(q, y, "huber")) == pytest.approx((0.25 + 5) / 2 + (0 + 3) / 2)
+
+
+def test_one_update_equals_the_textbook_sequence_with_separate_optimisers():
+    """The shared update (temperature as a second Adam group, lean acting) against SAC written out
+    step by step with three plain (non-fused) Adam optimisers, from the same weights and noise."""
+    import copy
+
+    from lyap_rl.algos.sac_core import SoftActorCritic, critic_loss_fn
+
+    cfg = FixedSACConfig(hidden=(8, 8), batch_size=16, critic_loss="mse", init_temperature=0.2)
+    sac = SoftActorCritic(4, 2, None, cfg, seed=3)
+    actor, critic, target = copy.deepcopy(sac.actor), copy.deepcopy(sac.critic), copy.deepcopy(sac.critic_target)
+    log_t = sac.log_temperature.detach().clone().requires_grad_(True)
+    gen = torch.Generator().manual_seed(4)  # seed + 1, as the library's generator
+    opt_a = torch.optim.Adam(actor.parameters(), lr=cfg.actor_lr)
+    opt_c = torch.optim.Adam(critic.parameters(), lr=cfg.critic_lr)
+    opt_t = torch.optim.Adam([log_t], lr=cfg.temperature_lr)
+    g = torch.Generator().manual_seed(0)
+    obs, act = torch.randn(16, 4, generator=g), torch.rand(16, 2, generator=g) * 2 - 1
+    rew, gam = torch.randn(16, generator=g), torch.full((16,), 0.9)
+    term, nxt = (torch.rand(16, generator=g) < 0.2).float(), torch.randn(16, 4, generator=g)
+    for _ in range(3):
+        sac.update(obs, act, rew, gam, term, nxt)
+        alpha = log_t.detach().exp()
+        with torch.no_grad():
+            na, nl = actor(nxt, False, gen)
+            y = rew + gam * (1 - term) * (target(nxt, na).min(0).values - alpha * nl)
+        opt_c.zero_grad()
+        critic_loss_fn(critic(obs, act), y, "mse").backward()
+        opt_c.step()
+        a, lp = actor(obs, False, gen)
+        opt_a.zero_grad()
+        critic.requires_grad_(False)
+        (alpha * lp - critic(obs, a).min(0).values).mean().backward()
+        critic.requires_grad_(True)
+        opt_a.step()
+        opt_t.zero_grad()
+        (-(log_t * (lp.detach() - 2.0))).mean().backward()  # target entropy -act_dim = -2
+        opt_t.step()
+        with torch.no_grad():
+            for pt, p in zip(target.parameters(), critic.parameters()):
+                pt.mul_(1 - cfg.tau).add_(cfg.tau * p)
+    for mine, ref in ((sac.actor, actor), (sac.critic, critic), (sac.critic_target, target)):
+        for p, q in zip(mine.parameters(), ref.parameters()):
+            torch.testing.assert_close(p, q, rtol=1e-5, atol=1e-6)
+    assert float(sac.log_temperature.detach()) == pytest.approx(float(log_t.detach()), abs=1e-6)
+
+
+def test_device_option():
+    from lyap_rl.algos.sac_core import resolve_device
+
+    assert resolve_device("cpu").type == "cpu"
+    assert resolve_device("auto").type == ("cuda" if torch.cuda.is_available() else "cpu")
+    with pytest.raises(ValueError, match="device"):
+        FixedSACConfig(device="tpu")
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA GPU")
+def test_cuda_update_matches_cpu():
+    cfg = dict(hidden=(8, 8), batch_size=4, buffer_size=8, k_init=0)
+    agents = [SAC(3, 1, None, FixedSACConfig(device=d, **cfg), seed=0) for d in ("cpu", "cuda")]
+    for ag in agents:
+        for i in range(8):
+            ag.store(np.full(3, i / 8), np.zeros(1), 0.05, 0.1 * i, False, False, np.full(3, (i + 1) / 8))
+        ag.update()
+    for p, q in zip(agents[0].sac.critic.parameters(), agents[1].sac.critic.parameters()):
+        torch.testing.assert_close(p, q.cpu(), rtol=1e-4, atol=1e-5)

@@ -69,7 +69,8 @@ def test_checkpoint_holds_schedules_buffer_and_rngs(tmp_path):
     assert {"alpha_m", "buffer", "rng", "sac"} <= set(agent)
     assert {"rewards", "alpha_m", "increases"} <= set(agent["alpha_m"])
     assert agent["buffer"]["size"] == 400
-    assert {"generator", "actor_opt", "critic_opt", "temperature_opt", "critic_target"} <= set(agent["sac"])
+    assert {"generator", "actor_opt", "critic_opt", "log_temperature", "critic_target"} <= set(agent["sac"])
+    assert len(agent["sac"]["actor_opt"]["param_groups"]) == 2  # the actor's parameters and the temperature
     assert state["loop"]["decision"] == 400
 
 

@@ -2,8 +2,14 @@
 
 Same Gymnasium env (``lyap_rl/RacingFixed20Hz-v0``), same network sizes, batch size,
 update-to-data ratio (one gradient step per decision), warm-up, buffer and one torch
-thread each. Prints decisions/s of the learning phase (warm-up excluded) and the ratio.
-Needs ``pip install -e ".[bench]"``. Nothing is asserted.
+thread each. Prints decisions/s of the learning phase (warm-up excluded) and the ratio,
+the median of ``--repeats`` interleaved runs (this machine's speed drifts by +-20% over
+minutes, so the two libraries are measured alternately).
+
+It also prints the matmul bound: the measured single-thread float32 matmul peak
+(1024 x 1024 products), the FLOPs of one update counted by ``torch.utils.flop_counter``
+on the real update, the update time they imply, the measured update time and the
+fraction of the bound reached. Needs ``pip install -e ".[bench]"``. Nothing is asserted.
 
 Run: ``python examples/benchmarks/bench_throughput.py [--decisions 3000] [--hidden 64 64]``
 """
@@ -11,6 +17,7 @@ Run: ``python examples/benchmarks/bench_throughput.py [--decisions 3000] [--hidd
 from __future__ import annotations
 
 import argparse
+import statistics
 import tempfile
 import time
 
@@ -19,8 +26,6 @@ import torch
 
 import lyap_rl.envs  # noqa: F401  (registers the Gymnasium ids)
 from lyap_rl import FixedSACConfig, Trainer, TrainConfig
-
-
 
 
 def ours(decisions: int, warmup: int, hidden: list[int], batch: int) -> float:
@@ -54,20 +59,74 @@ def sb3(decisions: int, warmup: int, hidden: list[int], batch: int) -> float:
     return decisions / (t_all - t_warm)
 
 
+def matmul_peak(n: int = 1024, reps: int = 20) -> float:
+    """Single-thread float32 GFLOP/s of an n x n x n product (best of three timings)."""
+    a, b = torch.randn(n, n), torch.randn(n, n)
+    for _ in range(3):
+        a @ b
+    best = float("inf")
+    for _ in range(3):
+        t0 = time.perf_counter()
+        for _ in range(reps):
+            a @ b
+        best = min(best, (time.perf_counter() - t0) / reps)
+    return 2 * n**3 / best / 1e9
+
+
+def update_flops_and_time(hidden: list[int], batch: int, reps: int = 200) -> tuple[float, float]:
+    """FLOPs of one real update (torch's FlopCounterMode) and its measured time (s), on racing-sized inputs."""
+    from torch.utils.flop_counter import FlopCounterMode
+
+    from lyap_rl.environments import make_env
+    from lyap_rl.train import build_agent
+
+    env = make_env("racing", fixed_rate_hz=20.0)
+    cfg = FixedSACConfig(hidden=tuple(hidden), batch_size=batch, buffer_size=10_000)
+    agent = build_agent("sac", env, cfg, 0)
+    obs, _ = env.reset(seed=0)
+    for i in range(2 * batch):
+        y = agent.random_action()
+        nxt, r, term, trunc, info = env.step(agent.normalised_to_env(y))
+        agent.store(obs, y, info["duration"], r, term, trunc, nxt)
+        obs = env.reset(seed=i)[0] if term or trunc else nxt
+    env.close()
+    for _ in range(10):
+        agent.update()
+    with FlopCounterMode(display=False) as counter:
+        agent.update()
+    t0 = time.perf_counter()
+    for _ in range(reps):
+        agent.update()
+    return float(counter.get_total_flops()), (time.perf_counter() - t0) / reps
+
+
 def main() -> None:
     p = argparse.ArgumentParser()
     p.add_argument("--decisions", type=int, default=3000)
     p.add_argument("--warmup", type=int, default=1000)
     p.add_argument("--hidden", type=int, nargs="+", default=[64, 64])
     p.add_argument("--batch", type=int, default=256)
+    p.add_argument("--repeats", type=int, default=3)
     a = p.parse_args()
     torch.set_num_threads(1)
-    r_ours = ours(a.decisions, a.warmup, a.hidden, a.batch)
-    r_sb3 = sb3(a.decisions, a.warmup, a.hidden, a.batch)
-    print(f"learning-phase decisions/s (hidden {a.hidden}, batch {a.batch}, 1 update/decision, 1 thread)")
-    print(f"  lyap_rl SAC : {r_ours:8.1f}")
-    print(f"  SB3 SAC     : {r_sb3:8.1f}")
-    print(f"  ratio       : {r_ours / r_sb3:8.2f}x")
+    r_ours, r_sb3 = [], []
+    for _ in range(a.repeats):
+        r_ours.append(ours(a.decisions, a.warmup, a.hidden, a.batch))
+        r_sb3.append(sb3(a.decisions, a.warmup, a.hidden, a.batch))
+    mo, ms = statistics.median(r_ours), statistics.median(r_sb3)
+    print(f"learning-phase decisions/s (hidden {a.hidden}, batch {a.batch}, 1 update/decision, 1 thread), "
+          f"median of {a.repeats} interleaved runs")
+    print(f"  lyap_rl SAC : {mo:8.1f}   (runs: {', '.join(f'{x:.1f}' for x in r_ours)})")
+    print(f"  SB3 SAC     : {ms:8.1f}   (runs: {', '.join(f'{x:.1f}' for x in r_sb3)})")
+    print(f"  ratio       : {mo / ms:8.2f}x  (per-pair ratios: "
+          f"{', '.join(f'{x / y:.2f}' for x, y in zip(r_ours, r_sb3))})")
+    peak = matmul_peak()
+    flops, t_update = update_flops_and_time(a.hidden, a.batch)
+    bound = flops / (peak * 1e9)
+    print(f"matmul peak {peak:.1f} GFLOP/s; one update {flops / 1e9:.3f} GFLOP -> bound {bound * 1e3:.2f} ms "
+          f"({1 / bound:.0f} updates/s); measured {t_update * 1e3:.2f} ms per update: {bound / t_update:.0%} of the "
+          f"bound")
+    print(f"decisions/s against the update-only bound: {mo * bound:.0%}")
 
 
 if __name__ == "__main__":

@@ -110,7 +110,8 @@ class Agent:
     def update(self) -> torch.Tensor:
         """Sample a batch and apply the shared soft actor-critic update."""
         b = self.buffer.sample(self.config.batch_size, self.rng)
-        t = lambda x: torch.as_tensor(x, dtype=torch.float32)  # noqa: E731
+        dev = self.sac.device
+        t = lambda x: torch.as_tensor(x, dtype=torch.float32, device=dev)  # noqa: E731
         return self.sac.update(t(b["obs"]), t(b["action"]), t(self.batch_reward(b)), t(self.discount(b["duration"])),
                                t(b["terminated"]), t(b["next_obs"]))
 

@@ -49,6 +49,19 @@ def _adam(params, lr: float) -> torch.optim.Adam:
     return torch.optim.Adam(params, lr=lr, fused=True)
 
 
+def _constant(k: int) -> float:
+    return 1.0
+
+
+def resolve_device(device: str) -> torch.device:
+    """``"cpu"``, ``"cuda"`` (an error without a GPU) or ``"auto"`` (CUDA when available)."""
+    if device == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if device == "cuda" and not torch.cuda.is_available():
+        raise ValueError("device='cuda' but torch finds no CUDA GPU; use 'cpu' or 'auto'")
+    return torch.device(device)
+
+
 class SoftActorCritic:
     """Networks, optimisers and the update of soft actor-critic.
 
@@ -67,25 +80,34 @@ class SoftActorCritic:
     def __init__(self, obs_dim: int, ctrl_dim: int, duration_bounds: tuple[float, float] | None,
                  cfg: SACConfig, seed: int) -> None:
         self.cfg = cfg
+        self.device = resolve_device(cfg.device)
         torch.manual_seed(seed)
-        self.actor = Actor(obs_dim, ctrl_dim, cfg.hidden, duration_bounds)
-        self.critic = TwinCritic(obs_dim, self.actor.act_dim, cfg.hidden)
+        self.actor = Actor(obs_dim, ctrl_dim, cfg.hidden, duration_bounds).to(self.device)
+        self.critic = TwinCritic(obs_dim, self.actor.act_dim, cfg.hidden).to(self.device)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
-        self.actor_opt = _adam(self.actor.parameters(), cfg.actor_lr)
-        self.critic_opt = _adam(self.critic.parameters(), cfg.critic_lr)
         self.auto_temperature = cfg.temperature == "auto"
         t0 = cfg.init_temperature if self.auto_temperature else float(cfg.temperature)
-        self.log_temperature = torch.tensor(math.log(t0), requires_grad=self.auto_temperature)
-        self.temperature_opt = _adam([self.log_temperature], cfg.temperature_lr) if self.auto_temperature else None
+        self.log_temperature = torch.tensor(math.log(t0), device=self.device, requires_grad=self.auto_temperature)
+        # The temperature is a second parameter group of the actor's Adam: its loss uses log pi detached and
+        # the actor loss uses the temperature detached, so one backward and one step give exactly the two
+        # separate updates, at the cost of one optimiser call.
+        groups = [{"params": list(self.actor.parameters()), "lr": cfg.actor_lr}]
+        if self.auto_temperature:
+            groups.append({"params": [self.log_temperature], "lr": cfg.temperature_lr})
+        self.actor_opt = _adam(groups, cfg.actor_lr)
+        self.critic_opt = _adam(self.critic.parameters(), cfg.critic_lr)
         self.target_entropy = float(-self.actor.act_dim if cfg.target_entropy is None else cfg.target_entropy)
-        self.generator = torch.Generator().manual_seed(seed + 1)
+        self.generator = torch.Generator(device=self.device).manual_seed(seed + 1)
         from ..schedules import trainer_step_sizes
 
         steps = trainer_step_sizes(cfg)
+        actor_factor = steps["actor"].factor(cfg.actor_lr)
         self.lr_schedulers = [
-            torch.optim.lr_scheduler.LambdaLR(self.actor_opt, steps["actor"].factor(cfg.actor_lr)),
+            torch.optim.lr_scheduler.LambdaLR(self.actor_opt, [actor_factor] + [_constant] * (len(groups) - 1)),
             torch.optim.lr_scheduler.LambdaLR(self.critic_opt, steps["critic"].factor(cfg.critic_lr)),
         ]
+        # constant rates (the default): stepping LambdaLR would only rewrite the same lr every update
+        self._decaying = cfg.lr_decay_power_actor > 0 or cfg.lr_decay_power_critic > 0
         self._critic_params = list(self.critic.parameters())
         self._target_params = list(self.critic_target.parameters())
 
@@ -93,11 +115,12 @@ class SoftActorCritic:
     def temperature(self) -> float:
         return float(self.log_temperature.detach().exp())
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
         """Normalised action in [-1, 1]^act_dim for one observation."""
-        a, _ = self.actor(torch.as_tensor(obs, dtype=torch.float32).unsqueeze(0), deterministic, self.generator)
-        return a[0].numpy().astype(np.float64)
+        a = self.actor.sample(torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0),
+                              deterministic, self.generator)
+        return a[0].cpu().numpy().astype(np.float64)
 
     def update(self, obs: torch.Tensor, action: torch.Tensor, reward: torch.Tensor, gamma: torch.Tensor,
                terminated: torch.Tensor, next_obs: torch.Tensor) -> torch.Tensor:
@@ -123,25 +146,28 @@ class SoftActorCritic:
             p.requires_grad_(False)
         a, logp = self.actor(obs, False, self.generator)
         actor_loss = (temp * logp - self.critic(obs, a).min(0).values).mean()
+        logp_d = logp.detach()
+        if self.auto_temperature:
+            temp_loss = -(self.log_temperature * (logp_d + self.target_entropy)).mean()
+            total = actor_loss + temp_loss
+        else:
+            temp_loss = torch.zeros((), device=self.device)
+            total = actor_loss
         self.actor_opt.zero_grad(set_to_none=True)
-        actor_loss.backward()
+        total.backward()
         self.actor_opt.step()
         for p in self._critic_params:
             p.requires_grad_(True)
 
-        logp = logp.detach()
-        if self.auto_temperature:
-            temp_loss = -(self.log_temperature * (logp + self.target_entropy)).mean()
-            self.temperature_opt.zero_grad(set_to_none=True)
-            temp_loss.backward()
-            self.temperature_opt.step()
-        else:
-            temp_loss = torch.zeros(())
         with torch.no_grad():
             torch._foreach_lerp_(self._target_params, self._critic_params, self.cfg.tau)
-        for sched in self.lr_schedulers:
-            sched.step()
-        return torch.stack([critic_loss.detach(), actor_loss.detach(), temp_loss.detach(), -logp.mean()])
+        if self._decaying:
+            for sched in self.lr_schedulers:
+                sched.step()
+        else:  # keep the schedulers' step count (saved in checkpoints) as if they had stepped
+            for sched in self.lr_schedulers:
+                sched.last_epoch += 1
+        return torch.stack([critic_loss.detach(), actor_loss.detach(), temp_loss.detach(), -logp_d.mean()]).cpu()
 
     def state_dict(self) -> dict:
         return {
@@ -151,7 +177,6 @@ class SoftActorCritic:
             "actor_opt": self.actor_opt.state_dict(),
             "critic_opt": self.critic_opt.state_dict(),
             "log_temperature": self.log_temperature.detach().clone(),
-            "temperature_opt": self.temperature_opt.state_dict() if self.temperature_opt else None,
             "generator": self.generator.get_state(),
             "lr_schedulers": [s.state_dict() for s in self.lr_schedulers],
         }
@@ -164,8 +189,6 @@ class SoftActorCritic:
         self.critic_opt.load_state_dict(state["critic_opt"])
         with torch.no_grad():
             self.log_temperature.copy_(state["log_temperature"])
-        if self.temperature_opt is not None:
-            self.temperature_opt.load_state_dict(state["temperature_opt"])
         self.generator.set_state(state["generator"])
         for sched, st in zip(self.lr_schedulers, state["lr_schedulers"]):
             sched.load_state_dict(st)
