@@ -21,6 +21,7 @@ simulation end it with discount 1 (``info["truncated"]``).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -134,29 +135,66 @@ class ElasticEnvironment(dm_env.Environment):
         return np.clip(a, spec.minimum, spec.maximum), float(self.durations.fixed_duration)
 
     def step(self, action: np.ndarray) -> dm_env.TimeStep:
+        """Hold the action's control for its duration (one ``physics.step(n)`` for native tasks)."""
         if self._reset_next:
             return self.reset()
         ctrl, requested = self.split_action(action)
         n, duration = self.durations.quantise(requested)
+        return self._hold(ctrl[None, :], np.array([n]), duration, requested)
+
+    def step_segments(self, controls: np.ndarray, requested: float, segments: np.ndarray) -> dm_env.TimeStep:
+        """Hold a time-varying control: ``controls[k]`` for ``segments[k]`` physics steps (an option).
+
+        ``requested`` is the requested duration (s); ``segments`` must add up to the physics steps it
+        quantises to (:meth:`DurationSpec.quantise`). ``info["substep_rewards"]`` and
+        ``info["substep_durations"]`` give each segment's reward and length; they add up to the
+        decision's reward and duration.
+        """
+        if self._reset_next:
+            return self.reset()
+        if not math.isfinite(requested):
+            raise ValueError(f"duration must be finite, got {requested}")
+        n, duration = self.durations.quantise(requested)
+        segments = np.asarray(segments, dtype=np.int64)
+        if segments.ndim != 1 or np.any(segments < 1) or int(segments.sum()) != n:
+            raise ValueError(f"segments must be positive physics-step counts adding up to {n}, got {segments}")
+        spec = self._ctrl_spec
+        c = np.asarray(controls, dtype=np.float64)
+        if c.shape != (len(segments), int(np.prod(spec.shape))):
+            raise ValueError(f"controls must have shape {(len(segments), int(np.prod(spec.shape)))}, got {c.shape}")
+        if not np.all(np.isfinite(c)):
+            raise ValueError("controls must be finite")
+        c = np.clip(c, np.broadcast_to(spec.minimum, spec.shape), np.broadcast_to(spec.maximum, spec.shape))
+        return self._hold(c, segments, duration, requested)
+
+    def _hold(self, controls: np.ndarray, segments: np.ndarray, duration: float, requested: float) -> dm_env.TimeStep:
         diverged = False
-        reward = 0.0
+        rewards = np.zeros(len(segments))
+        dt = self.durations.physics_dt
         try:
             if self._native:
+                # the task scores itself: after each segment but the last (advance), and at the end (after_step)
                 self._task.hold_duration = duration
-                self._task.before_step(ctrl, self._physics)
-                self._physics.step(n)
-                self._task.after_step(self._physics)
-                reward = float(self._task.get_reward(self._physics))
-            else:
-                for _ in range(n):
+                for k, (ctrl, m) in enumerate(zip(controls, segments)):
                     self._task.before_step(ctrl, self._physics)
-                    self._physics.step()
-                    self._task.after_step(self._physics)
-                    reward += float(self._task.get_reward(self._physics))
+                    self._physics.step(int(m))
+                    if k < len(segments) - 1:
+                        rewards[k] = self._task.advance(self._physics, m * dt)
+                self._task.segment_duration = float(segments[-1] * dt)
+                self._task.after_step(self._physics)
+                rewards[-1] = float(self._task.get_reward(self._physics))
+            else:
+                for k, (ctrl, m) in enumerate(zip(controls, segments)):
+                    for _ in range(int(m)):
+                        self._task.before_step(ctrl, self._physics)
+                        self._physics.step()
+                        self._task.after_step(self._physics)
+                        rewards[k] += float(self._task.get_reward(self._physics))
         except control.PhysicsError:
             diverged = True
         if not diverged and not np.all(np.isfinite(self._physics.data.qpos)):
             diverged = True
+        reward = float(rewards.sum())
         self.sim_time += duration
         self.decisions += 1
         discount = None if diverged else self._task.get_termination(self._physics)
@@ -164,7 +202,7 @@ class ElasticEnvironment(dm_env.Environment):
         self.info = {
             "duration": duration,
             "requested_duration": requested,
-            "physics_steps": n,
+            "physics_steps": int(segments.sum()),
             "sim_time": self.sim_time,
             "reward_per_second": reward / duration,
             "truncated": bool(truncated),
@@ -172,6 +210,8 @@ class ElasticEnvironment(dm_env.Environment):
             "diverged": diverged,
             "success": False,  # tasks with a goal (racing: the lap) report it in episode_info
         }
+        self.info["substep_rewards"] = rewards
+        self.info["substep_durations"] = segments * dt
         self.info.update(getattr(self._task, "episode_info", lambda: {})())
         if diverged:
             obs = self._last_obs

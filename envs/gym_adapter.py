@@ -8,6 +8,11 @@ with ``"seconds"`` it is the duration itself. ``info`` carries ``duration``
 (executed, seconds), ``requested_duration`` (seconds, before clipping), ``sim_time``,
 ``success``, and for racing ``progress`` and ``lap_completed``.
 
+With ``option`` (an :class:`~lyap_rl.options.OptionSpec`) a decision is an option: the action is
+the option's parameters ``z`` in [-1, 1]^z_dim followed by the duration, and the control varies
+over the hold (:meth:`ElasticEnvironment.step_segments`); ``info["substep_rewards"]`` and
+``info["substep_durations"]`` describe the hold's control segments.
+
 As in Gymnasium, ``step`` after an episode ended (or before the first ``reset``) is an
 error, not a silent reset.
 """
@@ -20,6 +25,7 @@ import gymnasium as gym
 import numpy as np
 
 from lyap_rl.durations import to_seconds
+from lyap_rl.options import OptionSpec
 
 if TYPE_CHECKING:  # the adapter module itself must import without MuJoCo (Gymnasium registration)
     from .elastic import ElasticEnvironment
@@ -44,15 +50,24 @@ class GymElasticEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
 
     def __init__(self, factory: Callable[[int | None], ElasticEnvironment], duration_action: str = "normalised",
-                 render_mode: str | None = None) -> None:
+                 render_mode: str | None = None, option: OptionSpec | dict | None = None) -> None:
         if duration_action not in ("normalised", "seconds"):
             raise ValueError(f"duration_action must be 'normalised' or 'seconds', got {duration_action!r}")
+        self.option = OptionSpec.from_dict(option, "option") if isinstance(option, dict) else option
         self.env = factory(None)
         self.duration_action = duration_action
         self.render_mode = render_mode
         spec = self.env.action_spec()
         lo, hi = np.array(spec.minimum, np.float64), np.array(spec.maximum, np.float64)
         self._elastic = self.env.durations.fixed_duration is None
+        if self.option is not None:
+            if not self._elastic:
+                raise ValueError("option: an option chooses its duration; it needs an elastic env (no fixed_rate_hz)")
+            n_ctrl = len(lo) - 1
+            self._ctrl_low, self._ctrl_high = lo[:-1].copy(), hi[:-1].copy()
+            z = self.option.z_dim(n_ctrl)
+            lo = np.concatenate([-np.ones(z), lo[-1:]])
+            hi = np.concatenate([np.ones(z), hi[-1:]])
         if self._elastic and duration_action == "normalised":
             lo[-1], hi[-1] = -1.0, 1.0
         self.action_space = gym.spaces.Box(lo.astype(np.float32), hi.astype(np.float32), dtype=np.float32)
@@ -101,7 +116,14 @@ class GymElasticEnv(gym.Env):
         if self._needs_reset:
             raise RuntimeError("step() called before reset() or after the episode ended; call reset() first")
         env_action, requested = self.to_env_action(action)
-        ts = self.env.step(env_action)
+        if self.option is None:
+            ts = self.env.step(env_action)
+        else:
+            n, _ = self.env.durations.quantise(requested)
+            seg = self.option.segments(n)
+            controls = self.option.controls(env_action[:-1], self._ctrl_low, self._ctrl_high, seg,
+                                            self.env.durations.physics_dt)
+            ts = self.env.step_segments(controls, requested, seg)
         info = dict(self.env.info)
         if requested is not None:
             info["requested_duration"] = requested
@@ -140,12 +162,13 @@ def _suite_factory(name: str, **kw: Any) -> Callable[[int | None], ElasticEnviro
     return make
 
 
-def make_racing_gym(duration_action: str = "normalised", render_mode: str | None = None, **config: Any) -> GymElasticEnv:
+def make_racing_gym(duration_action: str = "normalised", render_mode: str | None = None,
+                    option: OptionSpec | dict | None = None, **config: Any) -> GymElasticEnv:
     """Gymnasium racing env; ``config`` (``fixed_rate_hz`` included) goes to :class:`RacingConfig`."""
-    return GymElasticEnv(_racing_factory(**config), duration_action, render_mode)
+    return GymElasticEnv(_racing_factory(**config), duration_action, render_mode, option)
 
 
 def make_suite_gym(name: str, duration_action: str = "normalised", render_mode: str | None = None,
-                   **kw: Any) -> GymElasticEnv:
+                   option: OptionSpec | dict | None = None, **kw: Any) -> GymElasticEnv:
     """Gymnasium view of an elastic dm_control suite task; ``kw`` goes to :func:`elastic_suite`."""
-    return GymElasticEnv(_suite_factory(name, **kw), duration_action, render_mode)
+    return GymElasticEnv(_suite_factory(name, **kw), duration_action, render_mode, option)

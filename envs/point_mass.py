@@ -20,6 +20,7 @@ import numpy as np
 
 from lyap_rl.config import ConfigBase, check_range
 from lyap_rl.durations import DurationSpec, to_seconds
+from lyap_rl.options import OptionSpec
 
 SUCCESS_BONUS = 10.0
 WALL = 2.0
@@ -62,14 +63,19 @@ class PointMassEnv(gym.Env):
     duration_action : str
         ``"seconds"`` (default: the last action entry is D in seconds) or ``"normalised"``
         (in [-1, 1], mapped linearly onto [d_min, d_max], what third-party agents expect).
+    option : OptionSpec or dict or None
+        Each decision is an option: the action is its parameters z followed by D, and the
+        control changes every ``option.substep`` time quanta (exact ZOH per segment);
+        ``info["substep_rewards"]`` / ``info["substep_durations"]`` describe the segments.
     """
 
     metadata = {"render_modes": []}
 
     def __init__(self, d_min: float = 0.05, d_max: float = 0.25, dt: float = 0.05,
                  fixed_rate_hz: float | None = None, time_limit: float = 8.0,
-                 duration_action: str = "seconds") -> None:
+                 duration_action: str = "seconds", option: OptionSpec | dict | None = None) -> None:
         cfg = PointMassConfig(d_min, d_max, dt, time_limit)
+        self.option = OptionSpec.from_dict(option, "option") if isinstance(option, dict) else option
         if fixed_rate_hz is not None:
             check_range("fixed_rate_hz", fixed_rate_hz, gt=0)
         if duration_action not in ("seconds", "normalised"):
@@ -79,9 +85,12 @@ class PointMassEnv(gym.Env):
         self.time_limit = cfg.time_limit
         self.duration_action = duration_action
         self._elastic = self.durations.fixed_duration is None
+        if self.option is not None and not self._elastic:
+            raise ValueError("option: an option chooses its duration; it needs elastic durations (no fixed_rate_hz)")
         normalised = duration_action == "normalised"
-        lo = np.array([-1.0] + ([-1.0 if normalised else cfg.d_min] if self._elastic else []), np.float32)
-        hi = np.array([1.0] + ([1.0 if normalised else cfg.d_max] if self._elastic else []), np.float32)
+        n_ctrl = 1 if self.option is None else self.option.z_dim(1)
+        lo = np.array([-1.0] * n_ctrl + ([-1.0 if normalised else cfg.d_min] if self._elastic else []), np.float32)
+        hi = np.array([1.0] * n_ctrl + ([1.0 if normalised else cfg.d_max] if self._elastic else []), np.float32)
         self.action_space = gym.spaces.Box(lo, hi, dtype=np.float32)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (3,), np.float32)
         self.state = np.zeros(2)
@@ -118,25 +127,36 @@ class PointMassEnv(gym.Env):
             raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
         if not np.all(np.isfinite(a)):
             raise ValueError(f"action must be finite, got {a}")
-        u = float(np.clip(a[0], -1.0, 1.0))
         requested = None
         if self._elastic:
-            requested = float(a[1])
+            requested = float(a[-1])
             if self.duration_action == "normalised":
                 requested = float(to_seconds(requested, self.durations.d_min, self.durations.d_max))
-        _, d = self.durations.quantise(0.0 if requested is None else requested)
-        x, v = self.state
-        x_new = x + v * d + 0.5 * u * d * d
-        v_new = v + u * d
-        if abs(x_new) > WALL:
-            x_new, v_new = float(np.sign(x_new) * WALL), 0.0
-        self.state = np.array([x_new, v_new])
+        n, d = self.durations.quantise(0.0 if requested is None else requested)
+        if self.option is None:
+            segments, controls = np.array([n]), np.array([[np.clip(a[0], -1.0, 1.0)]])
+        else:
+            segments = self.option.segments(n)
+            controls = self.option.controls(a[:-1], np.array([-1.0]), np.array([1.0]), segments, self.durations.physics_dt)
+        rewards = np.zeros(len(segments))
+        for k, (m, u) in enumerate(zip(segments, controls[:, 0])):
+            x, v = self.state
+            h = m * self.durations.physics_dt
+            x_new = x + v * h + 0.5 * u * h * h
+            v_new = v + u * h
+            if abs(x_new) > WALL:
+                x_new, v_new = float(np.sign(x_new) * WALL), 0.0
+            self.state = np.array([x_new, v_new])
+            rewards[k] = abs(x) - abs(x_new)
         self.t += d
+        x_new, v_new = self.state
         success = abs(x_new) < 0.1 and abs(v_new) < 0.3
-        reward = abs(x) - abs(x_new) + (SUCCESS_BONUS if success else 0.0)
+        rewards[-1] += SUCCESS_BONUS if success else 0.0
+        reward = float(rewards.sum())
         truncated = (not success) and self.t >= self.time_limit - 1e-9
         self._needs_reset = success or truncated
-        info = {"duration": d, "sim_time": self.t, "success": success}
+        info = {"duration": d, "sim_time": self.t, "success": success, "substep_rewards": rewards,
+                "substep_durations": segments * self.durations.physics_dt}
         if requested is not None:
             info["requested_duration"] = requested
         return self._obs(), reward, success, truncated, info

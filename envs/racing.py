@@ -138,7 +138,7 @@ class RacingTask(base.Task):
         physics.data.qvel[:] = 0
         physics.data.ctrl[:] = 0
         self.idx = 0
-        self._reward_idx = 0
+        self._last_reward = 0.0
         self.last_progress_time = 0.0
         self.sim_time = 0.0
         self.lap_completed = False
@@ -160,29 +160,40 @@ class RacingTask(base.Task):
         self._pending_ctrl = np.asarray(action, dtype=np.float64).copy()
         disable_sensors(physics, True)  # sensors are read once at the end of the hold
 
-    def after_step(self, physics: RacingPhysics) -> None:
-        disable_sensors(physics, False)
-        physics.forward()
-        duration = self.hold_duration  # set by ElasticEnvironment before the hold
-        self.sim_time += duration
+    def advance(self, physics: RacingPhysics, dt: float) -> float:
+        """Account ``dt`` seconds of driving: path progress and lap completion.
+
+        Returns the reward collected since the previous call: path points newly passed / 100,
+        plus 100 at the moment the lap completes (once). A hold calls it once at its end
+        (:meth:`after_step`); an option's hold also after each of its control segments.
+        """
+        physics.forward()  # positions after the last physics step
+        self.sim_time += dt
+        prev = self.idx
         new = self.track.nearest_ahead(physics.car_xy(), self.idx, self._window)
-        self._reward_idx = self.idx
         if new > self.idx:
             self.idx = min(new, self.track.n_points)
             self.last_progress_time = self.sim_time
-        if self.idx >= self.track.n_points:
-            self.lap_completed = True
+        lapped = self.idx >= self.track.n_points and not self.lap_completed
+        self.lap_completed = self.lap_completed or lapped
+        self._last_reward = (self.idx - prev) / 100.0 + (100.0 if lapped else 0.0)
+        return self._last_reward
+
+    def after_step(self, physics: RacingPhysics) -> None:
+        """End of a hold: the last ``segment_duration`` seconds (set by ElasticEnvironment), then observe."""
+        disable_sensors(physics, False)
+        self.advance(physics, self.segment_duration)
         stalled = self.sim_time - self.last_progress_time >= self.config.no_progress_time - 1e-9
         self.no_progress = (not self.lap_completed) and stalled and self.sim_time >= self.config.grace_time - 1e-9
         self._prev_ctrl.append(self._pending_ctrl)
-        self._prev_d.append(duration)
+        self._prev_d.append(self.hold_duration)
         self._lidar.append(physics.lidar() / LIDAR_RANGE)
         if self.config.pixels:
             self._push_frame(physics)
 
     def get_reward(self, physics: RacingPhysics) -> float:
-        r = (self.idx - self._reward_idx) / 100.0
-        return r + (100.0 if self.lap_completed else 0.0)
+        """Reward of the last :meth:`advance`: the hold's, or its final segment's for an option."""
+        return self._last_reward
 
     def get_termination(self, physics: RacingPhysics):
         if self.lap_completed or self.no_progress:

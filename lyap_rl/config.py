@@ -281,6 +281,62 @@ class FixedSACConfig(SACConfig):
 
 
 @dataclass
+class CTCOConfig(SACConfig):
+    """CTCO (Karimi et al. 2023): an option z and its duration D per decision; see :mod:`lyap_rl.algos.ctco`.
+
+    CTCO discounts a decision by ``exp(-rho D)``: the inherited ``gamma``, ``discount`` and
+    ``dt_ref`` are not used. ``temperature`` / ``init_temperature`` / ``target_entropy`` set the
+    option's temperature; the duration has its own (``init_temperature`` too, target
+    ``target_entropy_duration``).
+
+    Parameters
+    ----------
+    rho : float
+        Continuous-time discount rate (1/s), > 0 [0.4 in the original code, "good for 10 s episodes"].
+    duration_penalty : float
+        ``c_D >= 0``, subtracted from every option's reward [0.02 in the original's example config].
+    option : str
+        ``"rbf"`` (normalised Gaussian basis over the hold, the default) or ``"hold"`` (constant control).
+    n_basis : int
+        RBF centres per control dimension, >= 1.
+    option_substep : int
+        Physics steps (time quanta) between re-evaluations of the option's control, >= 1.
+    target_actor_tau : float
+        Polyak rate of the target actor that proposes the next option in the critic target [0.01].
+    target_entropy_duration : float
+        Entropy target of the duration head [-1].
+    updates_per_second : float or None
+        Tie updates to simulated time, as the original does (``updates_per_second * D`` updates owed
+        per decision); None (default) uses the update-to-data ratio ``utd`` per decision, which
+        gives every method equal update counts for equal decisions.
+    """
+
+    rho: float = 0.4
+    duration_penalty: float = 0.02
+    option: str = "rbf"
+    n_basis: int = 4
+    option_substep: int = 5
+    target_actor_tau: float = 0.01
+    target_entropy_duration: float = -1.0
+    updates_per_second: float | None = None
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        from .options import OPTION_KINDS
+
+        check_range("rho", self.rho, gt=0)
+        check_range("duration_penalty", self.duration_penalty, ge=0)
+        if self.option not in OPTION_KINDS:
+            raise ValueError(f"option must be one of {OPTION_KINDS}, got {self.option!r}")
+        check_range("n_basis", self.n_basis, ge=1)
+        check_range("option_substep", self.option_substep, ge=1)
+        check_range("target_actor_tau", self.target_actor_tau, gt=0, le=1)
+        check_range("target_entropy_duration", self.target_entropy_duration)
+        if self.updates_per_second is not None:
+            check_range("updates_per_second", self.updates_per_second, gt=0)
+
+
+@dataclass
 class TrainConfig(ConfigBase):
     """Trainer settings.
 
@@ -329,7 +385,8 @@ class TrainConfig(ConfigBase):
 
 
 
-ALGO_CONFIGS: dict[str, type[SACConfig]] = {"moseac": MOSEACConfig, "seac": SEACConfig, "sac": FixedSACConfig}
+ALGO_CONFIGS: dict[str, type[SACConfig]] = {"moseac": MOSEACConfig, "seac": SEACConfig, "ctco": CTCOConfig,
+                                             "sac": FixedSACConfig}
 
 
 # Per-environment recommended overrides, applied on top of the dataclass
@@ -338,7 +395,12 @@ ENV_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     # TMRL's progress reward is ~v/300 per decision at D_min; the paper's c = 0.2
     # (alpha_eps = 0.1) would make every decision a loss and crashing optimal.
     # c = 0.02 is the authors' Trackmania value.
-    "racing": {"moseac": {"eps_coef": 0.02}},
+    # CTCO: our laps take 30-45 s, not the original's 10 s episodes; rho = 0.1/s is the per-second
+    # discount that gamma = 0.99 per decision implies at ~0.1 s decisions (the other methods'), and
+    # c_D = 0.01 is MOSEAC's per-decision penalty here (alpha_eps at alpha_m = 1).
+    "racing": {"moseac": {"eps_coef": 0.02}, "ctco": {"rho": 0.1, "duration_penalty": 0.01}},
+    # the point mass's time quantum is 0.05 s: re-evaluate the option's control every quantum
+    "point_mass": {"ctco": {"option_substep": 1}},
 }
 
 

@@ -107,7 +107,7 @@ def validate_env_config(name: str, config: Any) -> dict[str, Any]:
     return {k: cfg[k] for k in config}
 
 
-def make_env(name: str, *, fixed_rate_hz: float | None = None, **config: Any) -> gym.Env:
+def make_env(name: str, *, fixed_rate_hz: float | None = None, option: Any = None, **config: Any) -> gym.Env:
     """Build environment ``name`` for the trainer (duration in seconds).
 
     Parameters
@@ -116,6 +116,9 @@ def make_env(name: str, *, fixed_rate_hz: float | None = None, **config: Any) ->
         One of ``ENV_NAMES``.
     fixed_rate_hz
         Fixed control rate (Hz) for fixed-rate agents; None for elastic durations.
+    option
+        An :class:`~lyap_rl.options.OptionSpec`: each decision is an option (a time-varying control
+        over its hold, CTCO); None for a constant control per decision.
     config
         The environment's configuration (e.g. ``time_limit``), see :func:`validate_env_config`.
 
@@ -127,7 +130,9 @@ def make_env(name: str, *, fixed_rate_hz: float | None = None, **config: Any) ->
         ``info["duration"]`` is the executed duration.
     """
     entry = env_entry(name)
-    return resolve(entry.factory)(duration_action="seconds", fixed_rate_hz=fixed_rate_hz, **entry.kwargs, **config)
+    extra = {} if option is None else {"option": option}
+    return resolve(entry.factory)(duration_action="seconds", fixed_rate_hz=fixed_rate_hz, **extra, **entry.kwargs,
+                                  **config)
 
 
 def env_durations(env: gym.Env) -> DurationSpec:

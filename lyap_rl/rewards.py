@@ -7,6 +7,8 @@ verified formula is the executed formula.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike
 from scipy.special import expit
@@ -110,3 +112,45 @@ def decision_discount(duration: ArrayLike, *, gamma: float, mode: str, dt_ref: f
             raise ValueError(f"dt_ref must be > 0, got {dt_ref}")
         return gamma ** (d / dt_ref)
     raise ValueError(f"discount must be one of {DISCOUNT_MODES}, got {mode!r}")
+
+
+def ctco_option_reward(substep_rewards: ArrayLike, dt: ArrayLike, *, rho: float,
+                       duration_penalty: float) -> float:
+    """CTCO's reward of one option, integrated in continuous time over its substeps.
+
+    Substep ``i`` lasts ``dt_i`` and starts at ``t_i = dt_0 + ... + dt_{i-1}`` after the option
+    began; its reward ``r_i`` is collected at the constant rate ``r_i / dt_i``, so
+
+        R = sum_i (r_i / dt_i) / rho (exp(-rho t_i) - exp(-rho (t_i + dt_i))) - c_D,
+
+    the integral of ``rate(t) exp(-rho t)`` over the hold minus a per-decision penalty ``c_D``
+    (Karimi et al. 2023; their dm_control rewards are already rates, ours are the amounts a
+    substep collects, hence the division by ``dt_i``). As ``rho -> 0`` it tends to
+    ``sum_i r_i - c_D``.
+
+    Parameters
+    ----------
+    substep_rewards
+        ``r_i``, 1-D (``info["substep_rewards"]``).
+    dt
+        Substep lengths in seconds: a scalar (all equal) or a 1-D array like ``substep_rewards``
+        (``info["substep_durations"]``).
+    rho
+        Continuous-time discount rate (1/s), > 0; the option's discount is ``exp(-rho D)``.
+    duration_penalty
+        ``c_D >= 0``.
+    """
+    r = np.asarray(substep_rewards, dtype=np.float64)
+    if r.ndim != 1 or len(r) == 0:
+        raise ValueError(f"substep_rewards must be a non-empty 1-D array, got shape {r.shape}")
+    d = np.broadcast_to(np.asarray(dt, dtype=np.float64), r.shape)
+    if not np.all(np.isfinite(d)) or np.any(d <= 0):
+        raise ValueError("dt must be > 0 (seconds)")
+    if not (isinstance(rho, (int, float)) and math.isfinite(rho) and rho > 0):
+        raise ValueError(f"rho must be > 0, got {rho!r}")
+    if not (isinstance(duration_penalty, (int, float)) and math.isfinite(duration_penalty) and duration_penalty >= 0):
+        raise ValueError(f"duration_penalty must be >= 0, got {duration_penalty!r}")
+    t = np.concatenate([[0.0], np.cumsum(d)[:-1]])
+    # exp(-rho t) - exp(-rho (t + dt)) = exp(-rho t) (-expm1(-rho dt)): no cancellation for small rho dt
+    weights = np.exp(-rho * t) * (-np.expm1(-rho * d)) / rho
+    return float(np.sum(r / d * weights) - duration_penalty)

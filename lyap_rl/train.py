@@ -113,9 +113,8 @@ def build_agent(algo: str, env, config: SACConfig, seed: int) -> Agent:
 
 
 def make_algo_env(algo: str, env_name: str, config: SACConfig, env_kwargs: dict | None = None):
-    """The environment ``algo`` trains on: at its fixed rate if it has one, elastic otherwise."""
-    rate = getattr(config, "fixed_rate_hz", None) if ALGORITHMS[algo].elastic_only is False else None
-    return make_env(env_name, fixed_rate_hz=rate, **(env_kwargs or {}))
+    """The environment ``algo`` trains on (at its fixed rate, with its options, or plain elastic)."""
+    return make_env(env_name, **ALGORITHMS[algo].env_options(config), **(env_kwargs or {}))
 
 
 def load_agent(run_dir: str | Path, best: bool = False):
@@ -288,13 +287,14 @@ class Trainer:
             ep.decisions += 1
             ep.task += r_task
             if not info.get("diverged", False):
-                shaped = agent.store(obs, y, float(info["duration"]), float(r_task), bool(term), bool(trunc), next_obs)
+                shaped = agent.store(obs, y, float(info["duration"]), float(r_task), bool(term), bool(trunc), next_obs,
+                                     info)
                 ep.shaped += shaped
                 ep.rewards.append(shaped)
             obs = next_obs
             # learn
             if s.decision > ac.k_init and agent.buffer.size >= ac.batch_size:
-                losses = self._update(agent, s, losses)
+                losses = self._update(agent, s, losses, float(info["duration"]))
             # evaluate
             if tc.eval_every and s.decision % tc.eval_every == 0 and s.decision < tc.steps:
                 self._evaluate(agent, eval_env, s, log, ckpts)
@@ -316,8 +316,8 @@ class Trainer:
         self._save(ckpts, agent, s)
         return final_eval
 
-    def _update(self, agent: Agent, s: LoopState, losses: torch.Tensor) -> torch.Tensor:
-        s.utd_acc += self.algo_config.utd
+    def _update(self, agent: Agent, s: LoopState, losses: torch.Tensor, duration: float) -> torch.Tensor:
+        s.utd_acc += agent.updates_owed(duration)
         while s.utd_acc >= 1.0:
             losses = agent.update()
             s.updates += 1

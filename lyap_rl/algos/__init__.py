@@ -1,11 +1,12 @@
-"""Algorithms: one shared soft actor-critic update, three reward/duration schemes."""
+"""Algorithms: MOSEAC, SEAC and SAC on one shared soft actor-critic update; CTCO with options."""
 
 from .agent import Agent
+from .ctco import CTCO
 from .moseac import MOSEAC
 from .sac import SAC
 from .sac_core import NonFiniteLossError, SoftActorCritic
 from .seac import SEAC
 
-ALGORITHMS = {"moseac": MOSEAC, "seac": SEAC, "sac": SAC}
+ALGORITHMS = {"moseac": MOSEAC, "seac": SEAC, "ctco": CTCO, "sac": SAC}
 
-__all__ = ["ALGORITHMS", "MOSEAC", "SAC", "SEAC", "Agent", "NonFiniteLossError", "SoftActorCritic"]
+__all__ = ["ALGORITHMS", "CTCO", "MOSEAC", "SAC", "SEAC", "Agent", "NonFiniteLossError", "SoftActorCritic"]

@@ -3,7 +3,7 @@ the discount, the duration handling and the schedules; the update is shared."""
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Mapping
 
 import numpy as np
 import torch
@@ -51,10 +51,20 @@ class Agent:
         self.duration_bounds = duration_bounds
         self.fixed_duration = fixed_duration
         self.obs_dim, self.ctrl_dim = obs_dim, ctrl_dim
-        self.sac = SoftActorCritic(obs_dim, ctrl_dim, duration_bounds, self.config, seed)
+        self.sac = self._make_learner(obs_dim, ctrl_dim, duration_bounds, seed)
         self.act_dim = self.sac.actor.act_dim
         self.rng = np.random.default_rng(seed + 2)
         self.buffer = ReplayBuffer(self.config.buffer_size, obs_dim, self.act_dim)
+
+    def _make_learner(self, obs_dim: int, ctrl_dim: int, duration_bounds, seed: int):
+        """The networks and their update (the shared soft actor-critic; CTCO has its own)."""
+        return SoftActorCritic(obs_dim, ctrl_dim, duration_bounds, self.config, seed)
+
+    @classmethod
+    def env_options(cls, config: SACConfig) -> dict[str, Any]:
+        """Keyword arguments of :func:`lyap_rl.environments.make_env` this algorithm needs
+        (a fixed rate, options); none by default."""
+        return {}
 
     # -- acting ------------------------------------------------------------------
     @property
@@ -92,17 +102,27 @@ class Agent:
         c = self.config
         return decision_discount(duration, gamma=c.gamma, mode=c.discount, dt_ref=c.dt_ref)
 
+    def decision_reward(self, r_task: float, duration: float, info: Mapping[str, Any] | None) -> float:
+        """Reward of one decision as scored at collection time (default: :meth:`score` of ``r_task``)."""
+        return float(self.score(np.array([r_task]), np.array([duration]))[0])
+
+    def updates_owed(self, duration: float) -> float:
+        """Gradient updates owed for one decision of ``duration`` seconds: the update-to-data ratio."""
+        return self.config.utd
+
     def on_episode_end(self, rewards: np.ndarray) -> dict[str, float]:
         """Hook at each episode end (``rewards``: the episode's scored rewards)."""
         return {}
 
     # -- learning ----------------------------------------------------------------
-    def store(self, obs, action_normalised, duration, r_task, terminated, truncated, next_obs) -> float:
-        """Store one transition; returns its reward as scored now."""
+    def store(self, obs, action_normalised, duration, r_task, terminated, truncated, next_obs,
+              info: Mapping[str, Any] | None = None) -> float:
+        """Store one transition; returns its reward as scored now (``info``: the env's, for rewards that
+        need more than ``r_task``)."""
         a = np.array(action_normalised, dtype=np.float64)
         if self.elastic:  # the executed duration, not the requested one
             a[-1] = self.duration_to_normalised(duration)
-        reward = float(self.score(np.array([r_task]), np.array([duration]))[0])
+        reward = self.decision_reward(r_task, duration, info)
         self.buffer.add(obs=obs, action=a, duration=duration, r_task=r_task, reward=reward,
                         terminated=terminated, truncated=truncated, next_obs=next_obs)
         return reward

@@ -20,3 +20,7 @@ class SAC(Agent):
         super().__init__(obs_dim, ctrl_dim, duration_bounds, config, seed, fixed_duration)
         if fixed_duration is None:
             self.fixed_duration = 1.0 / self.config.fixed_rate_hz
+
+    @classmethod
+    def env_options(cls, config):
+        return {"fixed_rate_hz": config.fixed_rate_hz}

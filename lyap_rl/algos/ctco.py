@@ -1,0 +1,250 @@
+"""CTCO: continuous-time continuous options (Karimi et al., IROS 2023), the paper's fourth method.
+
+Each decision picks an **option** ``z`` (tanh-squashed Gaussian in [-1, 1]^z_dim, scaled by the
+environment to the control bounds) and a **duration** ``D = D_min + (D_max - D_min) sigmoid(d)``,
+``d ~ N(mu_D(s), sigma_D(s))``, independently given ``s``. The environment runs the option's
+controller over the hold (:mod:`lyap_rl.options`). With ``y = 2 sigmoid(d) - 1`` the normalised
+duration, the densities (normalised units, as the shared SAC uses) are
+
+    log pi(z|s) = log N(u; mu_z, sigma_z) - sum log(1 - tanh(u)^2),     z = tanh(u)
+    log pi(y|s) = log N(d; mu_D, sigma_D) - log(2 sigmoid(d) (1 - sigmoid(d)))
+
+and in seconds ``log pi(D|s) = log pi(y|s) - log((D_max - D_min) / 2)``.
+
+Reward of an option: :func:`lyap_rl.rewards.ctco_option_reward` of its substep rewards; discount
+``exp(-rho D)``. Critic ``Q(s, z, y)`` (the library's twin critic; the original has one critic with
+a TODO for a second: a documented deviation), target
+
+    y_t = R + (1 - terminated) exp(-rho D) (min_j Q'_j(s', z', y') - alpha log pi(z'|s') - alpha_D log pi(y'|s'))
+
+with ``(z', y')`` from a **target actor** (Polyak ``target_actor_tau``), as the original does.
+Actor loss, each head reparameterised with the other variable at its buffer value:
+
+    [alpha log pi(z|s) - min_j Q_j(s, z_new, y_buf)] + [alpha_D log pi(y|s) - min_j Q_j(s, z_buf, y_new)]
+
+Two temperatures with targets ``-z_dim`` and ``target_entropy_duration`` (-1), updated by
+``-log alpha (log pi + H)`` like the shared SAC (the original multiplies by alpha instead of
+log alpha: same fixed point, a different step scale). Where the other methods see an action, CTCO
+sees ``z``: its energy is counted in decisions (option starts), as the paper counts control steps.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from typing import Any, Mapping
+
+import numpy as np
+import torch
+from torch import nn
+from torch.nn import functional as F
+
+from ..config import CTCOConfig
+from ..nets import LOG_STD_MIN, LOG_STD_MAX, TwinCritic, mlp, squashed_log_density
+from ..options import OptionSpec
+from ..rewards import ctco_option_reward
+from .agent import Agent
+from .sac_core import _adam, _constant, critic_loss_fn, resolve_device
+
+
+def sigmoid_log_det(d: torch.Tensor) -> torch.Tensor:
+    """``log(sigmoid(d) (1 - sigmoid(d)))`` computed stably (``= -softplus(-d) - softplus(d)``)."""
+    return -F.softplus(-d) - F.softplus(d)
+
+
+class CTCOActor(nn.Module):
+    """Independent heads for the option ``z`` (tanh Gaussian) and the duration (sigmoid Gaussian).
+
+    ``forward`` returns the normalised action ``[z, y]`` in [-1, 1]^(z_dim + 1) and the two
+    log-densities (normalised units).
+    """
+
+    def __init__(self, obs_dim: int, z_dim: int, hidden: tuple[int, ...]) -> None:
+        super().__init__()
+        self.trunk = nn.Sequential(mlp([obs_dim, *hidden]), nn.ReLU())
+        self.z_head = nn.Linear(hidden[-1], 2 * z_dim)
+        self.d_head = nn.Linear(hidden[-1], 2)
+        self.z_dim = z_dim
+        self.act_dim = z_dim + 1
+
+    def _gaussians(self, obs: torch.Tensor):
+        h = self.trunk(obs)
+        mu_z, ls_z = self.z_head(h).chunk(2, dim=-1)
+        mu_d, ls_d = self.d_head(h).chunk(2, dim=-1)
+        return mu_z, ls_z.clamp(LOG_STD_MIN, LOG_STD_MAX), mu_d, ls_d.clamp(LOG_STD_MIN, LOG_STD_MAX)
+
+    def forward(self, obs: torch.Tensor, deterministic: bool = False, generator: torch.Generator | None = None):
+        mu_z, ls_z, mu_d, ls_d = self._gaussians(obs)
+        if deterministic:
+            u, d = mu_z, mu_d
+        else:
+            noise = torch.randn((*mu_z.shape[:-1], self.act_dim), generator=generator, dtype=mu_z.dtype,
+                                device=mu_z.device)
+            u = mu_z + ls_z.exp() * noise[..., : self.z_dim]
+            d = mu_d + ls_d.exp() * noise[..., self.z_dim:]
+        logp_z = squashed_log_density(u, mu_z, ls_z)
+        gauss_d = -0.5 * ((d - mu_d) / ls_d.exp()) ** 2 - ls_d - 0.5 * math.log(2 * math.pi)
+        logp_y = (gauss_d - math.log(2.0) - sigmoid_log_det(d)).sum(-1)
+        y = 2.0 * torch.sigmoid(d) - 1.0
+        return torch.cat([torch.tanh(u), y], dim=-1), logp_z, logp_y
+
+    def sample(self, obs: torch.Tensor, deterministic: bool = False, generator: torch.Generator | None = None):
+        return self.forward(obs, deterministic, generator)[0]
+
+    def log_prob_duration(self, obs: torch.Tensor, duration: torch.Tensor, d_min: float, d_max: float) -> torch.Tensor:
+        """Exact log-density of the duration in seconds, ``D in (d_min, d_max)``."""
+        _, _, mu_d, ls_d = self._gaussians(obs)
+        p = ((duration - d_min) / (d_max - d_min)).clamp(1e-12, 1 - 1e-12).unsqueeze(-1)
+        d = torch.log(p) - torch.log1p(-p)  # logit
+        gauss = -0.5 * ((d - mu_d) / ls_d.exp()) ** 2 - ls_d - 0.5 * math.log(2 * math.pi)
+        return (gauss - sigmoid_log_det(d)).sum(-1) - math.log(d_max - d_min)
+
+
+class CTCOLearner:
+    """Networks, optimisers and the update of CTCO (the ``agent.sac`` of a :class:`CTCO` agent)."""
+
+    def __init__(self, obs_dim: int, z_dim: int, cfg: CTCOConfig, seed: int) -> None:
+        self.cfg = cfg
+        self.device = resolve_device(cfg.device)
+        torch.manual_seed(seed)
+        self.actor = CTCOActor(obs_dim, z_dim, cfg.hidden).to(self.device)
+        self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
+        self.critic = TwinCritic(obs_dim, z_dim + 1, cfg.hidden).to(self.device)
+        self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
+        self.auto_temperature = cfg.temperature == "auto"
+        t0 = cfg.init_temperature if self.auto_temperature else float(cfg.temperature)
+        self.log_alphas = torch.full((2,), math.log(t0), device=self.device, requires_grad=self.auto_temperature)
+        groups = [{"params": list(self.actor.parameters()), "lr": cfg.actor_lr}]
+        if self.auto_temperature:  # as in the shared SAC: one backward, one step (see sac_core)
+            groups.append({"params": [self.log_alphas], "lr": cfg.temperature_lr})
+        self.actor_opt = _adam(groups, cfg.actor_lr)
+        self.critic_opt = _adam(self.critic.parameters(), cfg.critic_lr)
+        z_target = float(-z_dim if cfg.target_entropy is None else cfg.target_entropy)
+        self.target_entropies = torch.tensor([z_target, cfg.target_entropy_duration], device=self.device)
+        self.generator = torch.Generator(device=self.device).manual_seed(seed + 1)
+        self.z_dim = z_dim
+        from ..schedules import trainer_step_sizes
+
+        steps = trainer_step_sizes(cfg)
+        self.lr_schedulers = [
+            torch.optim.lr_scheduler.LambdaLR(self.actor_opt, [steps["actor"].factor(cfg.actor_lr)]
+                                              + [_constant] * (len(groups) - 1)),
+            torch.optim.lr_scheduler.LambdaLR(self.critic_opt, steps["critic"].factor(cfg.critic_lr)),
+        ]
+        self._critic_params = list(self.critic.parameters())
+        self._pairs = [(list(self.critic_target.parameters()), self._critic_params, cfg.tau),
+                       (list(self.actor_target.parameters()), list(self.actor.parameters()), cfg.target_actor_tau)]
+
+    @property
+    def temperature(self) -> float:
+        """The option's temperature alpha (the duration's is ``temperatures[1]``)."""
+        return float(self.log_alphas.detach()[0].exp())
+
+    @property
+    def temperatures(self) -> tuple[float, float]:
+        a = self.log_alphas.detach().exp()
+        return float(a[0]), float(a[1])
+
+    @torch.inference_mode()
+    def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
+        y = self.actor.sample(torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0),
+                              deterministic, self.generator)
+        return y[0].cpu().numpy().astype(np.float64)
+
+    def update(self, obs: torch.Tensor, action: torch.Tensor, reward: torch.Tensor, discount: torch.Tensor,
+               terminated: torch.Tensor, next_obs: torch.Tensor) -> torch.Tensor:
+        """One step of critic, actor (both heads), temperatures and both targets.
+
+        Returns ``[critic_loss, actor_loss, temperature_loss, entropy_estimate]`` (detached, CPU).
+        """
+        alphas = self.log_alphas.detach().exp()
+        with torch.no_grad():
+            next_y, next_lz, next_ly = self.actor_target(next_obs, False, self.generator)
+            q_next = self.critic_target(next_obs, next_y).min(0).values
+            soft_v = q_next - alphas[0] * next_lz - alphas[1] * next_ly
+            target = reward + discount * (1.0 - terminated) * soft_v
+        critic_loss = critic_loss_fn(self.critic(obs, action), target, self.cfg.critic_loss)
+        self.critic_opt.zero_grad(set_to_none=True)
+        critic_loss.backward()
+        self.critic_opt.step()
+
+        for p in self._critic_params:
+            p.requires_grad_(False)
+        y_new, lz, ly = self.actor(obs, False, self.generator)
+        z_dim = self.z_dim
+        q_z = self.critic(obs, torch.cat([y_new[:, :z_dim], action[:, z_dim:]], dim=-1)).min(0).values
+        q_d = self.critic(obs, torch.cat([action[:, :z_dim], y_new[:, z_dim:]], dim=-1)).min(0).values
+        actor_loss = (alphas[0] * lz - q_z).mean() + (alphas[1] * ly - q_d).mean()
+        logps = torch.stack([lz.detach(), ly.detach()], dim=-1)  # (batch, 2)
+        if self.auto_temperature:
+            temp_loss = -(self.log_alphas * (logps + self.target_entropies)).mean(0).sum()
+            total = actor_loss + temp_loss
+        else:
+            temp_loss = torch.zeros((), device=self.device)
+            total = actor_loss
+        self.actor_opt.zero_grad(set_to_none=True)
+        total.backward()
+        self.actor_opt.step()
+        for p in self._critic_params:
+            p.requires_grad_(True)
+        with torch.no_grad():
+            for targets, sources, tau in self._pairs:
+                torch._foreach_lerp_(targets, sources, tau)
+        for sched in self.lr_schedulers:
+            sched.step()
+        entropy = -(logps.sum(-1)).mean()
+        return torch.stack([critic_loss.detach(), actor_loss.detach(), temp_loss.detach(), entropy]).cpu()
+
+    def state_dict(self) -> dict:
+        return {"actor": self.actor.state_dict(), "actor_target": self.actor_target.state_dict(),
+                "critic": self.critic.state_dict(), "critic_target": self.critic_target.state_dict(),
+                "actor_opt": self.actor_opt.state_dict(), "critic_opt": self.critic_opt.state_dict(),
+                "log_alphas": self.log_alphas.detach().clone(), "generator": self.generator.get_state(),
+                "lr_schedulers": [s.state_dict() for s in self.lr_schedulers]}
+
+    def load_state_dict(self, state: dict) -> None:
+        for name in ("actor", "actor_target", "critic", "critic_target", "actor_opt", "critic_opt"):
+            getattr(self, name).load_state_dict(state[name])
+        with torch.no_grad():
+            self.log_alphas.copy_(state["log_alphas"])
+        self.generator.set_state(state["generator"])
+        for sched, st in zip(self.lr_schedulers, state["lr_schedulers"]):
+            sched.load_state_dict(st)
+
+
+class CTCO(Agent):
+    """CTCO agent: options over elastic holds, integrated option reward, ``exp(-rho D)`` discount.
+
+    ``ctrl_dim`` is the option's size ``z_dim`` (the environment is built with the option,
+    :meth:`env_options`, so its action is ``z`` followed by ``D``).
+    """
+
+    name = "ctco"
+    config_cls = CTCOConfig
+    elastic_only = True
+
+    def _make_learner(self, obs_dim, ctrl_dim, duration_bounds, seed):
+        return CTCOLearner(obs_dim, ctrl_dim, self.config, seed)
+
+    @classmethod
+    def env_options(cls, config: CTCOConfig) -> dict[str, Any]:
+        return {"option": OptionSpec(config.option, config.n_basis, config.option_substep)}
+
+    def decision_reward(self, r_task: float, duration: float, info: Mapping[str, Any] | None) -> float:
+        if info is None or "substep_rewards" not in info:
+            raise ValueError("info: CTCO scores an option from info['substep_rewards'] and info['substep_durations'] "
+                             "(an environment built with an option)")
+        return ctco_option_reward(info["substep_rewards"], info["substep_durations"], rho=self.config.rho,
+                                  duration_penalty=self.config.duration_penalty)
+
+    def discount(self, duration: np.ndarray) -> np.ndarray:
+        """``exp(-rho D)``: CTCO's continuous-time discount of a decision lasting D seconds."""
+        return np.exp(-self.config.rho * np.asarray(duration, dtype=np.float64))
+
+    def updates_owed(self, duration: float) -> float:
+        ups = self.config.updates_per_second
+        return self.config.utd if ups is None else ups * duration
+
+    def schedule_state(self) -> dict[str, float]:
+        a, a_d = self.sac.temperatures
+        return {"temperature_duration": a_d}

@@ -1,0 +1,79 @@
+"""Options: a decision that is a time-varying control over its hold (CTCO's low-level controller).
+
+An option is a parameter vector ``z`` in [-1, 1]^z_dim and a duration ``D``. Over the hold the
+control is evaluated at control substeps of ``substep`` physics steps: segment ``k`` starts at
+``t_k`` and applies ``a(t_k) = phi(t_k / D)^T W`` (kind ``"rbf"``; ``W`` is ``z`` scaled to the
+control bounds and reshaped to ``(ctrl_dim, n_basis)``, ``phi`` are :func:`lyap_rl.nets.rbf_features`)
+or the constant ``W`` (kind ``"hold"``, ``z_dim = ctrl_dim``, FiGAR-like). Because the features
+sum to 1, the RBF control is a convex combination of in-bounds weights and stays in bounds.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .config import ConfigBase, check_range
+from .nets import rbf_features
+
+OPTION_KINDS = ("rbf", "hold")
+
+
+@dataclass(frozen=True)
+class OptionSpec(ConfigBase):
+    """How an option's parameters become controls.
+
+    Parameters
+    ----------
+    kind : str
+        ``"rbf"`` (default) or ``"hold"``.
+    n_basis : int
+        RBF centres per control dimension (``"rbf"`` only), >= 1.
+    substep : int
+        Physics steps per control substep (the rate at which the option's control is
+        re-evaluated), >= 1.
+    """
+
+    kind: str = "rbf"
+    n_basis: int = 4
+    substep: int = 5
+
+    def __post_init__(self) -> None:
+        self._coerce_fields()
+        if self.kind not in OPTION_KINDS:
+            raise ValueError(f"option kind must be one of {OPTION_KINDS}, got {self.kind!r}")
+        check_range("n_basis", self.n_basis, ge=1)
+        check_range("substep", self.substep, ge=1)
+
+    def z_dim(self, ctrl_dim: int) -> int:
+        """Size of the option parameters for ``ctrl_dim`` controls."""
+        return ctrl_dim * (self.n_basis if self.kind == "rbf" else 1)
+
+    def segments(self, n_steps: int) -> np.ndarray:
+        """Physics steps of each control segment of a hold of ``n_steps`` (the last may be shorter)."""
+        k = math.ceil(n_steps / self.substep)
+        seg = np.full(k, self.substep, dtype=np.int64)
+        seg[-1] = n_steps - self.substep * (k - 1)
+        return seg
+
+    def controls(self, z: np.ndarray, low: np.ndarray, high: np.ndarray, segments: np.ndarray,
+                 physics_dt: float) -> np.ndarray:
+        """Controls ``(K, ctrl_dim)`` of the segments of a hold, from option parameters ``z``.
+
+        ``z`` in [-1, 1] is mapped affinely onto ``[low, high]`` per control; segment ``k`` uses
+        the phase ``tau_k = t_k / D`` of its start, with ``D = sum(segments) physics_dt``.
+        """
+        low, high = np.asarray(low, np.float64), np.asarray(high, np.float64)
+        ctrl_dim = len(low)
+        z = np.clip(np.asarray(z, dtype=np.float64), -1.0, 1.0)
+        if z.shape != (self.z_dim(ctrl_dim),):
+            raise ValueError(f"option parameters must have shape ({self.z_dim(ctrl_dim)},), got {z.shape}")
+        cols = 1 if self.kind == "hold" else self.n_basis
+        W = low[:, None] + (high - low)[:, None] * (z.reshape(ctrl_dim, cols) + 1.0) / 2.0
+        if self.kind == "hold":
+            return np.repeat(W.T, len(segments), axis=0)
+        starts = np.concatenate([[0], np.cumsum(segments)[:-1]])
+        tau = starts / float(np.sum(segments))
+        return rbf_features(tau, self.n_basis) @ W.T
