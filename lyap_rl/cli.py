@@ -1,4 +1,4 @@
-"""Command line: ``lyap-rl train | evaluate | compare | verify``.
+"""Command line: ``lyap-rl train | evaluate | compare | sweep | report | verify``.
 
 ``lyap-rl train`` with no arguments is the main job: MOSEAC on the racing task
 with the default budget (about 10 minutes on 2 cores), then an evaluation,
@@ -147,6 +147,26 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from .sweep import main_sweep
+
+    return main_sweep(args.config, args.out, args.backend, args.address, args.cpus)
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from .report import build_report, headline_table, update_readme, write_report
+
+    report = build_report(args.dir)
+    path = write_report(report, figures=not args.no_figures)
+    if args.readme:
+        update_readme(Path(args.dir) / "summary.json", args.readme)
+    if args.markdown:
+        print(headline_table(report.summary))
+    else:
+        print(f"{len(report.runs)} runs ({len(report.missing)} missing) -> {path}")
+    return 0
+
+
 def cmd_verify(args: argparse.Namespace) -> int:
     from lyap_rl.proofs.runner import main as verify_main
 
@@ -198,6 +218,19 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--best", action="store_true", help="use each run's best_checkpoint.pt")
     c.add_argument("--out", default="compare.json")
     c.set_defaults(func=cmd_compare)
+    w = sub.add_parser("sweep", help="methods x envs x seeds (Ray), then the report")
+    w.add_argument("config", help="sweep config (JSON or TOML), e.g. examples/sweeps/paper.json")
+    w.add_argument("--out", required=True, help="sweep folder (runs/, logs/, report.md, summary.json)")
+    w.add_argument("--backend", choices=["ray", "serial"], default="ray")
+    w.add_argument("--address", default=None, help="join a running Ray cluster (default: start a local one)")
+    w.add_argument("--cpus", type=_int_at_least(1), default=None, help="CPUs of the local Ray instance (default all)")
+    w.set_defaults(func=cmd_sweep)
+    r = sub.add_parser("report", help="aggregate a sweep folder: report.md, summary.json, figures")
+    r.add_argument("dir")
+    r.add_argument("--markdown", action="store_true", help="print the headline table (markdown)")
+    r.add_argument("--readme", default=None, help="fill the sweep-table block of this README from summary.json")
+    r.add_argument("--no-figures", action="store_true")
+    r.set_defaults(func=cmd_report)
     v = sub.add_parser("verify", help="check the paper's mathematical claims; writes DIR/report.md and report.json")
     v.add_argument("--quick", action="store_true", help="small instances (about a minute)")
     v.add_argument("--out", default="verify_report")

@@ -1,0 +1,420 @@
+"""A sweep's report: ``lyap-rl report DIR`` (also written at the end of ``lyap-rl sweep``).
+
+Across seeds, per (env, method): the interquartile mean (IQM) and median of each run's final- and
+best-policy figures with 95% stratified-bootstrap confidence intervals, and the probability that
+MOSEAC improves on each baseline (``rliable``, Agarwal et al. 2021). Energy and time per success
+are undefined on a seed whose policy never succeeded: such seeds are left out of those two
+metrics and the count used is reported. On the evaluation episodes of the best policies (shared
+episode seeds, pooled over training seeds): N, mean, SD, SE, COV of energy and time per success,
+Shapiro-Wilk of the paired differences and paired t-tests (df) against MOSEAC on the episodes both
+succeeded in (:mod:`lyap_rl.stats`), as the paper reports them. Figures: learning curves (mean and
+95% t-interval over seeds), box plots of energy and time per success, and for the racing task a
+map of each method's best lap coloured by the chosen duration D.
+
+Writes ``report.md``, ``summary.json`` (strict JSON) and the PNGs into the sweep folder.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .io import atomic_write, atomic_write_text, read_json, write_json
+from .runlog import EVALS, METRICS, read_rows
+from .stats import describe, paired_test
+
+METRICS_REPORTED = ("success_rate", "energy_per_success", "time_per_success", "mean_return")
+LOWER_IS_BETTER = {"energy_per_success", "time_per_success"}
+REFERENCE = "moseac"
+BOOTSTRAP_REPS = 5_000
+LABELS = {"success_rate": "success (lap) rate", "energy_per_success": "energy per lap (decisions)",
+          "time_per_success": "lap time (s)", "mean_return": "return"}
+
+
+@dataclass
+class RunRecord:
+    name: str
+    algo: str
+    env: str
+    seed: int
+    metrics: list[dict[str, str]]
+    evals: list[dict[str, str]]
+    final: dict | None  # EvalResult.to_dict() of the final policy, None if missing
+    best: dict | None
+
+
+@dataclass
+class Report:
+    out: Path
+    runs: list[RunRecord]
+    missing: list[str]
+    summary: dict[str, Any] = field(default_factory=dict)
+
+
+# -- loading ------------------------------------------------------------------------------------------
+
+def load_runs(out: str | Path) -> tuple[list[RunRecord], list[str]]:
+    """Every run folder under ``out/runs``; a run without its evaluation is listed as missing."""
+    out = Path(out)
+    if not (out / "runs").is_dir():
+        raise ValueError(f"{out}: not a sweep folder (no runs/)")
+    planned = None
+    if (out / "sweep.json").is_file():
+        sw = read_json(out / "sweep.json", "sweep record")
+        planned = [f"{a}-{e}-s{s}" for e in sw["envs"] for a in sw["algos"] for s in sw["seeds"]]
+    runs, missing = [], []
+    names = planned if planned is not None else sorted(p.name for p in (out / "runs").iterdir() if p.is_dir())
+    for name in names:
+        d = out / "runs" / name
+        if not (d / "config.json").is_file():
+            missing.append(name)
+            continue
+        cfg = read_json(d / "config.json", "run config")
+        ev = read_json(d / "sweep_eval.json", "run evaluation") if (d / "sweep_eval.json").is_file() else None
+        if ev is None:
+            missing.append(name)
+        runs.append(RunRecord(name, cfg["algo_name"], cfg["env_name"], int(cfg["train"]["seed"]),
+                              read_rows(d / METRICS), read_rows(d / EVALS),
+                              ev["final"] if ev else None, ev["best"] if ev else None))
+    return runs, missing
+
+
+# -- aggregates ---------------------------------------------------------------------------------------------
+
+def iqm(x: np.ndarray) -> float:
+    """Interquartile mean, as rliable computes it (``scipy.stats.trim_mean`` with 25% cut)."""
+    from rliable import metrics
+
+    return float(metrics.aggregate_iqm(np.asarray(x, dtype=np.float64).reshape(-1, 1)))
+
+
+def interval_estimates(scores: dict[str, np.ndarray], seed: int = 0, reps: int = BOOTSTRAP_REPS) -> dict[str, dict]:
+    """IQM and median over runs per method, with 95% stratified-bootstrap CIs (rliable); ``(n_seeds,)`` scores each."""
+    from rliable import library as rly
+    from rliable import metrics
+
+    # rliable's aggregate_median is the median over tasks of per-task means; with one task that is the mean,
+    # so the median over runs is taken directly (the bootstrap is still rliable's stratified one)
+    fn = lambda x: np.array([metrics.aggregate_iqm(x), np.median(x)])  # noqa: E731
+    usable = {k: np.asarray(v, dtype=np.float64).reshape(-1, 1) for k, v in scores.items() if len(v) >= 1}
+    out = {k: {"n": int(len(scores[k])), "iqm": None, "iqm_ci": None, "median": None, "median_ci": None}
+           for k in scores}
+    if not usable:
+        return out
+    with warnings.catch_warnings():  # arch deprecates the RandomState that rliable passes it
+        warnings.simplefilter("ignore", FutureWarning)
+        point, ci = rly.get_interval_estimates(usable, fn, reps=reps, random_state=np.random.RandomState(seed))
+    for k in usable:
+        out[k].update(iqm=float(point[k][0]), median=float(point[k][1]),
+                      iqm_ci=[float(ci[k][0, 0]), float(ci[k][1, 0])],
+                      median_ci=[float(ci[k][0, 1]), float(ci[k][1, 1])])
+    return out
+
+
+def probability_of_improvement(x: np.ndarray, y: np.ndarray, lower_is_better: bool = False) -> float:
+    """P(X > Y) over seeds (Mann-Whitney, ties count 1/2; rliable), with the sign flipped where lower is better."""
+    from rliable import metrics
+
+    sign = -1.0 if lower_is_better else 1.0
+    return float(metrics.probability_of_improvement(sign * np.asarray(x, float).reshape(-1, 1),
+                                                    sign * np.asarray(y, float).reshape(-1, 1)))
+
+
+def first_success(rows: list[dict[str, str]], key: str) -> float:
+    for r in rows:
+        if float(r[key]) > 0:
+            return float(r["decision"])
+    return math.nan
+
+
+def _per_seed(runs: list[RunRecord], which: str, metric: str) -> np.ndarray:
+    vals = [r.__dict__[which]["summary"][metric] for r in runs if r.__dict__[which] is not None]
+    return np.array([v for v in vals if v is not None and math.isfinite(v)], dtype=np.float64)
+
+
+def _episodes(runs: list[RunRecord]) -> dict[tuple[int, int], dict]:
+    """Best-policy evaluation episodes keyed by (training seed, evaluation episode)."""
+    return {(r.seed, j): e for r in runs if r.best is not None for j, e in enumerate(r.best["episodes"])}
+
+
+def build_report(out: str | Path, seed: int = 0) -> Report:
+    """Aggregate a sweep folder into a :class:`Report` (``report.summary`` is what summary.json holds)."""
+    out = Path(out)
+    runs, missing = load_runs(out)
+    summary: dict[str, Any] = {"missing": missing, "envs": {}}
+    for env in sorted({r.env for r in runs}):
+        by_algo: dict[str, list[RunRecord]] = {}
+        for r in runs:
+            if r.env == env:
+                by_algo.setdefault(r.algo, []).append(r)
+        env_out: dict[str, Any] = {"methods": {}, "probability_of_improvement": {}, "episodes": {}}
+        for algo, rs in by_algo.items():
+            m = {"seeds": sorted(r.seed for r in rs if r.final is not None),
+                 "first_success_train": [first_success(r.metrics, "success") for r in rs],
+                 "first_success_eval": [first_success(r.evals, "success_rate") for r in rs]}
+            for which in ("final", "best"):
+                m[which] = {}
+            env_out["methods"][algo] = m
+        for which in ("final", "best"):
+            for metric in METRICS_REPORTED:
+                scores = {a: _per_seed(rs, which, metric) for a, rs in by_algo.items()}
+                est = interval_estimates(scores, seed)
+                for a in by_algo:
+                    env_out["methods"][a][which][metric] = {**est[a], "per_seed": scores[a].tolist()}
+        if REFERENCE in by_algo:
+            for algo in by_algo:
+                if algo == REFERENCE:
+                    continue
+                poi = {}
+                for metric in METRICS_REPORTED:
+                    x, y = _per_seed(by_algo[REFERENCE], "final", metric), _per_seed(by_algo[algo], "final", metric)
+                    poi[metric] = probability_of_improvement(x, y, metric in LOWER_IS_BETTER) if len(x) and len(y) \
+                        else None
+                env_out["probability_of_improvement"][f"{REFERENCE}>{algo}"] = poi
+            ref_eps = _episodes(by_algo[REFERENCE])
+        for algo, rs in by_algo.items():
+            eps = _episodes(rs)
+            ok = [e for e in eps.values() if e["success"]]
+            entry: dict[str, Any] = {"episodes": len(eps), "successes": len(ok)}
+            for metric, key in (("energy", "energy"), ("time", "sim_time")):
+                if len(ok) >= 2:
+                    entry[metric] = describe(np.array([e[key] for e in ok])).__dict__
+                if REFERENCE in by_algo and algo != REFERENCE:
+                    pairs = [(eps[k][key], ref_eps[k][key]) for k in eps
+                             if k in ref_eps and eps[k]["success"] and ref_eps[k]["success"]]
+                    if len(pairs) >= 2:
+                        a, b = np.array(pairs).T
+                        entry[f"{metric}_vs_{REFERENCE}"] = paired_test(a, b).to_dict()
+            env_out["episodes"][algo] = entry
+        summary["envs"][env] = env_out
+    return Report(out, runs, missing, summary)
+
+
+# -- figures ------------------------------------------------------------------------------------------------
+
+def _t_band(y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    from scipy import stats
+
+    mean = np.nanmean(y, axis=0)
+    n = np.sum(np.isfinite(y), axis=0)
+    sd = np.nanstd(y, axis=0, ddof=1) if y.shape[0] > 1 else np.zeros_like(mean)
+    half = np.where(n > 1, stats.t.ppf(0.975, np.maximum(n - 1, 1)) * sd / np.sqrt(np.maximum(n, 1)), 0.0)
+    return mean, mean - half, mean + half
+
+
+def plot_learning_curves(report: Report, env: str, path: Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(14, 3.8))
+    for algo in sorted({r.algo for r in report.runs if r.env == env}):
+        rs = [r for r in report.runs if r.env == env and r.algo == algo and r.evals]
+        if not rs:
+            continue
+        grid = sorted({int(row["decision"]) for r in rs for row in r.evals})
+        for ax, key in zip(axes[:2], ("mean_return", "success_rate")):
+            y = np.full((len(rs), len(grid)), np.nan)
+            for i, r in enumerate(rs):
+                d = {int(row["decision"]): float(row[key]) for row in r.evals}
+                y[i] = [d.get(g, np.nan) for g in grid]
+            mean, lo, hi = _t_band(y)
+            ax.plot(grid, mean, label=f"{algo} ({len(rs)} seeds)")
+            ax.fill_between(grid, lo, hi, alpha=0.2)
+        if algo == REFERENCE:
+            xs = np.linspace(0, max(float(r.metrics[-1]["decision"]) for r in rs if r.metrics), 200)
+            y = np.array([np.interp(xs, [float(m["decision"]) for m in r.metrics],
+                                    [float(m["alpha_m"]) for m in r.metrics]) for r in rs if r.metrics])
+            mean, lo, hi = _t_band(y)
+            axes[2].plot(xs, mean, label=algo)
+            axes[2].fill_between(xs, lo, hi, alpha=0.2)
+    for ax, lab in zip(axes, ("evaluation return", "evaluation success (lap) rate", "alpha_m (MOSEAC)")):
+        ax.set_xlabel("decisions")
+        ax.set_ylabel(lab)
+    axes[0].legend(fontsize=8)
+    fig.suptitle(f"{env}: mean and 95% t-interval over seeds")
+    fig.tight_layout()
+    atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=90))
+    plt.close(fig)
+    return path
+
+
+def plot_boxes(report: Report, env: str, path: Path) -> Path | None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    algos = sorted({r.algo for r in report.runs if r.env == env})
+    data = {a: [e for e in _episodes([r for r in report.runs if r.env == env and r.algo == a]).values()
+                if e["success"]] for a in algos}
+    algos = [a for a in algos if data[a]]
+    if not algos:
+        return None
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
+    for ax, key, lab in ((axes[0], "energy", "energy per lap (decisions)"), (axes[1], "sim_time", "lap time (s)")):
+        ax.boxplot([[e[key] for e in data[a]] for a in algos], tick_labels=algos)
+        ax.set_ylabel(lab)
+    fig.suptitle(f"{env}: best policies, successful evaluation episodes pooled over seeds")
+    fig.tight_layout()
+    atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=90))
+    plt.close(fig)
+    return path
+
+
+def plot_duration_maps(report: Report, path: Path) -> Path | None:
+    """Racing: each method's best policy, one evaluation lap, the driven line coloured by D."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .train import load_agent
+
+    rs = [r for r in report.runs if r.env == "racing" and r.best is not None]
+    algos = sorted({r.algo for r in rs})
+    if not algos:
+        return None
+    fig, axes = plt.subplots(1, len(algos), figsize=(4.2 * len(algos), 4), squeeze=False)
+    for ax, algo in zip(axes[0], algos):
+        # the seed whose best policy has the highest evaluation return
+        best = max((r for r in rs if r.algo == algo), key=lambda r: r.best["summary"]["mean_return"])
+        agent, env, _ = load_agent(report.out / "runs" / best.name, best=True)
+        try:
+            inner = env.unwrapped.env
+            track = inner.track
+            obs, info = env.reset(seed=0)
+            xy, ds, done = [inner.physics.car_xy()], [], False
+            while not done:
+                obs, _, term, trunc, info = env.step(agent.act(obs, True))
+                xy.append(inner.physics.car_xy())
+                ds.append(info["duration"])
+                done = term or trunc
+        finally:
+            env.close()
+        for side in (-1, 1):
+            wall = track.points + side * track.width / 2 * track.normals()
+            ax.plot(*np.vstack([wall, wall[:1]]).T, color="0.6", lw=0.8)
+        xy = np.array(xy)
+        sc = ax.scatter(xy[1:, 0], xy[1:, 1], c=ds, cmap="viridis", s=6, vmin=1 / 30, vmax=0.2)
+        ax.set_title(f"{algo} (seed {best.seed}): {len(ds)} decisions, {info['sim_time']:.1f} s"
+                     + ("" if info.get("success") else ", no lap"), fontsize=9)
+        ax.set_aspect("equal")
+        ax.axis("off")
+    fig.colorbar(sc, ax=axes[0].tolist(), label="D (s)", shrink=0.8)
+    atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=90))
+    plt.close(fig)
+    return path
+
+
+# -- output -------------------------------------------------------------------------------------------------
+
+def _fmt(v: Any, d: int = 2) -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "-"
+    return f"{v:.{d}f}" if isinstance(v, float) else str(v)
+
+
+def _cell(entry: dict, d: int) -> str:
+    if entry.get("iqm") is None:
+        return "-"
+    lo, hi = entry["iqm_ci"]
+    return f"{entry['iqm']:.{d}f} [{lo:.{d}f}, {hi:.{d}f}] (n={entry['n']})"
+
+
+def headline_table(summary: dict, env: str = "racing") -> str:
+    """Markdown: per method, IQM [95% CI] over seeds of the final- and best-policy figures."""
+    e = summary["envs"].get(env)
+    if e is None:
+        return f"(no {env} runs)"
+    lines = ["| method | seeds | policy | lap rate | energy per lap | lap time (s) | first lap (train / eval) |",
+             "|---|---|---|---|---|---|---|"]
+    for algo, m in e["methods"].items():
+        fs_t = [x for x in m["first_success_train"] if math.isfinite(x)] if m["first_success_train"] else []
+        fs_e = [x for x in m["first_success_eval"] if math.isfinite(x)] if m["first_success_eval"] else []
+        first = (f"{np.median(fs_t):,.0f} / {np.median(fs_e):,.0f} (median of {len(fs_t)}/{len(fs_e)})"
+                 if fs_t and fs_e else "-")
+        for which in ("final", "best"):
+            lines.append(f"| {algo} | {len(m['seeds'])} | {which} | {_cell(m[which]['success_rate'], 2)} | "
+                         f"{_cell(m[which]['energy_per_success'], 1)} | {_cell(m[which]['time_per_success'], 2)} | "
+                         f"{first if which == 'final' else ''} |")
+    return "\n".join(lines)
+
+
+def episodes_table(summary: dict, env: str = "racing") -> str:
+    e = summary["envs"].get(env)
+    if e is None:
+        return ""
+    lines = ["| method | laps | energy N / mean / SD / SE / COV | lap time N / mean / SD / SE / COV | "
+             f"energy vs {REFERENCE}: t (df), p, Shapiro-Wilk p | time vs {REFERENCE}: t (df), p, Shapiro-Wilk p |",
+             "|---|---|---|---|---|---|"]
+
+    def desc(d):
+        return "-" if not d else f"{d['n']} / {d['mean']:.2f} / {d['sd']:.2f} / {d['se']:.2f} / {d['cov']:.3f}"
+
+    def test(t):
+        return "-" if not t else f"{_fmt(t['t'])} ({t['df']}), {t['p_value']:.2g}, {_fmt(t['shapiro_p'], 3)}"
+
+    for algo, ep in e["episodes"].items():
+        lines.append(f"| {algo} | {ep['successes']}/{ep['episodes']} | {desc(ep.get('energy'))} | "
+                     f"{desc(ep.get('time'))} | {test(ep.get(f'energy_vs_{REFERENCE}'))} | "
+                     f"{test(ep.get(f'time_vs_{REFERENCE}'))} |")
+    return "\n".join(lines)
+
+
+def write_report(report: Report, out: str | Path | None = None, figures: bool = True) -> Path:
+    """Write report.md, summary.json and the figures; returns the report.md path."""
+    out = Path(out or report.out)
+    s = report.summary
+    figs: dict[str, list[str]] = {}
+    if figures:
+        for env in s["envs"]:
+            figs[env] = [p.name for p in (plot_learning_curves(report, env, out / f"curves_{env}.png"),
+                                          plot_boxes(report, env, out / f"boxes_{env}.png")) if p is not None]
+        if "racing" in s["envs"]:
+            m = plot_duration_maps(report, out / "duration_map_racing.png")
+            if m is not None:
+                figs["racing"].append(m.name)
+    s["figures"] = figs
+    write_json(out / "summary.json", s)
+    lines = ["# Sweep report", "",
+             "IQM [95% stratified-bootstrap CI] over training seeds (rliable); energy = control decisions per "
+             "lap (CTCO: option starts); energy and lap time only over seeds whose policy lapped (n).", ""]
+    if report.missing:
+        lines += [f"**Missing runs** (no evaluation): {', '.join(report.missing)}", ""]
+    for env, e in s["envs"].items():
+        lines += [f"## {env}", "", headline_table(s, env), ""]
+        if e["probability_of_improvement"]:
+            lines += ["Probability that MOSEAC's final policy improves on the baseline (over seeds; for energy and "
+                      "lap time, lower is better):", "", "| pair | lap rate | energy per lap | lap time | return |",
+                      "|---|---|---|---|---|"]
+            for pair, poi in e["probability_of_improvement"].items():
+                lines.append(f"| {pair} | " + " | ".join(_fmt(poi[m]) for m in METRICS_REPORTED) + " |")
+            lines.append("")
+        lines += ["Best policies on the shared evaluation episodes, pooled over seeds (the paper's statistics; "
+                  "paired on episodes both methods lapped):", "", episodes_table(s, env), ""]
+        lines += [f"![{f}]({f})" for f in figs.get(env, [])] + [""]
+    atomic_write_text(out / "report.md", "\n".join(lines))
+    return out / "report.md"
+
+
+BEGIN, END = "<!-- sweep-table:begin -->", "<!-- sweep-table:end -->"
+
+
+def update_readme(summary_path: str | Path, readme: str | Path, env: str = "racing") -> None:
+    """Replace the block between the sweep-table markers in ``readme`` by the table of ``summary_path``."""
+    summary = read_json(summary_path, "sweep summary")
+    text = Path(readme).read_text()
+    if BEGIN not in text or END not in text:
+        raise ValueError(f"{readme}: no {BEGIN} ... {END} block to fill")
+    head, rest = text.split(BEGIN, 1)
+    _, tail = rest.split(END, 1)
+    table = headline_table(summary, env)
+    atomic_write_text(readme, f"{head}{BEGIN}\n{table}\n{END}{tail}")
+

@@ -1,0 +1,353 @@
+"""Methods x environments x seeds as one command: ``lyap-rl sweep CONFIG --out DIR``.
+
+A sweep config (JSON or TOML)::
+
+    {"algos": {"moseac": {}, "seac": {}, "ctco": {}, "sac": {}},   # name -> algo overrides (or a list)
+     "envs": {"racing": {}},                                       # name -> env settings (or a list)
+     "seeds": [0, 1, 2, 3, 4],
+     "train": {"steps": 60000, "eval_every": 2500, "eval_episodes": 3},
+     "evaluation": {"final_episodes": 10, "best_episodes": 30, "seed": 12345}}
+
+Every (algorithm, env, seed) is one run of the library's :class:`~lyap_rl.train.Trainer` into
+``DIR/runs/ALGO-ENV-sSEED``, then an evaluation of its final policy (``final_episodes``) and of its
+best checkpoint (``best_episodes``), all on the episode seeds of ``evaluation.seed`` so that the
+methods are compared on the same starts (``sweep_eval.json`` in the run folder). With the Ray
+backend each run is one Ray task (``num_cpus=1``) on a local Ray instance started here (all
+cores, or ``--cpus N``) or on an existing cluster (``--address``; the output folder must then be
+on a filesystem all nodes share). ``--backend serial`` runs in this process.
+
+Re-running skips finished runs and resumes interrupted ones from their checkpoints; a run folder
+whose config.json differs from what the sweep would train is an error before anything starts. A
+run that raises is reported with its log (``DIR/logs/NAME.log``); the others go on.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+import time
+import tomllib
+import traceback
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable
+
+from .config import ALGO_CONFIGS, ConfigBase, RunConfig, check_range
+from .environments import ENVS
+from .io import read_json, write_json
+
+BACKENDS = ("ray", "serial")
+EVAL_FILE = "sweep_eval.json"
+
+
+@dataclass(frozen=True)
+class EvalPlan(ConfigBase):
+    """How every run is evaluated after training.
+
+    Parameters
+    ----------
+    final_episodes : int
+        Episodes for the final policy.
+    best_episodes : int
+        Episodes for the best checkpoint (the paper reports 30 evaluation runs).
+    seed : int
+        Episode seeds shared by every run, so methods meet the same starts.
+    """
+
+    final_episodes: int = 10
+    best_episodes: int = 30
+    seed: int = 12345
+
+    def __post_init__(self) -> None:
+        self._coerce_fields()
+        check_range("evaluation.final_episodes", self.final_episodes, ge=1)
+        check_range("evaluation.best_episodes", self.best_episodes, ge=2)
+        check_range("evaluation.seed", self.seed, ge=0)
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of a sweep."""
+
+    name: str
+    algo: str
+    env: str
+    seed: int
+    config: RunConfig
+
+
+@dataclass
+class SweepConfig:
+    """A validated sweep: algorithms with overrides, environments with settings, seeds, budget, evaluation."""
+
+    algos: dict[str, dict[str, Any]]
+    envs: dict[str, dict[str, Any]]
+    seeds: tuple[int, ...]
+    train: dict[str, Any]
+    evaluation: EvalPlan
+
+    KEYS = ("algos", "envs", "seeds", "train", "evaluation")
+
+    @classmethod
+    def from_dict(cls, d: Any, source: str = "sweep config") -> "SweepConfig":
+        """Validate everything before anything runs; errors are one line naming the field."""
+        if not isinstance(d, dict):
+            raise ValueError(f"{source}: must be an object with {', '.join(cls.KEYS)}")
+        unknown = set(d) - set(cls.KEYS)
+        if unknown:
+            raise ValueError(f"{source}: unknown keys {sorted(map(str, unknown))}; allowed: {', '.join(cls.KEYS)}")
+        for key in ("algos", "envs", "seeds"):
+            if key not in d:
+                raise ValueError(f"{source}: {key} is required")
+        algos = cls._named(d["algos"], "algos", ALGO_CONFIGS, source)
+        envs = cls._named(d["envs"], "envs", ENVS, source)
+        seeds = d["seeds"]
+        if not isinstance(seeds, list) or not seeds:
+            raise ValueError(f"{source}: seeds must be a non-empty list of integers >= 0, got {seeds!r}")
+        for s in seeds:
+            if isinstance(s, bool) or not isinstance(s, int) or s < 0:
+                raise ValueError(f"{source}: seeds must be integers >= 0, got {s!r}")
+        if len(set(seeds)) != len(seeds):
+            raise ValueError(f"{source}: seeds must be distinct, got {seeds}")
+        train = d.get("train", {})
+        if not isinstance(train, dict):
+            raise ValueError(f"{source}: train must be an object of TrainConfig fields, got {train!r}")
+        if "seed" in train:
+            raise ValueError(f"{source}: train.seed: the sweep's seeds list sets every run's seed")
+        evaluation = EvalPlan.from_dict(d.get("evaluation", {}), "evaluation")
+        cfg = cls(algos, envs, tuple(seeds), dict(train), evaluation)
+        cfg.runs()  # builds (and so validates) every run's configuration
+        return cfg
+
+    @staticmethod
+    def _named(value: Any, key: str, allowed, source: str) -> dict[str, dict[str, Any]]:
+        if isinstance(value, list):
+            value = {name: {} for name in value}
+        if not isinstance(value, dict) or not value:
+            raise ValueError(f"{source}: {key} must be a non-empty list of names or an object name -> settings")
+        for name, settings in value.items():
+            if name not in allowed:
+                raise ValueError(f"{source}: {key}: unknown name {name!r}; allowed: {sorted(allowed)}")
+            if not isinstance(settings, dict):
+                raise ValueError(f"{source}: {key}.{name} must be an object of settings, got {settings!r}")
+        return dict(value)
+
+    @classmethod
+    def load(cls, path: str | Path) -> "SweepConfig":
+        """Read a JSON or TOML (``.toml``) sweep config."""
+        path = Path(path)
+        if path.suffix == ".toml":
+            if not path.is_file():
+                raise ValueError(f"sweep config {path}: no such file")
+            try:
+                d = tomllib.loads(path.read_text())
+            except tomllib.TOMLDecodeError as exc:
+                raise ValueError(f"sweep config {path}: not valid TOML ({exc})") from None
+        else:
+            d = read_json(path, "sweep config")
+        return cls.from_dict(d, f"sweep config {path}")
+
+    def runs(self) -> list[RunSpec]:
+        out = []
+        for env, env_cfg in self.envs.items():
+            for algo, algo_cfg in self.algos.items():
+                for seed in self.seeds:
+                    try:
+                        rc = RunConfig.build(algo, env, {"algo": algo_cfg, "env": env_cfg,
+                                                         "train": {"progress": False, **self.train, "seed": seed}})
+                    except ValueError as exc:
+                        raise ValueError(f"algos.{algo} on envs.{env}: {exc}") from None
+                    out.append(RunSpec(f"{algo}-{env}-s{seed}", algo, env, seed, rc))
+        return out
+
+
+# -- one run (a Ray task, or a call in this process) ----------------------------------------------------
+
+def run_state(run_dir: Path, config: RunConfig) -> str:
+    """``"new"``, ``"partial"`` (resume from its checkpoint), ``"trained"`` (evaluate only) or ``"done"``.
+
+    Raises ValueError when the folder holds a different run.
+    """
+    from .checkpoint import CHECKPOINT, load
+
+    if not (run_dir / "config.json").is_file():
+        return "new"
+    existing = RunConfig.from_dict(read_json(run_dir / "config.json", "run config")).to_dict()
+    wanted = config.to_dict()
+    for d in (existing, wanted):
+        d["train"].pop("progress", None)
+    if existing != wanted:
+        diff = sorted(f"{sec}.{k}" for sec in ("algo", "train", "env") for k in
+                      set(existing.get(sec, {})) | set(wanted.get(sec, {}))
+                      if existing.get(sec, {}).get(k) != wanted.get(sec, {}).get(k))
+        raise ValueError(f"{run_dir}: holds a run with a different configuration ({', '.join(diff) or 'algo/env'}); "
+                         "a run folder holds one run: use another --out or remove it")
+    if not (run_dir / CHECKPOINT).is_file():
+        return "new"
+    done = load(run_dir / CHECKPOINT)["loop"]["decision"]
+    if done < config.train.steps:
+        return "partial"
+    return "done" if (run_dir / EVAL_FILE).is_file() else "trained"
+
+
+def run_one(run_dir: str, config: dict[str, Any], evaluation: dict[str, Any], log: str) -> dict[str, Any]:
+    """Train (or resume) one run, then evaluate its final and best policies; returns a status dict.
+
+    Module-level and picklable: this is the Ray task. Any exception is written with its traceback
+    to ``log`` and raised again.
+    """
+    start = time.time()
+    try:
+        res = _run_one(Path(run_dir), RunConfig.from_dict(config), EvalPlan.from_dict(evaluation))
+        return {**res, "start": start, "end": time.time()}
+    except BaseException:
+        Path(log).parent.mkdir(parents=True, exist_ok=True)
+        Path(log).write_text(traceback.format_exc())
+        raise
+
+
+def _run_one(run_dir: Path, rc: RunConfig, plan: EvalPlan) -> dict[str, Any]:
+    from .checkpoint import BEST, load
+    from .evaluate import evaluate
+    from .train import Trainer, load_agent
+
+    t0 = time.perf_counter()
+    state = run_state(run_dir, rc)
+    if state == "done":
+        return {"status": "skipped", "wall_time": 0.0}
+    if state in ("new", "partial"):
+        trainer = Trainer(rc.algo_name, rc.env_name, run_dir, rc.algo, rc.train, rc.env)
+        trainer.run(resume=state == "partial", overwrite=state == "new")
+    out = {"eval_seed": plan.seed}
+    for which, episodes in (("final", plan.final_episodes), ("best", plan.best_episodes)):
+        agent, env, _ = load_agent(run_dir, best=which == "best")
+        try:
+            out[which] = evaluate(agent, env, episodes, plan.seed).to_dict()
+        finally:
+            env.close()
+    out["best_decision"] = load(run_dir / BEST)["decision"]
+    write_json(run_dir / EVAL_FILE, out)
+    return {"status": "trained" if state != "trained" else "evaluated", "wall_time": time.perf_counter() - t0}
+
+
+# -- the driver -----------------------------------------------------------------------------------------
+
+@dataclass
+class SweepResult:
+    """What a sweep did: per run, its status (skipped/trained/evaluated/failed) and, if it failed, its log."""
+
+    out: Path
+    status: dict[str, str]
+    logs: dict[str, Path]
+    wall_time: float
+    spans: dict[str, tuple[float, float]] = dataclasses.field(default_factory=dict)  # (start, end) epoch seconds
+
+    @property
+    def failed(self) -> list[str]:
+        return [n for n, s in self.status.items() if s == "failed"]
+
+
+def _live_row(run_dir: Path) -> tuple[str, str]:
+    """Decisions per second of the last training episode and the last evaluation's success rate."""
+    from .runlog import EVALS, METRICS, read_rows
+
+    m, e = read_rows(run_dir / METRICS), read_rows(run_dir / EVALS)
+    dps = f"{float(m[-1]['decisions_per_s']):.0f}" if m else "-"
+    lap = f"{float(e[-1]['success_rate']):.2f}" if e else "-"
+    return dps, lap
+
+
+def _table(specs: list[RunSpec], out: Path, status: dict[str, str], started: float) -> str:
+    counts = {"done": 0, "running": 0, "queued": 0, "failed": 0}
+    lines = []
+    for sp in specs:
+        run_dir = out / "runs" / sp.name
+        st = status.get(sp.name)
+        if st is None:
+            ck = run_dir / "checkpoint.pt"
+            st = "running" if ck.exists() and ck.stat().st_mtime >= started else "queued"
+        key = st if st in counts else "done"
+        counts[key] += 1
+        if key == "running":
+            dps, lap = _live_row(run_dir)
+            lines.append(f"  {sp.name:<28} running  {dps:>6} decisions/s  last success rate {lap}")
+    head = ", ".join(f"{k} {v}" for k, v in counts.items())
+    return "\n".join([f"[{time.strftime('%H:%M:%S')}] {head}", *lines])
+
+
+def run_sweep(cfg: SweepConfig, out: str | Path, *, backend: str = "ray", address: str | None = None,
+              cpus: int | None = None, poll_seconds: float = 30.0,
+              echo: Callable[[str], None] | None = print) -> SweepResult:
+    """Run every run of ``cfg`` into ``out/runs``; finished runs are skipped, partial ones resumed."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    if cpus is not None:
+        check_range("cpus", cpus, ge=1)
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} is a file, not a folder")
+    specs = cfg.runs()
+    for sp in specs:  # a folder holding another run is refused before anything starts
+        run_state(out / "runs" / sp.name, sp.config)
+    (out / "runs").mkdir(parents=True, exist_ok=True)
+    write_json(out / "sweep.json", {"algos": cfg.algos, "envs": cfg.envs, "seeds": list(cfg.seeds),
+                                    "train": cfg.train, "evaluation": dataclasses.asdict(cfg.evaluation)})
+    echo = echo or (lambda s: None)
+    args = {sp.name: (str(out / "runs" / sp.name), sp.config.to_dict(), dataclasses.asdict(cfg.evaluation),
+                      str(out / "logs" / f"{sp.name}.log")) for sp in specs}
+    status: dict[str, str] = {}
+    spans: dict[str, tuple[float, float]] = {}
+    logs = {n: Path(a[3]) for n, a in args.items()}
+    t0, started = time.perf_counter(), time.time() - 1.0
+    if backend == "serial":
+        for sp in specs:
+            echo(_table(specs, out, status, started))
+            try:
+                r = run_one(*args[sp.name])
+                status[sp.name], spans[sp.name] = r["status"], (r["start"], r["end"])
+            except Exception as exc:  # noqa: BLE001 - reported, the sweep goes on
+                status[sp.name] = "failed"
+                echo(f"  {sp.name} FAILED ({type(exc).__name__}: {exc}); log: {logs[sp.name]}")
+    else:
+        import ray
+
+        ray.init(address=address, num_cpus=None if address else cpus, include_dashboard=False, log_to_driver=False,
+                 ignore_reinit_error=True, configure_logging=False)
+        try:
+            task = ray.remote(num_cpus=1, max_retries=0)(run_one)
+            pending = {task.remote(*args[sp.name]): sp.name for sp in specs}
+            last = 0.0
+            while pending:
+                ready, _ = ray.wait(list(pending), num_returns=1, timeout=poll_seconds)
+                for ref in ready:
+                    name = pending.pop(ref)
+                    try:
+                        r = ray.get(ref)
+                        status[name], spans[name] = r["status"], (r["start"], r["end"])
+                    except Exception as exc:  # noqa: BLE001 - a RayTaskError wraps the run's exception
+                        status[name] = "failed"
+                        echo(f"  {name} FAILED ({type(exc).__name__}); log: {logs[name]}")
+                if time.monotonic() - last >= poll_seconds or not pending:
+                    echo(_table(specs, out, status, started))
+                    last = time.monotonic()
+        finally:
+            ray.shutdown()
+    return SweepResult(out, status, logs, time.perf_counter() - t0, spans)
+
+
+def main_sweep(config: str, out: str, backend: str, address: str | None, cpus: int | None) -> int:
+    """``lyap-rl sweep``: run, then write the report; exit code 1 if any run failed."""
+    from .report import build_report, write_report
+
+    cfg = SweepConfig.load(config)
+    res = run_sweep(cfg, out, backend=backend, address=address, cpus=cpus)
+    report = build_report(out)
+    write_report(report, out)
+    print(f"sweep of {len(res.status)} runs in {res.wall_time:.0f} s: "
+          + ", ".join(f"{s} {sum(v == s for v in res.status.values())}" for s in
+                      ("trained", "evaluated", "skipped", "failed"))
+          + f" -> {Path(out) / 'report.md'}")
+    for name in res.failed:
+        print(f"failed: {name}; log: {res.logs[name]}", file=sys.stderr)
+    return 1 if res.failed else 0
+

@@ -1,0 +1,187 @@
+"""lyap-rl sweep and report: validation, Ray and serial backends, skip/resume, failures, aggregates."""
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lyap_rl.cli import main
+from lyap_rl.report import build_report, interval_estimates, iqm, probability_of_improvement, update_readme, \
+    write_report
+from lyap_rl.sweep import SweepConfig, run_sweep
+
+NET = {"hidden": [16, 16], "batch_size": 32, "k_init": 50}
+TINY = {"algos": {"moseac": NET, "seac": NET}, "envs": ["point_mass"], "seeds": [0, 1],
+        "train": {"steps": 300, "eval_every": 100, "eval_episodes": 1, "checkpoint_every": 100},
+        "evaluation": {"final_episodes": 3, "best_episodes": 4, "seed": 7}}
+
+
+def _rows(path):
+    with open(path) as f:
+        return [{k: v for k, v in r.items() if k not in ("decisions_per_s", "wall_time")} for r in csv.DictReader(f)]
+
+
+def _strict(path):
+    def refuse(c):
+        raise AssertionError(f"bare {c} in {path}")
+
+    return json.loads(Path(path).read_text(), parse_constant=refuse)
+
+
+@pytest.mark.parametrize("patch, name", [
+    ({"algos": {"moseacc": {}}}, "moseacc"),
+    ({"envs": ["mars"]}, "mars"),
+    ({"seeds": []}, "seeds"),
+    ({"seeds": [0, True]}, "seeds"),
+    ({"seeds": [1, 1]}, "seeds"),
+    ({"bogus": 1}, "bogus"),
+    ({"train": {"steps": 40.5}}, "steps"),
+    ({"train": {"seed": 3}}, "train.seed"),
+    ({"algos": {"moseac": {"hidden": "64"}}}, "hidden"),
+    ({"algos": {"moseac": {"psy": 1}}}, "psy"),
+    ({"envs": {"point_mass": {"time_limt": 3}}}, "time_limt"),
+    ({"evaluation": {"best_episodes": 1}}, "best_episodes"),
+    ({"algos": []}, "algos"),
+])
+def test_bad_sweep_configs_are_refused_naming_the_field(patch, name, tmp_path, capsys):
+    with pytest.raises(ValueError, match=name):
+        SweepConfig.from_dict({**TINY, **patch})
+    p = tmp_path / "s.json"
+    p.write_text(json.dumps({**TINY, **patch}))
+    assert main(["sweep", str(p), "--out", str(tmp_path / "o"), "--backend", "serial"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert name in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "o").exists()
+
+
+def test_toml_config(tmp_path):
+    p = tmp_path / "s.toml"
+    p.write_text('envs = ["point_mass"]\nseeds = [3]\n[algos.sac]\nhidden = [8]\n[train]\nsteps = 50\n')
+    cfg = SweepConfig.load(p)
+    (run,) = cfg.runs()
+    assert run.name == "sac-point_mass-s3" and run.config.algo.hidden == (8,) and run.config.train.steps == 50
+
+
+@pytest.mark.slow
+def test_ray_sweep_runs_in_parallel_skips_finished_runs_and_reports(tmp_path):
+    cfg = SweepConfig.from_dict(TINY)
+    res = run_sweep(cfg, tmp_path, backend="ray", cpus=2, poll_seconds=5, echo=None)
+    assert res.status == {n: "trained" for n in ("moseac-point_mass-s0", "moseac-point_mass-s1",
+                                                 "seac-point_mass-s0", "seac-point_mass-s1")}
+    spans = sorted(res.spans.values())
+    assert any(b[0] < a[1] for a, b in zip(spans, spans[1:]))  # two runs were in flight at once
+    mtimes = {p: p.stat().st_mtime for p in tmp_path.glob("runs/*/checkpoint.pt")}
+    again = run_sweep(cfg, tmp_path, backend="ray", cpus=2, poll_seconds=5, echo=None)
+    assert set(again.status.values()) == {"skipped"}
+    assert {p: p.stat().st_mtime for p in tmp_path.glob("runs/*/checkpoint.pt")} == mtimes
+    path = write_report(build_report(tmp_path), figures=True)
+    s = _strict(tmp_path / "summary.json")
+    assert set(s["envs"]["point_mass"]["methods"]) == {"moseac", "seac"}
+    assert "moseac>seac" in s["envs"]["point_mass"]["probability_of_improvement"]
+    for f in s["figures"]["point_mass"]:
+        assert (tmp_path / f).stat().st_size > 1000
+    assert "## point_mass" in path.read_text()
+
+
+def test_serial_sweep_resumes_an_interrupted_run_and_reports_a_failing_one(tmp_path, monkeypatch):
+    cfg = SweepConfig.from_dict({**TINY, "algos": {"moseac": NET}})
+    # reference: the same sweep, uninterrupted
+    run_sweep(cfg, tmp_path / "ref", backend="serial", echo=None)
+    # interrupt seed 0 of a second sweep in its first training
+    from lyap_rl.algos.agent import Agent
+
+    calls, orig = {"n": 0}, Agent.update
+
+    def crash(self):
+        calls["n"] += 1
+        if calls["n"] == 120:
+            raise KeyboardInterrupt
+        return orig(self)
+
+    monkeypatch.setattr(Agent, "update", crash)
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(cfg, tmp_path / "cut", backend="serial", echo=None)
+    monkeypatch.undo()
+    res = run_sweep(cfg, tmp_path / "cut", backend="serial", echo=None)
+    assert res.status["moseac-point_mass-s0"] == "trained"
+    for name in ("moseac-point_mass-s0", "moseac-point_mass-s1"):
+        for f in ("metrics.csv", "eval_metrics.csv"):
+            assert _rows(tmp_path / "ref/runs" / name / f) == _rows(tmp_path / "cut/runs" / name / f)
+        a = _strict(tmp_path / "ref/runs" / name / "sweep_eval.json")
+        b = _strict(tmp_path / "cut/runs" / name / "sweep_eval.json")
+        assert a == b
+
+    # a run that raises: reported with its log, the others go on, the report marks it missing
+    import lyap_rl.sweep as sw
+
+    real = sw._run_one
+
+    def failing(run_dir, rc, plan):
+        if rc.train.seed == 1:
+            raise RuntimeError("planted failure")
+        return real(run_dir, rc, plan)
+
+    monkeypatch.setattr(sw, "_run_one", failing)
+    bad = run_sweep(cfg, tmp_path / "bad", backend="serial", echo=None)
+    assert bad.status == {"moseac-point_mass-s0": "trained", "moseac-point_mass-s1": "failed"}
+    assert "planted failure" in bad.logs["moseac-point_mass-s1"].read_text()
+    assert build_report(tmp_path / "bad").missing == ["moseac-point_mass-s1"]
+
+
+def test_changed_config_for_an_existing_run_folder_is_an_error(tmp_path):
+    cfg = SweepConfig.from_dict({**TINY, "algos": {"sac": NET}, "seeds": [0],
+                                 "train": {**TINY["train"], "steps": 150}})
+    run_sweep(cfg, tmp_path, backend="serial", echo=None)
+    changed = SweepConfig.from_dict({**TINY, "algos": {"sac": {**NET, "actor_lr": 1e-4}}, "seeds": [0],
+                                     "train": {**TINY["train"], "steps": 150}})
+    with pytest.raises(ValueError, match="actor_lr"):
+        run_sweep(changed, tmp_path, backend="serial", echo=None)
+
+
+# -- aggregates against independent computations ----------------------------------------------------------
+
+def test_iqm_by_hand():
+    # 8 values: the middle 50% are the 3rd..6th smallest
+    x = np.array([100.0, 1.0, 7.0, 3.0, 5.0, 4.0, -50.0, 6.0])
+    assert iqm(x) == pytest.approx(np.mean([3.0, 4.0, 5.0, 6.0]))
+    # 5 values: trim 25% = 1.25 values each side -> scipy.stats.trim_mean drops 1 each side
+    assert iqm(np.array([0.0, 1.0, 2.0, 3.0, 10.0])) == pytest.approx(2.0)
+
+
+def test_bootstrap_interval_against_numpy():
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=10)
+    est = interval_estimates({"a": x}, seed=1, reps=20_000)["a"]
+    # independent percentile bootstrap of the IQM (resample the 10 runs with replacement)
+    from scipy import stats
+
+    boots = np.array([stats.trim_mean(rng.choice(x, size=10, replace=True), 0.25) for _ in range(20_000)])
+    lo, hi = np.percentile(boots, [2.5, 97.5])
+    assert est["iqm"] == pytest.approx(stats.trim_mean(x, 0.25))
+    assert est["iqm_ci"][0] == pytest.approx(lo, abs=0.05) and est["iqm_ci"][1] == pytest.approx(hi, abs=0.05)
+    assert est["median"] == pytest.approx(np.median(x))
+
+
+def test_probability_of_improvement_by_hand():
+    x, y = np.array([1.0, 2.0, 3.0]), np.array([2.0, 2.0, 0.0])
+    # wins x_i > y_j: 1 > 0; 2 > 0; 3 > 2, 2, 0 -> 5; ties: 2 = 2 twice -> (5 + 2 / 2) / 9
+    assert probability_of_improvement(x, y) == pytest.approx(6 / 9)
+    # lower is better: x_i < y_j: 1 < 2 twice -> 2 wins, the same 2 ties -> (2 + 1) / 9
+    assert probability_of_improvement(x, y, lower_is_better=True) == pytest.approx(3 / 9)
+
+
+def test_readme_block_is_filled_from_the_summary(tmp_path):
+    summary = {"envs": {"racing": {"methods": {"moseac": {
+        "seeds": [0, 1], "first_success_train": [10.0, 20.0], "first_success_eval": [15.0, 25.0],
+        **{w: {m: {"iqm": 1.0, "iqm_ci": [0.5, 1.5], "n": 2} for m in
+               ("success_rate", "energy_per_success", "time_per_success", "mean_return")} for w in ("final", "best")}}},
+        "probability_of_improvement": {}, "episodes": {}}}, "missing": []}
+    (tmp_path / "summary.json").write_text(json.dumps(summary))
+    readme = tmp_path / "README.md"
+    readme.write_text("intro\n<!-- sweep-table:begin -->\nold\n<!-- sweep-table:end -->\nafter\n")
+    update_readme(tmp_path / "summary.json", readme)
+    text = readme.read_text()
+    assert "old" not in text and "| moseac | 2 | final | 1.00 [0.50, 1.50] (n=2)" in text
+    assert text.startswith("intro\n") and text.endswith("after\n")
