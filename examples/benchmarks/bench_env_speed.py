@@ -1,5 +1,9 @@
 """Benchmark: racing-task decisions/s and physics steps/s vs raw ``mujoco.mj_step``.
 
+Modes: random D (one ``physics.step(n)`` per decision), 20 Hz, and the option path of CTCO
+(a time-varying control re-evaluated every 5 physics steps, with a progress update per segment),
+for RBF options with 4 centres per control and for constant ("hold") options.
+
 Run: ``python examples/benchmarks/bench_env_speed.py [--seconds 5]``. Prints a table;
 nothing is asserted. The overhead ratio compares our env's physics steps per
 second (all Python work included) with raw ``mj_step`` on the same compiled
@@ -15,6 +19,8 @@ import mujoco
 import numpy as np
 
 from lyap_rl.envs import RacingConfig, make_racing
+from lyap_rl.environments import make_env
+from lyap_rl.options import OptionSpec
 
 
 def env_rate(fixed_hz: float | None, seconds: float, seed: int = 0) -> tuple[float, float]:
@@ -34,6 +40,27 @@ def env_rate(fixed_hz: float | None, seconds: float, seed: int = 0) -> tuple[flo
         if ts.last():
             env.reset()
     dt = time.perf_counter() - t0
+    return decisions / dt, steps / dt
+
+
+def option_rate(option: OptionSpec, seconds: float, seed: int = 0) -> tuple[float, float]:
+    """The option path (Gymnasium env with an option, durations in seconds), random options and D."""
+    env = make_env("racing", option=option)
+    rng = np.random.default_rng(seed)
+    env.reset(seed=seed)
+    z_dim = env.action_space.shape[0] - 1
+    decisions = steps = 0
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        z = rng.uniform(-1, 1, z_dim)
+        z[: z_dim // 3] = np.abs(z[: z_dim // 3])  # the gas weights: mostly throttle
+        _, _, term, trunc, info = env.step(np.append(z, rng.uniform(1 / 30, 1 / 5)))
+        decisions += 1
+        steps += info["physics_steps"]
+        if term or trunc:
+            env.reset(seed=seed + decisions)
+    dt = time.perf_counter() - t0
+    env.close()
     return decisions / dt, steps / dt
 
 
@@ -64,6 +91,9 @@ def main() -> None:
     print(f"{'mode':<12}{'decisions/s':>14}{'physics steps/s':>18}{'raw/env':>10}")
     for name, hz in (("random D", None), ("20 Hz", 20.0)):
         dec, st = env_rate(hz, a.seconds)
+        print(f"{name:<12}{dec:>14,.0f}{st:>18,.0f}{raw / st:>10.2f}")
+    for name, opt in (("option rbf", OptionSpec("rbf", 4, 5)), ("option hold", OptionSpec("hold", substep=5))):
+        dec, st = option_rate(opt, a.seconds)
         print(f"{name:<12}{dec:>14,.0f}{st:>18,.0f}{raw / st:>10.2f}")
 
 

@@ -1,4 +1,4 @@
-"""Benchmark: MOSEAC, SEAC and SAC-20Hz on the racing task.
+"""Benchmark: MOSEAC, SEAC, CTCO and SAC-20Hz on the racing task (one seed; ``lyap-rl sweep`` for several).
 
 For each algorithm: decisions until the first completed lap (in training, and at
 the periodic deterministic evaluations), then an evaluation of the final policy
@@ -20,7 +20,7 @@ from pathlib import Path
 
 from lyap_rl.io import write_json
 
-ALGOS = ("moseac", "seac", "sac")
+ALGOS = ("moseac", "seac", "ctco", "sac")
 
 
 def train_one(algo: str, steps: int, seed: int, out: str, eval_every: int) -> str:
