@@ -33,8 +33,8 @@ def check_range(name: str, value: float, *, gt: float | None = None, ge: float |
     if not ok:
         lo = f"> {gt}" if gt is not None else (f">= {ge}" if ge is not None else "")
         hi = f"< {lt}" if lt is not None else (f"<= {le}" if le is not None else "")
-        rng = " and ".join(x for x in (lo, hi) if x) or "a finite number"
-        raise ValueError(f"{name} must be {rng}, got {value!r}")
+        rng = " and ".join(x for x in (lo, hi) if x)
+        raise ValueError(f"{name} must be a finite number{' ' + rng if rng else ''}, got {value!r}")
 
 
 def _describe(tp: Any) -> str:

@@ -2,17 +2,28 @@
 
 from __future__ import annotations
 
+import math
 from collections import deque
+from fractions import Fraction
 
 import numpy as np
 
 
 def trend_slope(values: np.ndarray) -> float:
-    """Least-squares slope of ``values`` against their index 0..n-1."""
+    """Least-squares slope of ``values`` against their index 0..n-1.
+
+    Computed on ``values / max|values|`` and scaled back, so finite values near the float64
+    limit (1e308) give a slope of the right sign (possibly +-inf), never NaN from an overflowing mean.
+    """
     y = np.asarray(values, dtype=np.float64)
+    scale = float(np.max(np.abs(y))) if len(y) else 0.0
+    if scale == 0.0 or not math.isfinite(scale):
+        scale = 1.0
+    y = y / scale
     x = np.arange(len(y), dtype=np.float64)
     xc = x - x.mean()
-    return float(np.dot(xc, y - y.mean()) / np.dot(xc, xc))
+    with np.errstate(over="ignore"):
+        return float(np.dot(xc, y - y.mean()) / np.dot(xc, xc) * scale)
 
 
 class AlphaMSchedule:
@@ -39,14 +50,13 @@ class AlphaMSchedule:
     """
 
     def __init__(self, alpha_m0: float = 1.0, psi: float = 1e-4, alpha_max: float = 10.0, window: int = 20) -> None:
-        if not alpha_m0 > 0:
-            raise ValueError(f"alpha_m0 must be > 0, got {alpha_m0}")
-        if not psi > 0:
-            raise ValueError(f"psi must be > 0, got {psi}")
-        if not alpha_max >= alpha_m0:
-            raise ValueError(f"alpha_max must be >= alpha_m0 = {alpha_m0}, got {alpha_max}")
-        if int(window) != window or window < 2:
-            raise ValueError(f"window must be an integer >= 2, got {window}")
+        from .config import check_range  # (config imports this module's users, not this module)
+
+        check_range("alpha_m0", alpha_m0, gt=0)
+        check_range("psi", psi, gt=0)  # finite: psi = inf would jump to the cap in one step
+        check_range("alpha_max", alpha_max, ge=alpha_m0)  # finite: with inf the cap test is meaningless
+        if isinstance(window, bool) or not isinstance(window, (int, np.integer)) or window < 2:
+            raise ValueError(f"window must be an integer >= 2, got {window!r}")
         self.alpha_m0 = float(alpha_m0)
         self.psi = float(psi)
         self.alpha_max = float(alpha_max)
@@ -66,8 +76,7 @@ class AlphaMSchedule:
                 # from the count, not by accumulation: repeated += psi drifts below alpha_max in
                 # floating point (1 + 900 * 0.01 summed 900 times is 9.99999999999998) and would
                 # allow one increase more than ceil((alpha_max - alpha_m0) / psi)
-                a = self.alpha_m0 + self.increases * self.psi
-                self.alpha_m = self.alpha_max if a >= self._cap_threshold else a
+                self.alpha_m = self._alpha_after(self.increases)
             self._rewards.clear()
         return self.alpha_m
 
@@ -79,16 +88,30 @@ class AlphaMSchedule:
     @property
     def max_increases(self) -> int:
         """Number of increases that reach the cap: ``ceil((alpha_max - tol - alpha_m0) / psi)``,
-        at most ``ceil((alpha_max - alpha_m0) / psi)``."""
-        return max(0, int(np.ceil((self._cap_threshold - self.alpha_m0) / self.psi)))
+        at most ``ceil((alpha_max - alpha_m0) / psi)``; exact rational arithmetic (no overflow)."""
+        ratio = (Fraction(self._cap_threshold) - Fraction(self.alpha_m0)) / Fraction(self.psi)
+        return max(0, math.ceil(ratio))
+
+    def _alpha_after(self, increases: int) -> float:
+        a = self.alpha_m0 + increases * self.psi
+        return self.alpha_max if a >= self._cap_threshold else a
 
     def state_dict(self) -> dict:
         return {"alpha_m": self.alpha_m, "increases": self.increases, "rewards": list(self._rewards)}
 
     def load_state_dict(self, state: dict) -> None:
-        self.alpha_m = float(state["alpha_m"])
-        self.increases = int(state["increases"])
-        self._rewards = deque(state["rewards"], maxlen=self.window)
+        """Restore; refuses a state this schedule cannot reach (alpha_m off its increase count, out of
+        [alpha_m0, alpha_max], too many increases, a window longer than ``window`` or not finite)."""
+        alpha_m, k, rewards = float(state["alpha_m"]), state["increases"], list(state["rewards"])
+        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 0 <= k <= self.max_increases:
+            raise ValueError(f"increases must be an integer in [0, {self.max_increases}], got {k!r}")
+        if not self.alpha_m0 <= alpha_m <= self.alpha_max or alpha_m != self._alpha_after(int(k)):
+            raise ValueError(f"alpha_m = {alpha_m!r} does not follow from {k} increases of psi = {self.psi} from "
+                             f"alpha_m0 = {self.alpha_m0} capped at alpha_max = {self.alpha_max}")
+        if len(rewards) > self.window or not all(math.isfinite(float(r)) for r in rewards):
+            raise ValueError(f"rewards must be at most window = {self.window} finite values, got {len(rewards)}")
+        self.alpha_m, self.increases = alpha_m, int(k)
+        self._rewards = deque((float(r) for r in rewards), maxlen=self.window)
 
 
 # -- step-size schedules ----------------------------------------------------------

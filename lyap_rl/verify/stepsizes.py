@@ -41,6 +41,26 @@ def _power_divergence_index(c: float, p: float, k0: float, level: float) -> int:
         return -1
 
 
+KNOWN = (Constant, PowerDecay, Exponential, StepDecay, Cosine, LinearDecay, Piecewise)
+
+
+def family_of(schedule: object) -> type | None:
+    """The known family whose closed form ``schedule`` really evaluates, or None.
+
+    Being an instance is not enough: a subclass that overrides ``__call__`` behaves as it likes, so it
+    gets no family proof. A Piecewise counts only when its last piece (which decides convergence)
+    is itself of a known family.
+    """
+    for cls in KNOWN:
+        if isinstance(schedule, cls):
+            if type(schedule).__call__ is not cls.__call__:
+                return None
+            if cls is Piecewise and family_of(schedule.pieces[-1]) is None:
+                return None
+            return cls
+    return None
+
+
 def _exact(schedule: StepSize) -> tuple[bool, bool, dict, str]:
     """(sum a diverges, sum a^2 converges, certificate, reasoning) for a known family."""
     if isinstance(schedule, Constant):
@@ -86,17 +106,17 @@ def check_robbins_monro(schedule: StepSize | Callable[[int], float], *, name: st
     Parameters
     ----------
     schedule
-        A :mod:`lyap_rl.schedules` step-size object (exact verdict) or any
+        A :mod:`lyap_rl.schedules` step-size object (exact verdict; see :func:`family_of`) or any
         callable ``k -> a_k`` (numerical tail analysis: always "inconclusive",
-        with the fitted decay exponent as evidence).
+        with the fitted decay exponent as evidence; NaN, infinite or negative step sizes are a
+        ValueError).
     name
         Label in the result.
     k_max
         Largest index examined in the tail analysis of a black box.
     """
     t0 = time.perf_counter()
-    known = (Constant, PowerDecay, Exponential, StepDecay, Cosine, LinearDecay, Piecewise)
-    if isinstance(schedule, known):
+    if family_of(schedule) is not None:
         sum_div, sq_conv, cert, why = _exact(schedule)
         ok = sum_div and sq_conv
         failed = [c for c, good in (("sum a_k = inf", sum_div), ("sum a_k^2 < inf", sq_conv)) if not good]
@@ -134,9 +154,10 @@ def check_two_timescale(actor: StepSize, critic: StepSize, *, name: str = "actor
     t0 = time.perf_counter()
 
     def exponent(s: StepSize) -> tuple[float, float, float]:
-        if isinstance(s, Constant):
+        fam = family_of(s)
+        if fam is Constant:
             return s.a, 0.0, 1.0
-        if isinstance(s, PowerDecay):
+        if fam is PowerDecay:
             return s.c, s.p, s.k0
         raise TypeError(f"two-timescale check needs Constant or PowerDecay, got {type(s).__name__}")
 
