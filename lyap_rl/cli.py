@@ -9,7 +9,6 @@ and eval.json.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from pathlib import Path

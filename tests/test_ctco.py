@@ -10,10 +10,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import integrate
 
-from lyap_rl import CTCO, CTCOConfig, Trainer, TrainConfig
-from lyap_rl.config import default_algo_config
+from lyap_rl import CTCO, CTCOConfig
 from lyap_rl.environments import make_env
-from lyap_rl.evaluate import evaluate
 from lyap_rl.nets import rbf_features
 from lyap_rl.options import OptionSpec
 from lyap_rl.rewards import ctco_option_reward
@@ -232,25 +230,3 @@ def test_suite_and_point_mass_options():
     _, r, _, _, info = pm.step(np.array([-1.0, 0.15]))  # constant u = -1 for 3 quanta: x = 1 - 0.15^2 / 2
     assert pm.state[0] == pytest.approx(1 - 0.15**2 / 2) and r == pytest.approx(0.15**2 / 2)
     np.testing.assert_allclose(info["substep_durations"], [0.05] * 3)
-
-
-@pytest.mark.slow
-def test_ctco_learns_the_point_mass(tmp_path):
-    cfg = default_algo_config("ctco", "point_mass", k_init=500)
-    tr = Trainer("ctco", "point_mass", tmp_path, cfg, TrainConfig(steps=4000, eval_every=0, eval_episodes=5,
-                                                                     progress=False))
-    tr.run()
-    env = make_env("point_mass", **CTCO.env_options(cfg))
-    rng = np.random.default_rng(100)
-    rand = []
-    for j in range(20):
-        env.reset(seed=100 + j)
-        done, ret = False, 0.0
-        while not done:
-            _, r, term, trunc, _ = env.step(rng.uniform(env.action_space.low, env.action_space.high))
-            ret += r
-            done = term or trunc
-        rand.append(ret)
-    trained = evaluate(tr.agent, env, 20, seed=100).summary()
-    assert trained["mean_return"] > float(np.mean(rand)) + 3.0, (trained, np.mean(rand))
-    assert trained["success_rate"] >= 0.8

@@ -7,7 +7,6 @@ from collections import deque
 import numpy as np
 import pytest
 from hypothesis import given, settings
-from hypothesis import strategies as st
 from scipy import stats
 
 from lyap_rl import schedules as S

@@ -44,7 +44,7 @@ from ..nets import LOG_STD_MIN, LOG_STD_MAX, TwinCritic, mlp, squashed_log_densi
 from ..options import OptionSpec
 from ..rewards import ctco_option_reward
 from .agent import Agent
-from .sac_core import _adam, _constant, critic_loss_fn, resolve_device
+from .sac_core import _adam, _constant, critic_loss_fn, resolve_device, step_actor, step_schedulers
 
 
 def sigmoid_log_det(d: torch.Tensor) -> torch.Tensor:
@@ -131,6 +131,7 @@ class CTCOLearner:
                                               + [_constant] * (len(groups) - 1)),
             torch.optim.lr_scheduler.LambdaLR(self.critic_opt, steps["critic"].factor(cfg.critic_lr)),
         ]
+        self._decaying = cfg.lr_decay_power_actor > 0 or cfg.lr_decay_power_critic > 0
         self._critic_params = list(self.critic.parameters())
         self._pairs = [(list(self.critic_target.parameters()), self._critic_params, cfg.tau),
                        (list(self.actor_target.parameters()), list(self.actor.parameters()), cfg.target_actor_tau)]
@@ -176,22 +177,15 @@ class CTCOLearner:
         q_d = self.critic(obs, torch.cat([action[:, :z_dim], y_new[:, z_dim:]], dim=-1)).min(0).values
         actor_loss = (alphas[0] * lz - q_z).mean() + (alphas[1] * ly - q_d).mean()
         logps = torch.stack([lz.detach(), ly.detach()], dim=-1)  # (batch, 2)
-        if self.auto_temperature:
-            temp_loss = -(self.log_alphas * (logps + self.target_entropies)).mean(0).sum()
-            total = actor_loss + temp_loss
-        else:
-            temp_loss = torch.zeros((), device=self.device)
-            total = actor_loss
-        self.actor_opt.zero_grad(set_to_none=True)
-        total.backward()
-        self.actor_opt.step()
-        for p in self._critic_params:
-            p.requires_grad_(True)
+        temp_loss = (-(self.log_alphas * (logps + self.target_entropies)).mean(0).sum()
+                     if self.auto_temperature else None)
+        step_actor(self.actor_opt, actor_loss, temp_loss, self._critic_params)
         with torch.no_grad():
             for targets, sources, tau in self._pairs:
                 torch._foreach_lerp_(targets, sources, tau)
-        for sched in self.lr_schedulers:
-            sched.step()
+        step_schedulers(self.lr_schedulers, self._decaying)
+        if temp_loss is None:
+            temp_loss = torch.zeros((), device=self.device)
         entropy = -(logps.sum(-1)).mean()
         return torch.stack([critic_loss.detach(), actor_loss.detach(), temp_loss.detach(), entropy]).cpu()
 

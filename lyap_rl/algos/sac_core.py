@@ -53,6 +53,27 @@ def _constant(k: int) -> float:
     return 1.0
 
 
+def step_actor(opt: torch.optim.Optimizer, actor_loss: torch.Tensor, temperature_loss: torch.Tensor | None,
+               frozen: list[torch.nn.Parameter]) -> None:
+    """One backward and one step of the actor's optimiser for the actor loss plus the temperature loss
+    (its second parameter group; None for a fixed temperature), then unfreeze the critic parameters."""
+    total = actor_loss if temperature_loss is None else actor_loss + temperature_loss
+    opt.zero_grad(set_to_none=True)
+    total.backward()
+    opt.step()
+    for p in frozen:
+        p.requires_grad_(True)
+
+
+def step_schedulers(schedulers: list, decaying: bool) -> None:
+    """Advance the LambdaLR schedulers; at constant rates only their step count (saved in checkpoints)."""
+    for sched in schedulers:
+        if decaying:
+            sched.step()
+        else:
+            sched.last_epoch += 1
+
+
 def resolve_device(device: str) -> torch.device:
     """``"cpu"``, ``"cuda"`` (an error without a GPU) or ``"auto"`` (CUDA when available)."""
     if device == "auto":
@@ -147,26 +168,13 @@ class SoftActorCritic:
         a, logp = self.actor(obs, False, self.generator)
         actor_loss = (temp * logp - self.critic(obs, a).min(0).values).mean()
         logp_d = logp.detach()
-        if self.auto_temperature:
-            temp_loss = -(self.log_temperature * (logp_d + self.target_entropy)).mean()
-            total = actor_loss + temp_loss
-        else:
-            temp_loss = torch.zeros((), device=self.device)
-            total = actor_loss
-        self.actor_opt.zero_grad(set_to_none=True)
-        total.backward()
-        self.actor_opt.step()
-        for p in self._critic_params:
-            p.requires_grad_(True)
-
+        temp_loss = -(self.log_temperature * (logp_d + self.target_entropy)).mean() if self.auto_temperature else None
+        step_actor(self.actor_opt, actor_loss, temp_loss, self._critic_params)
         with torch.no_grad():
             torch._foreach_lerp_(self._target_params, self._critic_params, self.cfg.tau)
-        if self._decaying:
-            for sched in self.lr_schedulers:
-                sched.step()
-        else:  # keep the schedulers' step count (saved in checkpoints) as if they had stepped
-            for sched in self.lr_schedulers:
-                sched.last_epoch += 1
+        step_schedulers(self.lr_schedulers, self._decaying)
+        if temp_loss is None:
+            temp_loss = torch.zeros((), device=self.device)
         return torch.stack([critic_loss.detach(), actor_loss.detach(), temp_loss.detach(), -logp_d.mean()]).cpu()
 
     def state_dict(self) -> dict:
