@@ -155,14 +155,19 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 def cmd_report(args: argparse.Namespace) -> int:
     from .report import build_report, headline_table, update_readme, write_report
 
-    report = build_report(args.dir)
-    path = write_report(report, figures=not args.no_figures)
-    if args.readme:
-        update_readme(Path(args.dir) / "summary.json", args.readme)
-    if args.markdown:
-        print(headline_table(report.summary))
+    from .io import read_json
+
+    d = Path(args.dir)
+    if not (d / "runs").is_dir() and (d / "summary.json").is_file():
+        summary = read_json(d / "summary.json", "sweep summary")  # a copied report: its summary is the source
+        message = f"summary {d / 'summary.json'}"
     else:
-        print(f"{len(report.runs)} runs ({len(report.missing)} missing) -> {path}")
+        report = build_report(d)
+        path = write_report(report, figures=not args.no_figures)
+        summary, message = report.summary, f"{len(report.runs)} runs ({len(report.missing)} missing) -> {path}"
+    if args.readme:
+        update_readme(d / "summary.json", args.readme)
+    print(headline_table(summary) if args.markdown else message)
     return 0
 
 
@@ -225,7 +230,7 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--cpus", type=_int_at_least(1), default=None, help="CPUs of the local Ray instance (default all)")
     w.set_defaults(func=cmd_sweep)
     r = sub.add_parser("report", help="aggregate a sweep folder: report.md, summary.json, figures")
-    r.add_argument("dir")
+    r.add_argument("dir", help="a sweep folder, or a folder holding a copied summary.json (--readme/--markdown only)")
     r.add_argument("--markdown", action="store_true", help="print the headline table (markdown)")
     r.add_argument("--readme", default=None, help="fill the sweep-table block of this README from summary.json")
     r.add_argument("--no-figures", action="store_true")
