@@ -14,7 +14,11 @@ from lyap_rl.schedules import AlphaMSchedule
 from lyap_rl.verify import VerificationResult
 from lyap_rl.verify.margins import count_margin, interval_margin, monotone_margin
 
-PAPER = "alpha_m is increased by psi when the reward trend declines and never exceeds alpha_max"
+PAPER = {
+    "1a": "alpha_m is increased by psi when the reward trend declines and never exceeds alpha_max",
+    "1b": "alpha_eps = 0.2 (1 - sigmoid(alpha_m - 1)): a per-step penalty that shrinks as alpha_m grows",
+    "1c": "(implicit) with alpha_m capped, the MOSEAC reward alpha_m R_t R_tau - alpha_eps stays bounded",
+}
 PARAMS = [(1.0, 1e-4, 10.0, 20), (1.0, 0.01, 10.0, 20), (1.0, 0.3, 2.0, 3), (0.5, 0.7, 3.0, 2)]
 
 
@@ -66,9 +70,11 @@ def run(quick: bool = False, seed: int = 0) -> list[VerificationResult]:
     bounded = VerificationResult(
         "1a", "AlphaMSchedule keeps alpha_m in [alpha_m0, alpha_max], non-decreasing, with at most "
         "ceil((alpha_max - alpha_m0)/psi) increases", "holds" if worst >= 0 else "refuted", worst,
-        "analytic (induction on the one-step map alpha -> alpha or min(alpha + psi, alpha_max), whose two "
-        "branches were exhausted on the schedule object at boundary and interior states) + "
-        f"{checked} reward streams incl. the adversarial falling stream",
+        "analytic: induction on the one-step map alpha -> alpha (hold) or min(alpha_m0 + (n + 1) psi, alpha_max) "
+        "(increase), as AlphaMSchedule computes it; both branches executed on the schedule object at the increase "
+        f"counts n = 0, n_max/2, n_max - 1, n_max of each of the {len(PARAMS)} parameter sets "
+        f"({2 * 4 * len(PARAMS)} one-step cases; these cases, not all states, were run), plus {checked} full "
+        "reward streams (falling, rising, noise, oscillating) incl. a falling stream long enough to reach the cap",
         checked, seed, None if worst >= 0 else {"worst_margin": worst}, time.perf_counter() - t0,
         {"falling_stream_increases_vs_bound": tight})
 

@@ -73,7 +73,8 @@ def run(quick: bool = False, seed: int = 0) -> list[VerificationResult]:
             break
     sumsq = VerificationResult(
         "3b", "sum_(s,a,D) (Q_k - Q*)^2 is non-increasing along exact soft value iteration",
-        "refuted" if found else "inconclusive", -1.0 if found else float("nan"),
+        "refuted" if found else "inconclusive",
+        decrease_margin(found["sum_sq_before"], found["sum_sq_after"]) if found else float("nan"),
         "exact one-step evaluation (the sup norm still contracts by gamma in the counterexample)", tries, seed, found,
         time.perf_counter() - t0,
         {"why": "an error e on one state maps to gamma * (P e) on every state that leads there; "

@@ -45,30 +45,70 @@ def run_all(quick: bool = False, seed: int = 0, only: list[str] | None = None) -
         for r in out:
             d = r.to_dict()
             d["module"] = name
-            d["paper_statement"] = mod.PAPER
+            # a module states the paper's claim once, or per check where its checks test different sentences
+            d["paper_statement"] = mod.PAPER.get(r.claim_id, "") if isinstance(mod.PAPER, dict) else mod.PAPER
             results.append(d)
         results[-1]["module_runtime"] = time.perf_counter() - t0
     return results, errors
 
 
-def _short(x, n: int = 160) -> str:
-    s = json.dumps(x) if not isinstance(x, str) else x
-    return s if len(s) <= n else s[: n - 3] + "..."
+SYMBOLS = """\
+Symbols, defined once:
+
+| symbol | meaning |
+|---|---|
+| `alpha_m` | MOSEAC's task-reward multiplier, starting at `alpha_m0`, raised by `psi` when the reward trend falls, capped at `alpha_max` |
+| `alpha_eps(alpha_m)` | the per-decision penalty `c (1 - sigmoid(alpha_m - 1))` |
+| `R_t`, `R_tau` | task reward of a decision; time term `D_min / D` |
+| `R` | MOSEAC's reward `alpha_m R_t R_tau - alpha_eps(alpha_m)` |
+| `D`, `D_min`, `D_max` | the hold duration of a decision and its bounds |
+| `Q`, `Q*` | the learner's soft Q-function and the exact soft optimum (of a finite semi-MDP or the LQ testbed) |
+| `V` | the paper's Lyapunov candidate `1/2 alpha_m^2 + sum (Q - Q*)^2` |
+| `gamma`, `g_max` | discount per decision; the largest per-decision discount (`gamma^D_min` per second) |
+| `a_k`, `b_k` | critic and actor step sizes at update `k` |
+| margin | the checked condition as a number that is `>= 0` exactly where it holds, at the worst case found; `n/a` where a verdict rests on a certificate instead (series) |
+"""
+
+
+def _margin(m) -> str:
+    if m is None or (isinstance(m, str) and m in ("nan", "inf", "-inf")) or (isinstance(m, float) and m != m):
+        return "n/a (certificate in the evidence)" if m is None or m == "nan" or m != m else str(m)
+    return f"{m:.6g}" if isinstance(m, (int, float)) else str(m)
+
+
+def _block(x) -> list[str]:
+    return ["```json", json.dumps(x, indent=2), "```"]
 
 
 def write_report(results: list[dict], errors: list[dict], out: Path, quick: bool, runtime: float) -> None:
+    """report.json (everything) and report.md: per claim, the paper's statement, our reading (the checked
+    statement), method, verdict, margin and the full counterexample; nothing truncated."""
     out.mkdir(parents=True, exist_ok=True)
     write_json(out / "report.json", {"quick": quick, "runtime": runtime, "results": results, "errors": errors})
+    counts = {st: sum(r["status"] == st for r in results) for st in ("holds", "refuted", "inconclusive")}
     lines = [f"# lyap_rl verification report ({'quick' if quick else 'full'} run, {runtime:.1f} s)", "",
+             f"{len(results)} checks: {counts['holds']} hold, {counts['refuted']} refuted, "
+             f"{counts['inconclusive']} inconclusive.", "",
              "Verdicts: **holds** = exact computation, encoded analytic argument or exhausted finite domain; "
-             "**refuted** = re-verified counterexample; **inconclusive** = no counterexample found.", "",
-             "| claim | paper's statement | checked statement | verdict | evidence | counterexample |",
-             "|---|---|---|---|---|---|"]
+             "**refuted** = a concrete counterexample, re-verified; **inconclusive** = no counterexample found, "
+             "no proof either.", "", SYMBOLS,
+             "## Summary", "", "| check | verdict | margin | checked statement |", "|---|---|---|---|"]
     for r in results:
-        ev = f"{r['method']}; n={r['n_checked']}; margin={r['margin']}"
-        lines.append("| {} | {} | {} | **{}** | {} | {} |".format(
-            r["claim_id"], r["paper_statement"].replace("|", "/"), r["statement"].replace("|", "/"), r["status"],
-            _short(ev, 220).replace("|", "/"), _short(r["counterexample"]).replace("|", "/") if r["counterexample"] else ""))
+        lines.append(f"| [{r['claim_id']}](#check-{r['claim_id']}) | **{r['status']}** | {_margin(r['margin'])} | "
+                     f"{r['statement'].replace('|', chr(92) + '|')} |")
+    module = None
+    for r in results:
+        if r["module"] != module:
+            module = r["module"]
+            lines += ["", f"## {module}"]
+        lines += ["", f"### check {r['claim_id']}", "", f"- **The paper:** {r['paper_statement']}",
+                  f"- **Our reading (checked statement):** {r['statement']}",
+                  f"- **Method:** {r['method']}", f"- **Checked:** {r['n_checked']} cases (seed {r['seed']})",
+                  f"- **Verdict:** **{r['status']}**, margin {_margin(r['margin'])}"]
+        if r.get("counterexample"):
+            lines += ["- **Counterexample:**", ""] + _block(r["counterexample"])
+        if r.get("evidence"):
+            lines += ["", "- **Evidence:**", ""] + _block(r["evidence"])
     if errors:
         lines += ["", "## Checks that errored", ""] + [f"- {e['module']}: {e['error']}" for e in errors]
     atomic_write_text(out / "report.md", "\n".join(lines) + "\n")

@@ -245,7 +245,16 @@ def test_verify_runner_writes_reports_and_exit_codes(tmp_path, monkeypatch):
     rep = json.loads((tmp_path / "r/report.json").read_text())
     ids = {r["claim_id"]: r["status"] for r in rep["results"]}
     assert ids["3b"] == "refuted" and ids["6-default-critic"] == "refuted"  # refutations are results, exit 0
-    assert "| claim |" in (tmp_path / "r/report.md").read_text()
+    md = (tmp_path / "r/report.md").read_text()
+    assert "| check | verdict | margin | checked statement |" in md
+    # nothing truncated: 3b's counterexample in the document is report.json's, whole; its margin is real
+    section = md.split("### check 3b", 1)[1].split("### check", 1)[0]
+    block = section.split("- **Counterexample:**", 1)[1].split("```json\n", 1)[1].split("\n```", 1)[0]
+    r3b = next(r for r in rep["results"] if r["claim_id"] == "3b")
+    assert json.loads(block) == r3b["counterexample"]
+    ce = r3b["counterexample"]
+    assert r3b["margin"] == pytest.approx(ce["sum_sq_before"] - ce["sum_sq_after"]) and r3b["margin"] < -1
+    assert "/R_t/" not in md and "|R| <= alpha_max" in md  # |x| is kept, not turned into /x/
 
     def boom(**kw):
         raise RuntimeError("planted")

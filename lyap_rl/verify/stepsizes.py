@@ -122,7 +122,8 @@ def check_robbins_monro(schedule: StepSize | Callable[[int], float], *, name: st
         failed = [c for c, good in (("sum a_k = inf", sum_div), ("sum a_k^2 < inf", sq_conv)) if not good]
         return VerificationResult(
             claim_id=f"robbins-monro:{name}", statement=STATEMENT, status="holds" if ok else "refuted",
-            margin=1.0 if ok else -1.0, method=f"exact: closed form of {type(schedule).__name__} ({why})",
+            # a series verdict has a certificate (in evidence), not a distance to the boundary
+            margin=float("nan"), method=f"exact: closed form of {type(schedule).__name__} ({why})",
             n_checked=1, counterexample=None if ok else {"violated": failed, **cert},
             runtime=time.perf_counter() - t0, evidence=cert)
     # black box: fit log a_k = log c - p log k on a log-spaced tail
@@ -149,7 +150,8 @@ def check_two_timescale(actor: StepSize, critic: StepSize, *, name: str = "actor
     """Two-timescale condition ``b_k / a_k -> 0`` (actor steps ``b_k``, critic steps ``a_k``).
 
     Exact for Constant and PowerDecay pairs: ``b_k/a_k ~ (c_b/c_a) k^(p_a - p_b)`` tends to 0
-    iff ``p_b > p_a``.
+    iff ``p_b > p_a``. Margin: ``p_b - p_a`` when it holds, minus the ratio's limit (``c_b/c_a`` or inf)
+    when it does not.
     """
     t0 = time.perf_counter()
 
@@ -169,6 +171,6 @@ def check_two_timescale(actor: StepSize, critic: StepSize, *, name: str = "actor
                             "ratio_at_k=1e9": actor(10**9) / critic(10**9)}
     return VerificationResult(
         claim_id=f"two-timescale:{name}", statement="b_k / a_k -> 0 (actor slower than critic)",
-        status="holds" if ok else "refuted", margin=(pb - pa) if pb != pa else -1.0, method="exact: ratio of power laws",
+        status="holds" if ok else "refuted", margin=(pb - pa) if ok else -limit, method="exact: ratio of power laws",
         n_checked=1, counterexample=cert, runtime=time.perf_counter() - t0,
         evidence={"p_actor": pb, "p_critic": pa})
