@@ -254,7 +254,7 @@ def test_verify_runner_writes_reports_and_exit_codes(tmp_path, monkeypatch):
     assert json.loads(block) == r3b["counterexample"]
     ce = r3b["counterexample"]
     assert r3b["margin"] == pytest.approx(ce["sum_sq_before"] - ce["sum_sq_after"]) and r3b["margin"] < -1
-    assert "/R_t/" not in md and "|R| <= alpha_max" in md  # |x| is kept, not turned into /x/
+    assert "||T Q1 - T Q2||_inf" in md  # |x| is kept, not turned into /x/
 
     def boom(**kw):
         raise RuntimeError("planted")
