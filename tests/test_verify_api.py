@@ -7,6 +7,7 @@ from collections import deque
 import numpy as np
 import pytest
 from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy import stats
 
 from lyap_rl import schedules as S
@@ -186,3 +187,27 @@ def test_alpha_m_params_and_reward_streams_drive_the_library_schedule(params, st
 def test_step_size_strategy_gives_exact_verdicts(schedule, durations):
     assert check_robbins_monro(schedule).status in ("holds", "refuted")
     assert np.all(np.diff(durations) > 0) and durations[0] >= 1
+
+
+@settings(max_examples=15, deadline=None)
+@given(finite_smdps(max_states=3, max_actions=2, max_durations=2), st.sampled_from([1e-2, 1e-4, 1e-8]))
+def test_soft_q_star_certified_bound_against_a_newton_solution(mdp, tol):
+    """The certified sup-norm bound holds against the fixed point found independently by scipy's root
+    finder (Newton-type, on Q - T Q = 0), and it is not vacuous."""
+    from scipy import optimize
+
+    from lyap_rl.verify import soft_bellman
+
+    g = mdp.discounts(0.8)
+    r = mdp.reward(1.0)
+    res = soft_q_star(mdp, alpha_m=1.0, temperature=0.3, gamma=0.8, tol=tol)
+
+    def F(x):
+        q = x.reshape(mdp.shape)
+        return (q - soft_bellman(q, r, mdp.P, g, 0.3)).ravel()
+
+    sol = optimize.root(F, np.zeros(int(np.prod(mdp.shape))), method="hybr", tol=1e-14)
+    assert np.abs(F(sol.x)).max() < 1e-10  # a fixed point (unique: T contracts), whatever the solver reports
+    err = np.abs(res.q - sol.x.reshape(mdp.shape)).max()
+    assert err <= res.error_bound + 1e-10
+    assert res.error_bound <= tol
