@@ -1,0 +1,44 @@
+"""The minimum-time lap (casadi + IPOPT) against the analytic circle, and its basic sanity."""
+
+import math
+
+import numpy as np
+import pytest
+
+from lyap_rl.envs.min_time import car_limits, min_time_lap
+from lyap_rl.envs.racing_model import CarParams
+from lyap_rl.envs.track import Track
+
+
+@pytest.mark.parametrize("radius, width", [(10.0, 3.5), (6.0, 2.5)])
+def test_flying_lap_on_a_circle_hugs_the_inner_radius(radius, width):
+    """At the friction limit a circle of radius r takes 2 pi sqrt(r / (mu g)), which grows with r: the optimum
+    drives the innermost admissible radius r = R - (w/2 - half width) at sqrt(mu g r) (below the top speed)."""
+    lim = car_limits(CarParams())
+    r = radius - (width / 2 - lim["half_width"])
+    assert math.sqrt(lim["mu_g"] * r) < lim["v_top"]  # the top speed does not bind
+    res = min_time_lap(Track(segments=[("arc", radius, 2 * math.pi)], width=width), start="flying", n=120)
+    assert res.status == "Solve_Succeeded"
+    assert res.lap_time == pytest.approx(2 * math.pi * math.sqrt(r / lim["mu_g"]), rel=0.01)
+    np.testing.assert_allclose(res.offset, width / 2 - lim["half_width"], atol=1e-3)  # on the inner wall
+
+
+@pytest.mark.slow
+def test_the_racing_track_standing_start_is_slower_than_the_flying_lap():
+    stand, fly = min_time_lap(start="standing"), min_time_lap(start="flying")
+    assert stand.status == fly.status == "Solve_Succeeded"
+    assert stand.speed[0] == pytest.approx(0.0, abs=1e-6) and fly.speed[0] > 1.0
+    assert fly.lap_time < stand.lap_time < 45.0
+    lim = car_limits(CarParams())
+    assert np.all(np.abs(stand.offset) <= Track().width / 2 - lim["half_width"] + 1e-6)
+    assert stand.speed.max() <= lim["v_top"] + 1e-6
+    # the lap is at least the track length at the top speed, and the racing line is closed for the flying lap
+    assert stand.lap_time > Track().length / lim["v_top"]
+    np.testing.assert_allclose(fly.racing_line[0], fly.racing_line[-1], atol=1e-6)
+
+
+def test_bad_arguments():
+    with pytest.raises(ValueError, match="start"):
+        min_time_lap(start="rolling")
+    with pytest.raises(ValueError, match="width"):
+        min_time_lap(Track(segments=[("arc", 10.0, 2 * math.pi)], width=0.5), start="flying")
