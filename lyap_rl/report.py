@@ -142,8 +142,11 @@ def _episodes(runs: list[RunRecord]) -> dict[tuple[int, int], dict]:
     return {(r.seed, j): e for r in runs if r.best is not None for j, e in enumerate(r.best["episodes"])}
 
 
-def build_report(out: str | Path, seed: int = 0) -> Report:
-    """Aggregate a sweep folder into a :class:`Report` (``report.summary`` is what summary.json holds)."""
+def build_report(out: str | Path, seed: int = 0, limit: bool = True) -> Report:
+    """Aggregate a sweep folder into a :class:`Report` (``report.summary`` is what summary.json holds).
+
+    ``limit``: for the racing task, also solve the minimum-time lap (a few seconds) for the lap-time-limit row.
+    """
     out = Path(out)
     runs, missing = load_runs(out)
     summary: dict[str, Any] = {"missing": missing, "envs": {}}
@@ -191,8 +194,23 @@ def build_report(out: str | Path, seed: int = 0) -> Report:
                         a, b = np.array(pairs).T
                         entry[f"{metric}_vs_{REFERENCE}"] = paired_test(a, b).to_dict()
             env_out["episodes"][algo] = entry
+        if env == "racing" and limit:
+            env_out["lap_time_limit"] = _lap_time_limit(env_out)
         summary["envs"][env] = env_out
     return Report(out, runs, missing, summary)
+
+
+def _lap_time_limit(env_out: dict) -> dict[str, Any]:
+    """T* of the default track and car (standing start, :func:`lyap_rl.envs.min_time.min_time_lap`) and each
+    method's best-policy lap time (IQM over seeds) divided by it."""
+    from .envs.min_time import min_time_lap
+
+    lap = min_time_lap(start="standing")
+    ratios = {a: (m["best"]["time_per_success"]["iqm"] / lap.lap_time
+                  if m["best"]["time_per_success"]["iqm"] is not None else None)
+              for a, m in env_out["methods"].items()}
+    return {"t_star": lap.lap_time, "solver_status": lap.status, "solve_time": lap.solve_time,
+            "best_lap_over_t_star": ratios}
 
 
 # -- figures ------------------------------------------------------------------------------------------------
@@ -341,9 +359,16 @@ def headline_table(summary: dict, env: str = "racing") -> str:
         first = (f"{np.median(fs_t):,.0f} / {np.median(fs_e):,.0f} (median of {len(fs_t)}/{len(fs_e)})"
                  if fs_t and fs_e else "-")
         for which in ("final", "best"):
+            t_cell = _cell(m[which]["time_per_success"], 2)
+            ratio = e.get("lap_time_limit", {}).get("best_lap_over_t_star", {}).get(algo)
+            if which == "best" and ratio is not None:
+                t_cell += f" = {ratio:.2f} T*"
             lines.append(f"| {algo} | {len(m['seeds'])} | {which} | {_cell(m[which]['success_rate'], 2)} | "
-                         f"{_cell(m[which]['energy_per_success'], 1)} | {_cell(m[which]['time_per_success'], 2)} | "
+                         f"{_cell(m[which]['energy_per_success'], 1)} | {t_cell} | "
                          f"{first if which == 'final' else ''} |")
+    if "lap_time_limit" in e:
+        lines.append(f"| lap-time limit T* (car model, casadi) | - | standing start | - | - | "
+                     f"{e['lap_time_limit']['t_star']:.2f} | - |")
     return "\n".join(lines)
 
 
@@ -397,6 +422,11 @@ def write_report(report: Report, out: str | Path | None = None, figures: bool = 
             for pair, poi in e["probability_of_improvement"].items():
                 lines.append(f"| {pair} | " + " | ".join(_fmt(poi[m]) for m in METRICS_REPORTED) + " |")
             lines.append("")
+        if "lap_time_limit" in e:
+            lt = e["lap_time_limit"]
+            lines += [f"Lap-time limit T* = {lt['t_star']:.2f} s (standing start, the point-mass car model of "
+                      "`lyap_rl.envs.min_time`); best-policy lap time (IQM) / T*: "
+                      + ", ".join(f"{a} {_fmt(r)}" for a, r in lt["best_lap_over_t_star"].items()), ""]
         lines += ["Best policies on the shared evaluation episodes, pooled over seeds (the paper's statistics; "
                   "paired on episodes both methods lapped):", "", episodes_table(s, env), ""]
         lines += [f"![{f}]({f})" for f in figs.get(env, [])] + [""]
