@@ -185,3 +185,9 @@ def test_readme_block_is_filled_from_the_summary(tmp_path):
     text = readme.read_text()
     assert "old" not in text and "| moseac | 2 | final | 1.00 [0.50, 1.50] (n=2)" in text
     assert text.startswith("intro\n") and text.endswith("after\n")
+    from lyap_rl.report import headline_table
+
+    summary["envs"]["racing"]["lap_time_limit"] = {"t_star": 20.0, "best_lap_over_t_star": {"moseac": 1.0 / 20.0}}
+    table = headline_table(summary)
+    assert "| lap-time limit T* (car model, casadi) | - | standing start | - | - | 20.00 | - |" in table
+    assert "1.00 [0.50, 1.50] (n=2) = 0.05 T*" in table
