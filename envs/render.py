@@ -1,4 +1,5 @@
-"""Render a reference-driver lap to GIF or MP4 so a person can watch it.
+"""Render a lap to GIF or MP4 so a person can watch it: the reference driver, or a trained policy
+(:func:`render_policy`, ``lyap-rl evaluate DIR --video lap.gif``).
 
 ``python -m lyap_rl.envs.render lap.gif [--fixed] [--camera top|chase]``
 (MP4 needs the ``imageio-ffmpeg`` package; GIF works out of the box). Rendering
@@ -12,6 +13,7 @@ import argparse
 from pathlib import Path
 
 import imageio.v2 as imageio
+import numpy as np
 
 from .driver import LapResult, ReferenceDriver, drive_lap
 from .racing import RacingConfig, make_racing
@@ -28,14 +30,51 @@ def render_lap(path: str | Path, *, elastic: bool = True, camera: str = "chase",
     holds: list = []
     res = drive_lap(env, ReferenceDriver(env, elastic=elastic), frames,
                     {"height": size[0], "width": size[1], "camera_id": camera}, holds)
-    path = Path(path)
+    _write_video(Path(path), frames, holds, 30)
+    return res
+
+
+def _write_video(path: Path, frames: list, holds: list[float], fps: int) -> int:
+    """Each frame shown for its hold: GIF frame durations, or (MP4) repeated at ``fps``; returns video frames."""
     if path.suffix.lower() == ".gif":
         imageio.mimsave(path, frames, duration=[1000 * d for d in holds], loop=0)  # ms per frame
-    else:
-        # constant-rate video: repeat each frame for its hold at 30 fps
-        reps = [max(1, round(d * 30)) for d in holds]
-        imageio.mimsave(path, [f for f, r in zip(frames, reps) for _ in range(r)], fps=30)
-    return res
+        return len(frames)
+    reps = [max(1, round(d * fps)) for d in holds]
+    imageio.mimsave(path, [f for f, r in zip(frames, reps) for _ in range(r)], fps=fps)
+    return sum(reps)
+
+
+def _caption(frame, text: str):
+    from PIL import Image, ImageDraw
+
+    img = Image.fromarray(frame)
+    draw = ImageDraw.Draw(img)
+    draw.rectangle([0, 0, 8 + 7 * len(text), 16], fill=(0, 0, 0))
+    draw.text((4, 3), text, fill=(255, 255, 0))
+    return np.asarray(img)
+
+
+def render_policy(agent, env, path: str | Path, *, seed: int = 0, fps: int = 30, size: tuple[int, int] = (240, 320),
+                  camera: str = "chase") -> dict:
+    """Drive one deterministic episode of ``agent`` on a racing env built by the trainer and write a video.
+
+    Every decision's frame is shown for its hold duration D (GIF frame times, or repeated at ``fps`` for
+    MP4), so the video plays at the simulated pace; the frame is captioned with D and the elapsed time.
+    MP4 needs the ``imageio-ffmpeg`` package. Returns decisions, simulated time and lap completion.
+    """
+    path = Path(path)
+    inner = env.unwrapped.env
+    obs, info = env.reset(seed=seed)
+    frames, holds, done = [], [], False
+    while not done:
+        obs, _, term, trunc, info = env.step(agent.act(obs, True))
+        done = term or trunc
+        frame = inner.physics.render(height=size[0], width=size[1], camera_id=camera)
+        frames.append(_caption(frame, f"D = {info['duration']:.3f} s   t = {info['sim_time']:.2f} s"))
+        holds.append(info["duration"])
+    n = _write_video(path, frames, holds, fps)
+    return {"decisions": len(frames), "sim_time": float(info["sim_time"]), "success": bool(info.get("success")),
+            "video_frames": n, "path": str(path)}
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -96,7 +96,22 @@ def _evaluate(run_dir: str | Path, episodes: int, best: bool = False) -> int:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    return _evaluate(args.run_dir, args.episodes, args.best)
+    rc = _evaluate(args.run_dir, args.episodes, args.best)
+    if args.video:
+        from .train import load_agent
+
+        agent, env, trainer = load_agent(args.run_dir, args.best)
+        try:
+            if trainer.env_name != "racing":
+                raise ValueError(f"--video renders the racing task; this run trained on {trainer.env_name!r}")
+            from .envs.render import render_policy
+
+            res = render_policy(agent, env, args.video, seed=trainer.train_config.seed + 1)
+        finally:
+            env.close()
+        print(f"video: {res['decisions']} decisions, {res['sim_time']:.2f} s simulated, "
+              f"{'lap' if res['success'] else 'no lap'} -> {res['path']}")
+    return rc
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
@@ -214,6 +229,8 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("run_dir")
     e.add_argument("--episodes", type=_int_at_least(1), default=10)
     e.add_argument("--best", action="store_true", help="evaluate best_checkpoint.pt (writes eval_best.json)")
+    e.add_argument("--video", default=None, metavar="PATH",
+                   help="also render one episode (racing) to PATH (.gif; .mp4 with imageio-ffmpeg), D on each frame")
     e.set_defaults(func=cmd_evaluate)
     c = sub.add_parser("compare", help="evaluate runs on the same seeds; descriptives and paired t-tests")
     c.add_argument("run_dirs", nargs="+", help="run folders; the first is the reference")

@@ -412,3 +412,21 @@ print("ok")
 """
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr
+
+
+def test_evaluate_video_of_a_policy(tmp_path, capsys):
+    import imageio.v2 as imageio
+
+    out = tmp_path / "run"
+    cfg = _cfg_file(tmp_path, {"algo": {"hidden": [8], "batch_size": 16, "k_init": 10},
+                               "env": {"time_limit": 2.0, "grace_time": 0.5, "no_progress_time": 0.5},
+                               "train": {"eval_every": 0, "eval_episodes": 1}})
+    assert main(["train", "--steps", "40", "--out", str(out), "--config", str(cfg), "--eval-episodes", "0",
+                 "--no-progress"]) == 0
+    gif = tmp_path / "lap.gif"
+    assert main(["evaluate", str(out), "--episodes", "1", "--video", str(gif)]) == 0
+    frames = imageio.mimread(gif)
+    printed = capsys.readouterr().out
+    n = int(printed.split("video: ")[1].split(" decisions")[0])
+    assert len(frames) == n and frames[0].shape[:2] == (240, 320)
+    assert np.abs(frames[0][2:14, 2:60].astype(int) - 0).max() > 100  # the caption (yellow on black) is drawn
