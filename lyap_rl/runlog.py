@@ -19,12 +19,17 @@ from .io import atomic_write, atomic_write_text
 
 METRIC_FIELDS = ["decision", "episode", "return", "shaped_return", "energy", "sim_time", "success", "progress",
                  "alpha_m", "alpha_eps", "critic_loss", "actor_loss", "temperature", "entropy", "updates",
-                 "decisions_per_s", "wall_time"]
+                 # diagnostics (see lyap_rl.train._Episode): the critic's value scale and TD error on the last
+                 # batch, Q(s0, a0) against the episode's realised discounted return, saturation of the
+                 # controls and of the duration, mean D
+                 "q_mean", "td_abs", "q_start", "discounted_return", "act_saturation", "dur_saturation",
+                 "mean_duration", "decisions_per_s", "wall_time"]
 EVAL_FIELDS = ["decision", "episode", "mean_return", "success_rate", "energy_per_success", "time_per_success",
                "mean_energy", "mean_sim_time"]
 METRICS, EVALS = "metrics.csv", "eval_metrics.csv"
 _TB_TRAIN = ("return", "shaped_return", "energy", "sim_time", "success", "alpha_m", "alpha_eps", "critic_loss",
-             "actor_loss", "temperature", "entropy", "decisions_per_s")
+             "actor_loss", "temperature", "entropy", "q_mean", "td_abs", "q_start", "discounted_return",
+             "act_saturation", "dur_saturation", "mean_duration", "decisions_per_s")
 
 
 class LogMismatchError(ValueError):

@@ -25,6 +25,7 @@ import numpy as np
 import torch
 
 from .algos import ALGORITHMS, NonFiniteLossError
+from .algos.sac_core import LOSS_NAMES
 from .algos.agent import Agent
 from .checkpoint import BEST, CHECKPOINT, CheckpointError, CheckpointManager, load, save_atomic
 from .config import ALGO_CONFIGS, RunConfig, SACConfig, TrainConfig, default_algo_config
@@ -90,7 +91,7 @@ class LoopState:
 
 @dataclass
 class _Episode:
-    """Accumulators of the training episode in progress."""
+    """Accumulators of the training episode in progress (and its diagnostics)."""
 
     t0: float
     decision0: int
@@ -98,6 +99,30 @@ class _Episode:
     shaped: float = 0.0
     decisions: int = 0
     rewards: list[float] = field(default_factory=list)
+    first: tuple | None = None  # (obs, normalised action) of the first decision, for Q(s0, a0)
+    discounted: float = 0.0  # sum_t (prod_{i<t} gamma_i) R_t with the algorithm's own discount
+    discount_acc: float = 1.0
+    act_saturated: int = 0  # decisions with a control at its bound (|y| > 0.99)
+    dur_saturated: int = 0  # decisions whose executed D is D_min or D_max
+    duration_sum: float = 0.0
+
+    def add(self, agent: Agent, obs, y: np.ndarray, r_task: float, shaped: float | None, info: dict) -> None:
+        d = float(info["duration"])
+        self.decisions += 1
+        self.task += r_task
+        if self.first is None:
+            self.first = (np.array(obs), np.array(y))
+        if shaped is not None:
+            self.shaped += shaped
+            self.rewards.append(shaped)
+            self.discounted += self.discount_acc * shaped
+            self.discount_acc *= float(agent.discount(np.array([d]))[0])
+        ctrl = y[:-1] if agent.elastic else y
+        self.act_saturated += int(np.any(np.abs(ctrl) > 0.99))
+        if agent.elastic:
+            lo, hi = agent.duration_bounds
+            self.dur_saturated += int(abs(d - lo) < 1e-9 or abs(d - hi) < 1e-9)
+        self.duration_sum += d
 
 
 def build_agent(algo: str, env, config: SACConfig, seed: int) -> Agent:
@@ -276,7 +301,7 @@ class Trainer:
     def _loop(self, agent: Agent, env, eval_env, s: LoopState, log: RunLog, ckpts: CheckpointManager,
               wall0: float) -> EvalResult:
         tc, ac = self.train_config, self.algo_config
-        losses = torch.full((4,), float("nan"))
+        losses = torch.full((len(LOSS_NAMES),), float("nan"))
         obs, _ = env.reset(seed=episode_seed(tc.seed, "train", s.episode))
         ep = _Episode(time.perf_counter(), s.decision)
         while s.decision < tc.steps:
@@ -284,13 +309,11 @@ class Trainer:
             y = agent.random_action() if s.decision < ac.k_init else agent.sac.act(obs)
             next_obs, r_task, term, trunc, info = env.step(agent.normalised_to_env(y))
             s.decision += 1
-            ep.decisions += 1
-            ep.task += r_task
+            shaped = None
             if not info.get("diverged", False):
                 shaped = agent.store(obs, y, float(info["duration"]), float(r_task), bool(term), bool(trunc), next_obs,
                                      info)
-                ep.shaped += shaped
-                ep.rewards.append(shaped)
+            ep.add(agent, obs, y, float(r_task), shaped, info)
             obs = next_obs
             # learn
             if s.decision > ac.k_init and agent.buffer.size >= ac.batch_size:
@@ -339,6 +362,12 @@ class Trainer:
             "alpha_m": sched.get("alpha_m", math.nan), "alpha_eps": sched.get("alpha_eps", math.nan),
             "critic_loss": float(losses[0]), "actor_loss": float(losses[1]), "temperature": agent.sac.temperature,
             "entropy": float(losses[3]), "updates": s.updates,
+            "q_mean": float(losses[4]), "td_abs": float(losses[5]),
+            "q_start": agent.sac.q_value(*ep.first) if ep.first is not None else math.nan,
+            "discounted_return": ep.discounted,
+            "act_saturation": ep.act_saturated / max(ep.decisions, 1),
+            "dur_saturation": ep.dur_saturated / max(ep.decisions, 1) if agent.elastic else math.nan,
+            "mean_duration": ep.duration_sum / max(ep.decisions, 1),
             "decisions_per_s": (s.decision - ep.decision0) / max(now - ep.t0, 1e-9), "wall_time": now - wall0,
         })
         s.metric_rows, s.last_episode = log.metric_rows, s.episode

@@ -1,6 +1,7 @@
 import csv
 import json
 
+import numpy as np
 import pytest
 import torch
 
@@ -136,3 +137,28 @@ def test_cli_resume_extends_a_run(tmp_path):
     state = torch.load(out / "checkpoint.pt", weights_only=False)
     assert state["loop"]["decision"] == 400
     assert json.loads((out / "config.json").read_text())["train"]["steps"] == 400
+
+
+def test_diagnostics_columns_against_the_buffer(tmp_path):
+    """The episode's discounted return in metrics.csv equals the one recomputed from the stored rewards."""
+    cfg = MOSEACConfig(hidden=(16, 16), batch_size=32, buffer_size=5000, k_init=100, psi=0.05, window=3, gamma=0.9,
+                       discount="per-second", dt_ref=0.05)
+    tr = Trainer("moseac", "point_mass", tmp_path, cfg,
+                 TrainConfig(steps=400, seed=3, eval_every=0, eval_episodes=1, progress=False))
+    tr.run()
+    with open(tmp_path / "metrics.csv") as f:
+        rows = list(csv.DictReader(f))
+    buf = tr.agent.buffer.data
+    start = 0
+    for row in rows[:3]:
+        n = int(row["energy"])
+        r, d = buf["reward"][start:start + n], buf["duration"][start:start + n]
+        disc = np.concatenate([[1.0], np.cumprod(0.9 ** (d / 0.05))[:-1]])  # gamma^(elapsed / dt_ref) before each
+        assert float(row["discounted_return"]) == pytest.approx(float(np.sum(disc * r)), rel=1e-9, abs=1e-12)
+        assert float(row["mean_duration"]) == pytest.approx(float(d.mean()))
+        lo, hi = 0.05, 0.25
+        assert float(row["dur_saturation"]) == pytest.approx(float(np.mean(np.isclose(d, lo) | np.isclose(d, hi))))
+        start += n
+    late = rows[-1]
+    assert np.isfinite(float(late["q_mean"])) and float(late["td_abs"]) >= 0 and np.isfinite(float(late["q_start"]))
+    assert 0.0 <= float(late["act_saturation"]) <= 1.0

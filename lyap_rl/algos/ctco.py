@@ -44,7 +44,7 @@ from ..nets import LOG_STD_MIN, LOG_STD_MAX, TwinCritic, mlp, squashed_log_densi
 from ..options import OptionSpec
 from ..rewards import ctco_option_reward
 from .agent import Agent
-from .sac_core import _adam, _constant, critic_loss_fn, resolve_device, step_actor, step_schedulers
+from .sac_core import SoftActorCritic, _adam, _constant, _diagnostics, critic_loss_fn, resolve_device, step_actor, step_schedulers
 
 
 def sigmoid_log_det(d: torch.Tensor) -> torch.Tensor:
@@ -146,6 +146,8 @@ class CTCOLearner:
         a = self.log_alphas.detach().exp()
         return float(a[0]), float(a[1])
 
+    q_value = SoftActorCritic.q_value
+
     @torch.inference_mode()
     def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
         y = self.actor.sample(torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0),
@@ -156,7 +158,7 @@ class CTCOLearner:
                terminated: torch.Tensor, next_obs: torch.Tensor) -> torch.Tensor:
         """One step of critic, actor (both heads), temperatures and both targets.
 
-        Returns ``[critic_loss, actor_loss, temperature_loss, entropy_estimate]`` (detached, CPU).
+        Returns the shared learner's :data:`~lyap_rl.algos.sac_core.LOSS_NAMES` (detached, CPU).
         """
         alphas = self.log_alphas.detach().exp()
         with torch.no_grad():
@@ -164,7 +166,9 @@ class CTCOLearner:
             q_next = self.critic_target(next_obs, next_y).min(0).values
             soft_v = q_next - alphas[0] * next_lz - alphas[1] * next_ly
             target = reward + discount * (1.0 - terminated) * soft_v
-        critic_loss = critic_loss_fn(self.critic(obs, action), target, self.cfg.critic_loss)
+        q = self.critic(obs, action)
+        critic_loss = critic_loss_fn(q, target, self.cfg.critic_loss)
+        diag = _diagnostics(q, target)
         self.critic_opt.zero_grad(set_to_none=True)
         critic_loss.backward()
         self.critic_opt.step()
@@ -187,7 +191,7 @@ class CTCOLearner:
         if temp_loss is None:
             temp_loss = torch.zeros((), device=self.device)
         entropy = -(logps.sum(-1)).mean()
-        return torch.stack([critic_loss.detach(), actor_loss.detach(), temp_loss.detach(), entropy]).cpu()
+        return torch.stack([critic_loss.detach(), actor_loss.detach(), temp_loss.detach(), entropy, *diag]).cpu()
 
     def state_dict(self) -> dict:
         return {"actor": self.actor.state_dict(), "actor_target": self.actor_target.state_dict(),

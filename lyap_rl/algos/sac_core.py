@@ -45,6 +45,16 @@ def critic_loss_fn(q: torch.Tensor, y: torch.Tensor, kind: str = "mse") -> torch
     return (err**2).mean(1).sum()
 
 
+LOSS_NAMES = ("critic_loss", "actor_loss", "temperature_loss", "entropy", "q_mean", "td_abs")
+
+
+def _diagnostics(q: torch.Tensor, y: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """The batch's value scale ``mean_i min_j Q_j(s_i, a_i)`` and mean absolute TD error ``mean |Q_1 - y|``
+    (instrumentation: a drifting Q scale or growing TD error precedes the collapses seen in training)."""
+    with torch.no_grad():
+        return q.min(0).values.mean(), (q[0] - y).abs().mean()
+
+
 def _adam(params, lr: float) -> torch.optim.Adam:
     return torch.optim.Adam(params, lr=lr, fused=True)
 
@@ -137,6 +147,12 @@ class SoftActorCritic:
         return float(self.log_temperature.detach().exp())
 
     @torch.inference_mode()
+    def q_value(self, obs: np.ndarray, action: np.ndarray) -> float:
+        """``min_j Q_j(s, a)`` for one observation and normalised action."""
+        t = lambda x: torch.as_tensor(x, dtype=torch.float32, device=self.device).unsqueeze(0)  # noqa: E731
+        return float(self.critic(t(obs), t(action)).min(0).values[0])
+
+    @torch.inference_mode()
     def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
         """Normalised action in [-1, 1]^act_dim for one observation."""
         a = self.actor.sample(torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0),
@@ -150,7 +166,8 @@ class SoftActorCritic:
         Returns
         -------
         torch.Tensor
-            ``[critic_loss, actor_loss, temperature_loss, entropy_estimate]`` (detached).
+            ``[critic_loss, actor_loss, temperature_loss, entropy_estimate, q_mean, td_abs]`` (detached):
+            see :data:`LOSS_NAMES`.
         """
         temp = self.log_temperature.detach().exp()
         with torch.no_grad():
@@ -159,6 +176,7 @@ class SoftActorCritic:
             y = soft_target(reward, gamma, terminated, q_next, next_logp, temp)
         q = self.critic(obs, action)
         critic_loss = critic_loss_fn(q, y, self.cfg.critic_loss)
+        diag = _diagnostics(q, y)
         self.critic_opt.zero_grad(set_to_none=True)
         critic_loss.backward()
         self.critic_opt.step()
@@ -175,7 +193,7 @@ class SoftActorCritic:
         step_schedulers(self.lr_schedulers, self._decaying)
         if temp_loss is None:
             temp_loss = torch.zeros((), device=self.device)
-        return torch.stack([critic_loss.detach(), actor_loss.detach(), temp_loss.detach(), -logp_d.mean()]).cpu()
+        return torch.stack([critic_loss.detach(), actor_loss.detach(), temp_loss.detach(), -logp_d.mean(), *diag]).cpu()
 
     def state_dict(self) -> dict:
         return {
