@@ -75,15 +75,30 @@ class ReferenceDriver:
     elastic : bool
         If True (and the env is elastic), hold long on straights and short in
         corners: ``D = d_straight`` when the previewed curvature is ~0, else ``d_corner``.
+    line : MinTimeLap, optional
+        Track this racing line (a :func:`lyap_rl.envs.min_time.min_time_lap` result) instead of the
+        centreline: its lateral offset, heading and path curvature become the references, and its speed
+        profile times ``speed_scale`` the target speed.
+    speed_scale : float
+        Factor on the line's speed profile (<= 1 leaves the tracking controller a margin).
     """
 
-    def __init__(self, env: RacingEnvironment, params: DriverParams = DriverParams(), elastic: bool = False) -> None:
+    def __init__(self, env: RacingEnvironment, params: DriverParams = DriverParams(), elastic: bool = False,
+                 line=None, speed_scale: float = 1.0) -> None:
         self.env = env
         self.p = params
         self.elastic = elastic and env.durations.fixed_duration is None
         track = env.track
         self.track = track
         self.v_ref = speed_profile(track.curvature, track.spacing, params)
+        n = track.n_points
+        self.e_ref, self.psi_ref, self.k_ref = np.zeros(n), np.zeros(n), track.curvature
+        if line is not None:  # references at every path point, from the line's stations
+            at = lambda x: np.interp(track.arclength, line.s, x, period=track.length)  # noqa: E731
+            mid = (line.s[:-1] + line.s[1:]) / 2
+            self.e_ref, self.psi_ref = at(line.offset), at(line.heading_error)
+            self.k_ref = np.interp(track.arclength, mid, line.path_curvature, period=track.length)
+            self.v_ref = np.maximum(speed_scale * at(line.speed), 1.0)
         dt = env.durations.fixed_duration or 1 / 20
         self.speed_grid = np.linspace(1.0, params.v_max, 10)
         self.gains = lateral_gains(dt, params.wheelbase, self.speed_grid)
@@ -95,10 +110,10 @@ class ReferenceDriver:
         xy, yaw, v = phys.car_xy(), phys.car_yaw(), max(phys.forward_speed(), 0.5)
         i = tr.nearest_ahead(xy, max(self.env.task.idx - 5, 0), 80) % tr.n_points
         ahead = int(round(max(v, 2.0) * self.p.preview / tr.spacing))
-        e_y = tr.lateral_error(xy, i)
-        e_psi = (yaw - tr.headings[i] + np.pi) % (2 * np.pi) - np.pi
+        e_y = tr.lateral_error(xy, i) - self.e_ref[i]
+        e_psi = (yaw - tr.headings[i] - self.psi_ref[i] + np.pi) % (2 * np.pi) - np.pi
         k_gain = np.array([np.interp(v, self.speed_grid, self.gains[:, c]) for c in range(2)])
-        kappa = float(np.mean(tr.curvature[(np.arange(i, i + ahead + 1)) % tr.n_points]))
+        kappa = float(np.mean(self.k_ref[(np.arange(i, i + ahead + 1)) % tr.n_points]))
         delta = self.p.wheelbase * kappa - float(k_gain @ np.array([e_y, e_psi]))
         steer = np.clip(delta / self.max_steer, -1.0, 1.0)
         window = (np.arange(i, i + 3 * ahead + 10)) % tr.n_points

@@ -42,3 +42,17 @@ def test_bad_arguments():
         min_time_lap(start="rolling")
     with pytest.raises(ValueError, match="width"):
         min_time_lap(Track(segments=[("arc", 10.0, 2 * math.pi)], width=0.5), start="flying")
+
+
+@pytest.mark.slow
+def test_the_reference_driver_can_track_the_optimal_line_at_reduced_speed():
+    """Measured: the LQR driver laps on the line at 0.8 of its speed at 30 Hz (README); its references are the line's."""
+    from lyap_rl.envs import RacingConfig, make_racing
+    from lyap_rl.envs.driver import ReferenceDriver, drive_lap
+
+    lap = min_time_lap(start="standing")
+    env = make_racing(RacingConfig(fixed_rate_hz=30.0), seed=1)
+    drv = ReferenceDriver(env, line=lap, speed_scale=0.8)
+    np.testing.assert_allclose(drv.e_ref[0], lap.offset[0], atol=1e-9)
+    res = drive_lap(env, drv)
+    assert res.lap_completed and lap.lap_time < res.lap_time < 45.0
