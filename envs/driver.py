@@ -94,7 +94,8 @@ class ReferenceDriver:
         n = track.n_points
         self.e_ref, self.psi_ref, self.k_ref = np.zeros(n), np.zeros(n), track.curvature
         if line is not None:  # references at every path point, from the line's stations
-            at = lambda x: np.interp(track.arclength, line.s, x, period=track.length)  # noqa: E731
+            # periodic interpolation over the stations of one lap (the last station is the start line again)
+            at = lambda x: np.interp(track.arclength, line.s[:-1], x[:-1], period=track.length)  # noqa: E731
             mid = (line.s[:-1] + line.s[1:]) / 2
             self.e_ref, self.psi_ref = at(line.offset), at(line.heading_error)
             self.k_ref = np.interp(track.arclength, mid, line.path_curvature, period=track.length)
