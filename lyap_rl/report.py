@@ -132,6 +132,25 @@ def first_success(rows: list[dict[str, str]], key: str) -> float:
     return math.nan
 
 
+def stays_lapped(rows: list[dict[str, str]]) -> float:
+    """Fraction of the periodic evaluations after the first one with any success in which every episode
+    succeeded (NaN if no evaluation succeeded, or none came after it)."""
+    rates = [float(r["success_rate"]) for r in rows]
+    first = next((i for i, x in enumerate(rates) if x > 0), None)
+    later = rates[first + 1:] if first is not None else []
+    return float(np.mean([x == 1.0 for x in later])) if later else math.nan
+
+
+def stability(runs: list[RunRecord], threshold: float = 0.9) -> dict[str, Any]:
+    """Two stability figures of a method over seeds: how many seeds' final policies succeed in at least
+    ``threshold`` of their evaluation episodes, and the mean over seeds of :func:`stays_lapped`."""
+    finals = [r.final["summary"]["success_rate"] for r in runs if r.final is not None]
+    stay = [x for x in (stays_lapped(r.evals) for r in runs) if math.isfinite(x)]
+    return {"final_success_seeds": int(sum(f >= threshold - 1e-12 for f in finals)), "seeds": len(finals),
+            "threshold": threshold, "stays_lapped": float(np.mean(stay)) if stay else None,
+            "stays_lapped_per_seed": stay}
+
+
 def _per_seed(runs: list[RunRecord], which: str, metric: str) -> np.ndarray:
     vals = [r.__dict__[which]["summary"][metric] for r in runs if r.__dict__[which] is not None]
     return np.array([v for v in vals if v is not None and math.isfinite(v)], dtype=np.float64)
@@ -162,6 +181,7 @@ def build_report(out: str | Path, seed: int = 0, limit: bool = True) -> Report:
                  "first_success_eval": [first_success(r.evals, "success_rate") for r in rs]}
             for which in ("final", "best"):
                 m[which] = {}
+            m["stability"] = stability(rs)
             env_out["methods"][algo] = m
         for which in ("final", "best"):
             for metric in METRICS_REPORTED:
@@ -427,6 +447,14 @@ def write_report(report: Report, out: str | Path | None = None, figures: bool = 
             lines += [f"Lap-time limit T* = {lt['t_star']:.2f} s (standing start, the point-mass car model of "
                       "`lyap_rl.envs.min_time`); best-policy lap time (IQM) / T*: "
                       + ", ".join(f"{a} {_fmt(r)}" for a, r in lt["best_lap_over_t_star"].items()), ""]
+        lines += ["Training stability: seeds whose final policy lapped in >= 90% of its evaluation episodes, and "
+                  "the fraction of periodic evaluations after the first lap in which every episode lapped (mean over "
+                  "seeds):", "", "| method | final policy laps >= 90% | stays lapped |", "|---|---|---|"]
+        for algo, m in e["methods"].items():
+            st_ = m["stability"]
+            lines.append(f"| {algo} | {st_['final_success_seeds']} of {st_['seeds']} seeds | "
+                         f"{_fmt(st_['stays_lapped'])} |")
+        lines.append("")
         lines += ["Best policies on the shared evaluation episodes, pooled over seeds (the paper's statistics; "
                   "paired on episodes both methods lapped):", "", episodes_table(s, env), ""]
         lines += [f"![{f}]({f})" for f in figs.get(env, [])] + [""]

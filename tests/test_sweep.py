@@ -1,6 +1,7 @@
 """lyap-rl sweep and report: validation, Ray and serial backends, skip/resume, failures, aggregates."""
 
 import csv
+import math
 import json
 from pathlib import Path
 
@@ -191,3 +192,15 @@ def test_readme_block_is_filled_from_the_summary(tmp_path):
     table = headline_table(summary)
     assert "| lap-time limit T* (car model, casadi) | - | standing start | - | - | 20.00 | - |" in table
     assert "1.00 [0.50, 1.50] (n=2) = 0.05 T*" in table
+
+
+def test_stability_figures_by_hand():
+    from lyap_rl.report import RunRecord, stability, stays_lapped
+
+    rows = lambda *rates: [{"success_rate": str(x)} for x in rates]  # noqa: E731
+    assert stays_lapped(rows(0, 0, 0.33, 1, 1, 0.67, 1)) == pytest.approx(3 / 4)  # after the first lap: 1,1,.67,1
+    assert math.isnan(stays_lapped(rows(0, 0))) and math.isnan(stays_lapped(rows(0, 1)))
+    runs = [RunRecord(f"r{i}", "moseac", "racing", i, [], rows(*ev), {"summary": {"success_rate": fin}}, None)
+            for i, (fin, ev) in enumerate([(1.0, (0, 1, 1)), (0.9, (1, 0)), (0.0, (0, 0))])]
+    st_ = stability(runs)
+    assert st_["final_success_seeds"] == 2 and st_["seeds"] == 3 and st_["stays_lapped"] == pytest.approx(0.5)
