@@ -87,16 +87,19 @@ class RunLog:
         Show a progress bar.
     metric_rows, eval_rows
         Rows already in the logs (after :func:`truncate_to_checkpoint`).
+    purge_tensorboard
+        Resuming: discard TensorBoard events from ``initial`` on.
     """
 
     def __init__(self, out: Path, total: int, initial: int, progress: bool, metric_rows: int = 0,
-                 eval_rows: int = 0) -> None:
+                 eval_rows: int = 0, purge_tensorboard: bool = False) -> None:
         self.out = out
         self.metric_rows, self.eval_rows = metric_rows, eval_rows
         self._files = []
         self._metrics = self._open(METRICS, METRIC_FIELDS)
         self._evals = self._open(EVALS, EVAL_FIELDS)
-        self.tb = _tensorboard(out / "tb", purge_step=initial if initial else None)
+        # on resume, TensorBoard drops the events a crashed run wrote after the checkpoint
+        self.tb = _tensorboard(out / "tb", purge_step=initial if purge_tensorboard else None)
         self.bar = _progress(total, initial) if progress else None
 
     def _open(self, name: str, fields: list[str]) -> csv.DictWriter:

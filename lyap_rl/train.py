@@ -284,11 +284,13 @@ class Trainer:
             agent = build_agent(self.algo, env, self.algo_config, tc.seed)
             if resume:
                 s = self._restore(ckpts, agent)
+                write_json(self.out / CONFIG, self.run_config.to_dict())  # the budget may have grown
             else:
+                write_json(self.out / CONFIG, self.run_config.to_dict())
                 s = LoopState(next_ckpt=ckpts.first_due(0))
                 self._save(ckpts, agent, s)  # from here on, --resume always has something to continue
-            write_json(self.out / CONFIG, self.run_config.to_dict())
-            with RunLog(self.out, tc.steps, s.decision, tc.progress, s.metric_rows, s.eval_rows) as log:
+            with RunLog(self.out, tc.steps, s.decision, tc.progress, s.metric_rows, s.eval_rows,
+                        purge_tensorboard=resume) as log:
                 wall0 = time.perf_counter() - s.wall_time
                 final_eval = self._loop(agent, env, eval_env, s, log, ckpts, wall0)
         finally:
