@@ -263,6 +263,8 @@ def plot_learning_curves(report: Report, env: str, path: Path) -> Path:
                 d = {int(row["decision"]): float(row[key]) for row in r.evals}
                 y[i] = [d.get(g, np.nan) for g in grid]
             mean, lo, hi = _t_band(y)
+            if key == "success_rate":  # a rate: the band is clipped to [0, 1]
+                lo, hi = np.clip(lo, 0.0, 1.0), np.clip(hi, 0.0, 1.0)
             ax.plot(grid, mean, label=f"{algo} ({len(rs)} seeds)")
             ax.fill_between(grid, lo, hi, alpha=0.2)
         if algo == REFERENCE:

@@ -430,3 +430,11 @@ def test_evaluate_video_of_a_policy(tmp_path, capsys):
     n = int(printed.split("video: ")[1].split(" decisions")[0])
     assert len(frames) == n and frames[0].shape[:2] == (240, 320)
     assert np.abs(frames[0][2:14, 2:60].astype(int) - 0).max() > 100  # the caption (yellow on black) is drawn
+
+
+def test_atomic_writes_get_ordinary_permissions(tmp_path):
+    import stat
+
+    atomic_write_text(tmp_path / "a.txt", "x")
+    (tmp_path / "b.txt").write_text("x")  # what open() gives under this umask
+    assert stat.S_IMODE((tmp_path / "a.txt").stat().st_mode) == stat.S_IMODE((tmp_path / "b.txt").stat().st_mode)
