@@ -121,8 +121,7 @@ class GymElasticEnv(gym.Env):
         else:
             n, _ = self.env.durations.quantise(requested)
             seg = self.option.segments(n)
-            controls = self.option.controls(env_action[:-1], self._ctrl_low, self._ctrl_high, seg,
-                                            self.env.durations.physics_dt)
+            controls = self.option.controls(env_action[:-1], self._ctrl_low, self._ctrl_high, seg)
             ts = self.env.step_segments(controls, requested, seg)
         info = dict(self.env.info)
         if requested is not None:

@@ -137,7 +137,7 @@ class PointMassEnv(gym.Env):
             segments, controls = np.array([n]), np.array([[np.clip(a[0], -1.0, 1.0)]])
         else:
             segments = self.option.segments(n)
-            controls = self.option.controls(a[:-1], np.array([-1.0]), np.array([1.0]), segments, self.durations.physics_dt)
+            controls = self.option.controls(a[:-1], np.array([-1.0]), np.array([1.0]), segments)
         rewards = np.zeros(len(segments))
         for k, (m, u) in enumerate(zip(segments, controls[:, 0])):
             x, v = self.state

@@ -444,8 +444,7 @@ class RunConfig:
     env: dict[str, Any]
 
     @classmethod
-    def build(cls, algo_name: str, env_name: str, sections: dict[str, Any] | None = None,
-              **train_overrides: Any) -> "RunConfig":
+    def build(cls, algo_name: str, env_name: str, sections: dict[str, Any] | None = None) -> "RunConfig":
         """Validate ``sections`` (``algo`` / ``train`` / ``env``, as in a config file) for ``algo_name`` on
         ``env_name``; the algorithm section goes on top of :func:`default_algo_config`."""
         from .environments import validate_env_config
@@ -459,7 +458,7 @@ class RunConfig:
                 raise ValueError(f"config section {name!r} must be an object, got {sections[name]!r}")
         env = validate_env_config(env_name, sections.get("env", {}))
         algo = default_algo_config(algo_name, env_name, **sections.get("algo", {}))
-        train = TrainConfig.from_dict({**sections.get("train", {}), **train_overrides}, "train")
+        train = TrainConfig.from_dict(sections.get("train", {}), "train")
         return cls(algo_name, env_name, algo, train, env)
 
     def to_dict(self) -> dict[str, Any]:

@@ -58,12 +58,11 @@ class OptionSpec(ConfigBase):
         seg[-1] = n_steps - self.substep * (k - 1)
         return seg
 
-    def controls(self, z: np.ndarray, low: np.ndarray, high: np.ndarray, segments: np.ndarray,
-                 physics_dt: float) -> np.ndarray:
+    def controls(self, z: np.ndarray, low: np.ndarray, high: np.ndarray, segments: np.ndarray) -> np.ndarray:
         """Controls ``(K, ctrl_dim)`` of the segments of a hold, from option parameters ``z``.
 
         ``z`` in [-1, 1] is mapped affinely onto ``[low, high]`` per control; segment ``k`` uses
-        the phase ``tau_k = t_k / D`` of its start, with ``D = sum(segments) physics_dt``.
+        the phase ``tau_k = t_k / D`` of its start (a ratio of physics steps: ``sum(segments[:k]) / sum(segments)``).
         """
         low, high = np.asarray(low, np.float64), np.asarray(high, np.float64)
         ctrl_dim = len(low)

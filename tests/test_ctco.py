@@ -92,12 +92,12 @@ def test_option_controls_by_hand():
     seg = spec.segments(12)
     np.testing.assert_array_equal(seg, [5, 5, 2])
     # one control in [-1, 3]: z = (-1, 1) -> W = (-1, 3); phases 0, 5/12, 10/12
-    c = spec.controls(np.array([-1.0, 1.0]), np.array([-1.0]), np.array([3.0]), seg, 0.01)
+    c = spec.controls(np.array([-1.0, 1.0]), np.array([-1.0]), np.array([3.0]), seg)
     phi = rbf_features(np.array([0.0, 5 / 12, 10 / 12]), 2)
     np.testing.assert_allclose(c[:, 0], phi @ np.array([-1.0, 3.0]))
     assert np.all(c >= -1) and np.all(c <= 3)
     hold = OptionSpec("hold", substep=4)
-    np.testing.assert_allclose(hold.controls(np.array([0.5, -1.0]), -np.ones(2), np.ones(2), hold.segments(9), 0.01),
+    np.testing.assert_allclose(hold.controls(np.array([0.5, -1.0]), -np.ones(2), np.ones(2), hold.segments(9)),
                                [[0.5, -1.0]] * 3)
 
 
