@@ -177,7 +177,7 @@ def cmd_report(args: argparse.Namespace) -> int:
         summary = read_json(d / "summary.json", "sweep summary")  # a copied report: its summary is the source
         message = f"summary {d / 'summary.json'}"
     else:
-        report = build_report(d)
+        report = build_report(d, reference=args.reference)
         path = write_report(report, figures=not args.no_figures)
         summary, message = report.summary, f"{len(report.runs)} runs ({len(report.missing)} missing) -> {path}"
     if args.readme:
@@ -251,6 +251,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--markdown", action="store_true", help="print the headline table (markdown)")
     r.add_argument("--readme", default=None, help="fill the sweep-table block of this README from summary.json")
     r.add_argument("--no-figures", action="store_true")
+    r.add_argument("--reference", default="moseac",
+                   help="method the others are compared with (paired tests, probability of improvement)")
     r.set_defaults(func=cmd_report)
     v = sub.add_parser("verify", help="check the paper's mathematical claims; writes DIR/report.md and report.json")
     v.add_argument("--quick", action="store_true", help="small instances (about a minute)")

@@ -39,6 +39,7 @@ LABELS = {"success_rate": "success (lap) rate", "energy_per_success": "energy pe
 @dataclass
 class RunRecord:
     name: str
+    method: str  # the sweep's method name: the algorithm, or ALGO@LABEL for a variant
     algo: str
     env: str
     seed: int
@@ -66,9 +67,9 @@ def load_runs(out: str | Path) -> tuple[list[RunRecord], list[str]]:
     planned = None
     if (out / "sweep.json").is_file():
         sw = read_json(out / "sweep.json", "sweep record")
-        planned = [f"{a}-{e}-s{s}" for e in sw["envs"] for a in sw["algos"] for s in sw["seeds"]]
+        planned = {f"{a}-{e}-s{s}": a for e in sw["envs"] for a in sw["algos"] for s in sw["seeds"]}
     runs, missing = [], []
-    names = planned if planned is not None else sorted(p.name for p in (out / "runs").iterdir() if p.is_dir())
+    names = list(planned) if planned is not None else sorted(p.name for p in (out / "runs").iterdir() if p.is_dir())
     for name in names:
         d = out / "runs" / name
         if not (d / "config.json").is_file():
@@ -78,7 +79,11 @@ def load_runs(out: str | Path) -> tuple[list[RunRecord], list[str]]:
         ev = read_json(d / "sweep_eval.json", "run evaluation") if (d / "sweep_eval.json").is_file() else None
         if ev is None:
             missing.append(name)
-        runs.append(RunRecord(name, cfg["algo_name"], cfg["env_name"], int(cfg["train"]["seed"]),
+        seed, env = int(cfg["train"]["seed"]), cfg["env_name"]
+        suffix = f"-{env}-s{seed}"
+        method = planned[name] if planned is not None else (
+            name[:-len(suffix)] if name.endswith(suffix) else cfg["algo_name"])
+        runs.append(RunRecord(name, method, cfg["algo_name"], env, seed,
                               read_rows(d / METRICS), read_rows(d / EVALS),
                               ev["final"] if ev else None, ev["best"] if ev else None))
     return runs, missing
@@ -161,19 +166,20 @@ def _episodes(runs: list[RunRecord]) -> dict[tuple[int, int], dict]:
     return {(r.seed, j): e for r in runs if r.best is not None for j, e in enumerate(r.best["episodes"])}
 
 
-def build_report(out: str | Path, seed: int = 0, limit: bool = True) -> Report:
+def build_report(out: str | Path, seed: int = 0, limit: bool = True, reference: str = REFERENCE) -> Report:
     """Aggregate a sweep folder into a :class:`Report` (``report.summary`` is what summary.json holds).
 
     ``limit``: for the racing task, also solve the minimum-time lap (a few seconds) for the lap-time-limit row.
+    ``reference``: the method the others are compared with (probability of improvement, paired tests).
     """
     out = Path(out)
     runs, missing = load_runs(out)
-    summary: dict[str, Any] = {"missing": missing, "envs": {}}
+    summary: dict[str, Any] = {"missing": missing, "reference": reference, "envs": {}}
     for env in sorted({r.env for r in runs}):
         by_algo: dict[str, list[RunRecord]] = {}
         for r in runs:
             if r.env == env:
-                by_algo.setdefault(r.algo, []).append(r)
+                by_algo.setdefault(r.method, []).append(r)
         env_out: dict[str, Any] = {"methods": {}, "probability_of_improvement": {}, "episodes": {}}
         for algo, rs in by_algo.items():
             m = {"seeds": sorted(r.seed for r in rs if r.final is not None),
@@ -189,17 +195,17 @@ def build_report(out: str | Path, seed: int = 0, limit: bool = True) -> Report:
                 est = interval_estimates(scores, seed)
                 for a in by_algo:
                     env_out["methods"][a][which][metric] = {**est[a], "per_seed": scores[a].tolist()}
-        if REFERENCE in by_algo:
+        if reference in by_algo:
             for algo in by_algo:
-                if algo == REFERENCE:
+                if algo == reference:
                     continue
                 poi = {}
                 for metric in METRICS_REPORTED:
-                    x, y = _per_seed(by_algo[REFERENCE], "final", metric), _per_seed(by_algo[algo], "final", metric)
+                    x, y = _per_seed(by_algo[reference], "final", metric), _per_seed(by_algo[algo], "final", metric)
                     poi[metric] = probability_of_improvement(x, y, metric in LOWER_IS_BETTER) if len(x) and len(y) \
                         else None
-                env_out["probability_of_improvement"][f"{REFERENCE}>{algo}"] = poi
-            ref_eps = _episodes(by_algo[REFERENCE])
+                env_out["probability_of_improvement"][f"{reference}>{algo}"] = poi
+            ref_eps = _episodes(by_algo[reference])
         for algo, rs in by_algo.items():
             eps = _episodes(rs)
             ok = [e for e in eps.values() if e["success"]]
@@ -207,12 +213,12 @@ def build_report(out: str | Path, seed: int = 0, limit: bool = True) -> Report:
             for metric, key in (("energy", "energy"), ("time", "sim_time")):
                 if len(ok) >= 2:
                     entry[metric] = describe(np.array([e[key] for e in ok])).__dict__
-                if REFERENCE in by_algo and algo != REFERENCE:
+                if reference in by_algo and algo != reference:
                     pairs = [(eps[k][key], ref_eps[k][key]) for k in eps
                              if k in ref_eps and eps[k]["success"] and ref_eps[k]["success"]]
                     if len(pairs) >= 2:
                         a, b = np.array(pairs).T
-                        entry[f"{metric}_vs_{REFERENCE}"] = paired_test(a, b).to_dict()
+                        entry[f"{metric}_vs_{reference}"] = paired_test(a, b).to_dict()
             env_out["episodes"][algo] = entry
         if env == "racing" and limit:
             env_out["lap_time_limit"] = _lap_time_limit(env_out)
@@ -252,8 +258,8 @@ def plot_learning_curves(report: Report, env: str, path: Path) -> Path:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 3, figsize=(14, 3.8))
-    for algo in sorted({r.algo for r in report.runs if r.env == env}):
-        rs = [r for r in report.runs if r.env == env and r.algo == algo and r.evals]
+    for algo in sorted({r.method for r in report.runs if r.env == env}):
+        rs = [r for r in report.runs if r.env == env and r.method == algo and r.evals]
         if not rs:
             continue
         grid = sorted({int(row["decision"]) for r in rs for row in r.evals})
@@ -267,7 +273,7 @@ def plot_learning_curves(report: Report, env: str, path: Path) -> Path:
                 lo, hi = np.clip(lo, 0.0, 1.0), np.clip(hi, 0.0, 1.0)
             ax.plot(grid, mean, label=f"{algo} ({len(rs)} seeds)")
             ax.fill_between(grid, lo, hi, alpha=0.2)
-        if algo == REFERENCE:
+        if rs[0].algo == "moseac":
             xs = np.linspace(0, max(float(r.metrics[-1]["decision"]) for r in rs if r.metrics), 200)
             y = np.array([np.interp(xs, [float(m["decision"]) for m in r.metrics],
                                     [float(m["alpha_m"]) for m in r.metrics]) for r in rs if r.metrics])
@@ -291,8 +297,8 @@ def plot_boxes(report: Report, env: str, path: Path) -> Path | None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    algos = sorted({r.algo for r in report.runs if r.env == env})
-    data = {a: [e for e in _episodes([r for r in report.runs if r.env == env and r.algo == a]).values()
+    algos = sorted({r.method for r in report.runs if r.env == env})
+    data = {a: [e for e in _episodes([r for r in report.runs if r.env == env and r.method == a]).values()
                 if e["success"]] for a in algos}
     algos = [a for a in algos if data[a]]
     if not algos:
@@ -318,13 +324,13 @@ def plot_duration_maps(report: Report, path: Path) -> Path | None:
     from .train import load_agent
 
     rs = [r for r in report.runs if r.env == "racing" and r.best is not None]
-    algos = sorted({r.algo for r in rs})
+    algos = sorted({r.method for r in rs})
     if not algos:
         return None
     fig, axes = plt.subplots(1, len(algos), figsize=(4.2 * len(algos), 4), squeeze=False)
     for ax, algo in zip(axes[0], algos):
         # the seed whose best policy has the highest evaluation return
-        best = max((r for r in rs if r.algo == algo), key=lambda r: r.best["summary"]["mean_return"])
+        best = max((r for r in rs if r.method == algo), key=lambda r: r.best["summary"]["mean_return"])
         agent, env, _ = load_agent(report.out / "runs" / best.name, best=True)
         try:
             inner = env.unwrapped.env
@@ -398,8 +404,9 @@ def episodes_table(summary: dict, env: str = "racing") -> str:
     e = summary["envs"].get(env)
     if e is None:
         return ""
+    ref = summary.get("reference", REFERENCE)
     lines = ["| method | laps | energy N / mean / SD / SE / COV | lap time N / mean / SD / SE / COV | "
-             f"energy vs {REFERENCE}: t (df), p, Shapiro-Wilk p | time vs {REFERENCE}: t (df), p, Shapiro-Wilk p |",
+             f"energy vs {ref}: t (df), p, Shapiro-Wilk p | time vs {ref}: t (df), p, Shapiro-Wilk p |",
              "|---|---|---|---|---|---|"]
 
     def desc(d):
@@ -410,8 +417,8 @@ def episodes_table(summary: dict, env: str = "racing") -> str:
 
     for algo, ep in e["episodes"].items():
         lines.append(f"| {algo} | {ep['successes']}/{ep['episodes']} | {desc(ep.get('energy'))} | "
-                     f"{desc(ep.get('time'))} | {test(ep.get(f'energy_vs_{REFERENCE}'))} | "
-                     f"{test(ep.get(f'time_vs_{REFERENCE}'))} |")
+                     f"{desc(ep.get('time'))} | {test(ep.get(f'energy_vs_{ref}'))} | "
+                     f"{test(ep.get(f'time_vs_{ref}'))} |")
     return "\n".join(lines)
 
 

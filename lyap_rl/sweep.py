@@ -2,13 +2,15 @@
 
 A sweep config (JSON or TOML)::
 
-    {"algos": {"moseac": {}, "seac": {}, "ctco": {}, "sac": {}},   # name -> algo overrides (or a list)
+    {"algos": {"moseac": {}, "seac": {}, "ctco": {}, "sac": {}},   # method -> algo overrides (or a list)
      "envs": {"racing": {}},                                       # name -> env settings (or a list)
      "seeds": [0, 1, 2, 3, 4],
      "train": {"steps": 60000, "eval_every": 2500, "eval_episodes": 3},
      "evaluation": {"final_episodes": 10, "best_episodes": 30, "seed": 12345}}
 
-Every (algorithm, env, seed) is one run of the library's :class:`~lyap_rl.train.Trainer` into
+A method is an algorithm name, or ``ALGO@LABEL`` for a variant of it (``"moseac@lr1e-4": {"actor_lr":
+1e-4}`` next to ``"moseac": {}`` compares one change against the defaults in one sweep; the report
+groups runs by method). Every (method, env, seed) is one run of the library's :class:`~lyap_rl.train.Trainer` into
 ``DIR/runs/ALGO-ENV-sSEED``, then an evaluation of its final policy (``final_episodes``) and of its
 best checkpoint (``best_episodes``), all on the episode seeds of ``evaluation.seed`` so that the
 methods are compared on the same starts (``sweep_eval.json`` in the run folder). With the Ray
@@ -24,6 +26,7 @@ run that raises is reported with its log (``DIR/logs/NAME.log``); the others go 
 from __future__ import annotations
 
 import dataclasses
+import re
 import sys
 import time
 import tomllib
@@ -37,6 +40,7 @@ from .environments import ENVS
 from .io import read_json, write_json
 
 BACKENDS = ("ray", "serial")
+_LABEL = re.compile(r"[A-Za-z0-9_.=+-]+")
 EVAL_FILE = "sweep_eval.json"
 
 
@@ -65,11 +69,17 @@ class EvalPlan(ConfigBase):
         check_range("evaluation.seed", self.seed, ge=0)
 
 
+def method_algo(method: str) -> str:
+    """The algorithm of a method name: ``"moseac@lr1e-4"`` -> ``"moseac"``."""
+    return method.split("@", 1)[0]
+
+
 @dataclass(frozen=True)
 class RunSpec:
     """One run of a sweep."""
 
     name: str
+    method: str
     algo: str
     env: str
     seed: int
@@ -126,6 +136,12 @@ class SweepConfig:
         if not isinstance(value, dict) or not value:
             raise ValueError(f"{source}: {key} must be a non-empty list of names or an object name -> settings")
         for name, settings in value.items():
+            if key == "algos" and "@" in str(name):
+                label = name.split("@", 1)[1]
+                if not _LABEL.fullmatch(label):
+                    raise ValueError(f"{source}: algos: {name!r}: a variant label (after @) must be letters, digits "
+                                     "or _.=+-")
+                name = method_algo(name)
             if name not in allowed:
                 raise ValueError(f"{source}: {key}: unknown name {name!r}; allowed: {sorted(allowed)}")
             if not isinstance(settings, dict):
@@ -150,14 +166,15 @@ class SweepConfig:
     def runs(self) -> list[RunSpec]:
         out = []
         for env, env_cfg in self.envs.items():
-            for algo, algo_cfg in self.algos.items():
+            for method, algo_cfg in self.algos.items():
+                algo = method_algo(method)
                 for seed in self.seeds:
                     try:
                         rc = RunConfig.build(algo, env, {"algo": algo_cfg, "env": env_cfg,
                                                          "train": {"progress": False, **self.train, "seed": seed}})
                     except ValueError as exc:
-                        raise ValueError(f"algos.{algo} on envs.{env}: {exc}") from None
-                    out.append(RunSpec(f"{algo}-{env}-s{seed}", algo, env, seed, rc))
+                        raise ValueError(f"algos.{method} on envs.{env}: {exc}") from None
+                    out.append(RunSpec(f"{method}-{env}-s{seed}", method, algo, env, seed, rc))
         return out
 
 

@@ -45,6 +45,9 @@ def _strict(path):
     ({"envs": {"point_mass": {"time_limt": 3}}}, "time_limt"),
     ({"evaluation": {"best_episodes": 1}}, "best_episodes"),
     ({"algos": []}, "algos"),
+    ({"algos": {"moseac@a/b": {}}}, "moseac@a/b"),
+    ({"algos": {"mosea@x": {}}}, "mosea"),
+    ({"algos": {"moseac@lr": {"actor_lr": -1}}}, "actor_lr"),
 ])
 def test_bad_sweep_configs_are_refused_naming_the_field(patch, name, tmp_path, capsys):
     with pytest.raises(ValueError, match=name):
@@ -200,7 +203,27 @@ def test_stability_figures_by_hand():
     rows = lambda *rates: [{"success_rate": str(x)} for x in rates]  # noqa: E731
     assert stays_lapped(rows(0, 0, 0.33, 1, 1, 0.67, 1)) == pytest.approx(3 / 4)  # after the first lap: 1,1,.67,1
     assert math.isnan(stays_lapped(rows(0, 0))) and math.isnan(stays_lapped(rows(0, 1)))
-    runs = [RunRecord(f"r{i}", "moseac", "racing", i, [], rows(*ev), {"summary": {"success_rate": fin}}, None)
+    runs = [RunRecord(f"r{i}", "moseac", "moseac", "racing", i, [], rows(*ev), {"summary": {"success_rate": fin}}, None)
             for i, (fin, ev) in enumerate([(1.0, (0, 1, 1)), (0.9, (1, 0)), (0.0, (0, 0))])]
     st_ = stability(runs)
     assert st_["final_success_seeds"] == 2 and st_["seeds"] == 3 and st_["stays_lapped"] == pytest.approx(0.5)
+
+
+def test_variants_of_one_algorithm_are_methods_of_their_own(tmp_path):
+    """``ALGO@LABEL`` trains ALGO with the variant's overrides; the report groups and compares by method."""
+    cfg = SweepConfig.from_dict({**TINY, "algos": {"seac": NET, "seac@lr": {**NET, "actor_lr": 1e-4}}, "seeds": [0]})
+    specs = {sp.name: sp for sp in cfg.runs()}
+    assert set(specs) == {"seac-point_mass-s0", "seac@lr-point_mass-s0"}
+    assert specs["seac@lr-point_mass-s0"].algo == "seac"
+    assert specs["seac@lr-point_mass-s0"].config.algo.actor_lr == 1e-4
+    assert specs["seac-point_mass-s0"].config.algo.actor_lr != 1e-4
+    run_sweep(cfg, tmp_path, backend="serial", echo=None)
+    saved = json.loads((tmp_path / "runs/seac@lr-point_mass-s0/config.json").read_text())
+    assert saved["algo_name"] == "seac" and saved["algo"]["actor_lr"] == 1e-4
+    summary = build_report(tmp_path, reference="seac").summary
+    env = summary["envs"]["point_mass"]
+    assert set(env["methods"]) == {"seac", "seac@lr"}
+    assert summary["reference"] == "seac" and set(env["probability_of_improvement"]) == {"seac>seac@lr"}
+    # without sweep.json the method is read back from the folder name
+    (tmp_path / "sweep.json").unlink()
+    assert {r.method for r in build_report(tmp_path, limit=False).runs} == {"seac", "seac@lr"}
