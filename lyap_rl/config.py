@@ -162,6 +162,14 @@ class SACConfig(ConfigBase):
         error for |TD error| <= 1, linear beyond) or ``"mse"`` (the SAC paper). Measured on
         the racing task: with MSE the +100 lap bonus made the critic loss grow from 2e-4 to ~1
         and SAC's policy collapse after its first laps; with Huber it stayed ~1e-3 and kept lapping.
+    critic_layer_norm : bool
+        LayerNorm (with a per-critic affine) after every hidden layer of the critics, before
+        the ReLU, as in DroQ and later SAC variants: bounds the features' scale, a proposed
+        remedy for value divergence [False, the reference code].
+    max_grad_norm : float or None
+        Clip the global gradient norm of the critic and of the actor to this value before
+        each Adam step (``torch.nn.utils.clip_grad_norm_``); None (default, as the
+        reference code) does not clip.
     device : str
         ``"cpu"`` (default), ``"cuda"`` or ``"auto"`` (CUDA when available): where networks,
         batches and updates live. The environment and the replay buffer stay on the CPU.
@@ -188,6 +196,8 @@ class SACConfig(ConfigBase):
     utd: float = 1.0
     k_init: int = 2000
     critic_loss: str = "huber"
+    critic_layer_norm: bool = False
+    max_grad_norm: float | None = None
     lr_decay_power_actor: float = 0.0
     lr_decay_power_critic: float = 0.0
     lr_decay_k0: float = 1000.0
@@ -218,6 +228,8 @@ class SACConfig(ConfigBase):
             check_range("temperature", self.temperature, gt=0)
         if self.target_entropy is not None:
             check_range("target_entropy", self.target_entropy)
+        if self.max_grad_norm is not None:
+            check_range("max_grad_norm", self.max_grad_norm, gt=0)
 
 
 

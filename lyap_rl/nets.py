@@ -169,13 +169,32 @@ class EnsembleLinear(nn.Module):
         return torch.baddbmm(self.bias, x, self.weight)
 
 
-class TwinCritic(nn.Module):
-    """Two Q-networks ``Q_i(s, a)`` fused into one ensemble (one kernel per layer)."""
+class EnsembleLayerNorm(nn.Module):
+    """LayerNorm over the features with a separate affine ``(gamma, beta)`` per ensemble member:
+    ``gamma_i (x - mean(x)) / sqrt(var(x) + eps) + beta_i``."""
 
-    def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...], n: int = 2) -> None:
+    def __init__(self, n: int, d: int, eps: float = 1e-5) -> None:
+        super().__init__()
+        self.weight = nn.Parameter(torch.ones(n, 1, d))
+        self.bias = nn.Parameter(torch.zeros(n, 1, d))
+        self.eps = eps
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.addcmul(self.bias, F.layer_norm(x, x.shape[-1:], eps=self.eps), self.weight)
+
+
+class TwinCritic(nn.Module):
+    """Two Q-networks ``Q_i(s, a)`` fused into one ensemble (one kernel per layer).
+
+    ``layer_norm``: an :class:`EnsembleLayerNorm` after every hidden linear layer, before the ReLU.
+    """
+
+    def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...], n: int = 2,
+                 layer_norm: bool = False) -> None:
         super().__init__()
         sizes = [obs_dim + act_dim, *hidden, 1]
         self.layers = nn.ModuleList(EnsembleLinear(n, sizes[i], sizes[i + 1]) for i in range(len(sizes) - 1))
+        self.norms = nn.ModuleList(EnsembleLayerNorm(n, h) for h in hidden) if layer_norm else None
         self.n = n
 
     def forward(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
@@ -184,5 +203,7 @@ class TwinCritic(nn.Module):
         for i, layer in enumerate(self.layers):
             x = layer(x)
             if i < len(self.layers) - 1:
+                if self.norms is not None:
+                    x = self.norms[i](x)
                 x = F.relu(x)
         return x.squeeze(-1)

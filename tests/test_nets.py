@@ -89,3 +89,25 @@ def test_twin_critic_members_are_independent_linear_stacks():
         h = torch.relu(x @ c.layers[0].weight[j] + c.layers[0].bias[j])
         ref = (h @ c.layers[1].weight[j] + c.layers[1].bias[j]).squeeze(-1)
         np.testing.assert_allclose(q[j].detach().numpy(), ref.detach().numpy(), rtol=1e-6)
+
+
+def test_layer_norm_critic_matches_a_hand_written_forward():
+    torch.manual_seed(1)
+    c = TwinCritic(3, 2, (5, 4), layer_norm=True)
+    with torch.no_grad():  # a non-trivial affine per critic
+        for n in c.norms:
+            n.weight.uniform_(0.5, 2.0)
+            n.bias.uniform_(-1.0, 1.0)
+    obs, act = torch.randn(6, 3), torch.randn(6, 2)
+    q = c(obs, act).detach().numpy()
+    x0 = torch.cat([obs, act], -1).double().numpy()
+    for j in range(2):
+        x = x0
+        for i, layer in enumerate(c.layers):
+            x = x @ layer.weight[j].double().detach().numpy() + layer.bias[j].double().detach().numpy()
+            if i < len(c.layers) - 1:
+                mu, var = x.mean(-1, keepdims=True), x.var(-1, keepdims=True)  # biased variance, as LayerNorm
+                x = (x - mu) / np.sqrt(var + 1e-5) * c.norms[i].weight[j].double().detach().numpy() \
+                    + c.norms[i].bias[j].double().detach().numpy()
+                x = np.maximum(x, 0.0)
+        np.testing.assert_allclose(q[j], x[:, 0], rtol=1e-5, atol=1e-6)

@@ -91,14 +91,27 @@ def test_critic_losses_by_hand():
     assert float(critic_loss_fn(q, y, "huber")) == pytest.approx((0.25 + 5) / 2 + (0 + 3) / 2)
 
 
-def test_one_update_equals_the_textbook_sequence_with_separate_optimisers():
+def _clip_by_hand(params, max_norm):
+    """Global-norm clipping written out: g <- g min(1, c / ||g||_2)."""
+    if max_norm is None:
+        return
+    norm = float(np.sqrt(sum(float((p.grad.double() ** 2).sum()) for p in params if p.grad is not None)))
+    for p in params:
+        if p.grad is not None:
+            p.grad.mul_(min(1.0, max_norm / (norm + 1e-6)))
+
+
+@pytest.mark.parametrize("max_grad_norm", [None, 0.05])
+def test_one_update_equals_the_textbook_sequence_with_separate_optimisers(max_grad_norm):
     """The shared update (temperature as a second Adam group, lean acting) against SAC written out
-    step by step with three plain (non-fused) Adam optimisers, from the same weights and noise."""
+    step by step with three plain (non-fused) Adam optimisers, from the same weights and noise;
+    with ``max_grad_norm``, both gradients are clipped by hand before their steps."""
     import copy
 
     from lyap_rl.algos.sac_core import SoftActorCritic, critic_loss_fn
 
-    cfg = FixedSACConfig(hidden=(8, 8), batch_size=16, critic_loss="mse", init_temperature=0.2)
+    cfg = FixedSACConfig(hidden=(8, 8), batch_size=16, critic_loss="mse", init_temperature=0.2,
+                         max_grad_norm=max_grad_norm)
     sac = SoftActorCritic(4, 2, None, cfg, seed=3)
     actor, critic, target = copy.deepcopy(sac.actor), copy.deepcopy(sac.critic), copy.deepcopy(sac.critic_target)
     log_t = sac.log_temperature.detach().clone().requires_grad_(True)
@@ -118,12 +131,14 @@ def test_one_update_equals_the_textbook_sequence_with_separate_optimisers():
             y = rew + gam * (1 - term) * (target(nxt, na).min(0).values - alpha * nl)
         opt_c.zero_grad()
         critic_loss_fn(critic(obs, act), y, "mse").backward()
+        _clip_by_hand(list(critic.parameters()), max_grad_norm)
         opt_c.step()
         a, lp = actor(obs, False, gen)
         opt_a.zero_grad()
         critic.requires_grad_(False)
         (alpha * lp - critic(obs, a).min(0).values).mean().backward()
         critic.requires_grad_(True)
+        _clip_by_hand(list(actor.parameters()), max_grad_norm)
         opt_a.step()
         opt_t.zero_grad()
         (-(log_t * (lp.detach() - 2.0))).mean().backward()  # target entropy -act_dim = -2
@@ -156,3 +171,19 @@ def test_cuda_update_matches_cpu():
         ag.update()
     for p, q in zip(agents[0].sac.critic.parameters(), agents[1].sac.critic.parameters()):
         torch.testing.assert_close(p, q.cpu(), rtol=1e-4, atol=1e-5)
+
+
+def test_clipping_binds_on_the_racing_scale_of_gradients():
+    """With a tiny max_grad_norm the clipped run must differ from the unclipped one (the option is wired)."""
+    from lyap_rl.algos.sac_core import SoftActorCritic
+
+    g = torch.Generator().manual_seed(0)
+    batch = (torch.randn(16, 4, generator=g), torch.rand(16, 2, generator=g) * 2 - 1, 10 * torch.randn(16, generator=g),
+             torch.full((16,), 0.9), torch.zeros(16), torch.randn(16, 4, generator=g))
+    out = []
+    for c in (None, 1e-3):
+        sac = SoftActorCritic(4, 2, None, FixedSACConfig(hidden=(8, 8), batch_size=16, max_grad_norm=c), seed=3)
+        for _ in range(5):
+            sac.update(*batch)
+        out.append(torch.cat([p.detach().flatten() for p in sac.critic.parameters()]))
+    assert not torch.allclose(out[0], out[1])

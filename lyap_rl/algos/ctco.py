@@ -44,7 +44,8 @@ from ..nets import LOG_STD_MIN, LOG_STD_MAX, TwinCritic, mlp, squashed_log_densi
 from ..options import OptionSpec
 from ..rewards import ctco_option_reward
 from .agent import Agent
-from .sac_core import SoftActorCritic, _adam, _constant, _diagnostics, critic_loss_fn, resolve_device, step_actor, step_schedulers
+from .sac_core import SoftActorCritic, _adam, _constant, _diagnostics, clip_gradients, critic_loss_fn, resolve_device, \
+    step_actor, step_schedulers
 
 
 def sigmoid_log_det(d: torch.Tensor) -> torch.Tensor:
@@ -109,7 +110,7 @@ class CTCOLearner:
         torch.manual_seed(seed)
         self.actor = CTCOActor(obs_dim, z_dim, cfg.hidden).to(self.device)
         self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
-        self.critic = TwinCritic(obs_dim, z_dim + 1, cfg.hidden).to(self.device)
+        self.critic = TwinCritic(obs_dim, z_dim + 1, cfg.hidden, layer_norm=cfg.critic_layer_norm).to(self.device)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
         self.auto_temperature = cfg.temperature == "auto"
         t0 = cfg.init_temperature if self.auto_temperature else float(cfg.temperature)
@@ -171,6 +172,7 @@ class CTCOLearner:
         diag = _diagnostics(q, target)
         self.critic_opt.zero_grad(set_to_none=True)
         critic_loss.backward()
+        clip_gradients(self._critic_params, self.cfg.max_grad_norm)
         self.critic_opt.step()
 
         for p in self._critic_params:
@@ -183,7 +185,7 @@ class CTCOLearner:
         logps = torch.stack([lz.detach(), ly.detach()], dim=-1)  # (batch, 2)
         temp_loss = (-(self.log_alphas * (logps + self.target_entropies)).mean(0).sum()
                      if self.auto_temperature else None)
-        step_actor(self.actor_opt, actor_loss, temp_loss, self._critic_params)
+        step_actor(self.actor_opt, actor_loss, temp_loss, self._critic_params, self.cfg.max_grad_norm)
         with torch.no_grad():
             for targets, sources, tau in self._pairs:
                 torch._foreach_lerp_(targets, sources, tau)

@@ -63,13 +63,22 @@ def _constant(k: int) -> float:
     return 1.0
 
 
+def clip_gradients(params: list[torch.nn.Parameter], max_norm: float | None) -> None:
+    """Scale the gradients of ``params`` so that their global 2-norm is at most ``max_norm`` (None: no-op)."""
+    if max_norm is not None:
+        torch.nn.utils.clip_grad_norm_(params, max_norm)
+
+
 def step_actor(opt: torch.optim.Optimizer, actor_loss: torch.Tensor, temperature_loss: torch.Tensor | None,
-               frozen: list[torch.nn.Parameter]) -> None:
+               frozen: list[torch.nn.Parameter], max_grad_norm: float | None = None) -> None:
     """One backward and one step of the actor's optimiser for the actor loss plus the temperature loss
-    (its second parameter group; None for a fixed temperature), then unfreeze the critic parameters."""
+    (its second parameter group; None for a fixed temperature), then unfreeze the critic parameters.
+
+    ``max_grad_norm`` clips the gradient norm of the first group (the actor's networks) only."""
     total = actor_loss if temperature_loss is None else actor_loss + temperature_loss
     opt.zero_grad(set_to_none=True)
     total.backward()
+    clip_gradients(opt.param_groups[0]["params"], max_grad_norm)
     opt.step()
     for p in frozen:
         p.requires_grad_(True)
@@ -114,7 +123,8 @@ class SoftActorCritic:
         self.device = resolve_device(cfg.device)
         torch.manual_seed(seed)
         self.actor = Actor(obs_dim, ctrl_dim, cfg.hidden, duration_bounds).to(self.device)
-        self.critic = TwinCritic(obs_dim, self.actor.act_dim, cfg.hidden).to(self.device)
+        self.critic = TwinCritic(obs_dim, self.actor.act_dim, cfg.hidden,
+                                 layer_norm=cfg.critic_layer_norm).to(self.device)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
         self.auto_temperature = cfg.temperature == "auto"
         t0 = cfg.init_temperature if self.auto_temperature else float(cfg.temperature)
@@ -179,6 +189,7 @@ class SoftActorCritic:
         diag = _diagnostics(q, y)
         self.critic_opt.zero_grad(set_to_none=True)
         critic_loss.backward()
+        clip_gradients(self._critic_params, self.cfg.max_grad_norm)
         self.critic_opt.step()
 
         for p in self._critic_params:
@@ -187,7 +198,7 @@ class SoftActorCritic:
         actor_loss = (temp * logp - self.critic(obs, a).min(0).values).mean()
         logp_d = logp.detach()
         temp_loss = -(self.log_temperature * (logp_d + self.target_entropy)).mean() if self.auto_temperature else None
-        step_actor(self.actor_opt, actor_loss, temp_loss, self._critic_params)
+        step_actor(self.actor_opt, actor_loss, temp_loss, self._critic_params, self.cfg.max_grad_norm)
         with torch.no_grad():
             torch._foreach_lerp_(self._target_params, self._critic_params, self.cfg.tau)
         step_schedulers(self.lr_schedulers, self._decaying)
