@@ -55,6 +55,10 @@ class EvalResult:
     def success_rate(self) -> float:
         return _mean([float(e.success) for e in self.episodes])
 
+    @property
+    def mean_sim_time(self) -> float:
+        return _mean([e.sim_time for e in self.episodes])
+
     def successes(self) -> list[EpisodeStats]:
         return [e for e in self.episodes if e.success]
 
@@ -70,7 +74,7 @@ class EvalResult:
             "time_per_success": _mean([e.sim_time for e in ok]),
             "time_per_success_sd": _sd([e.sim_time for e in ok]),
             "mean_energy": _mean([e.energy for e in self.episodes]),
-            "mean_sim_time": _mean([e.sim_time for e in self.episodes]),
+            "mean_sim_time": self.mean_sim_time,
         }
 
     def to_dict(self) -> dict:

@@ -19,7 +19,7 @@ import shutil
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
@@ -76,13 +76,18 @@ class LoopState:
     at_boundary: bool = True  # saved at an episode end (False only for the final, mid-episode one)
     wall_time: float = 0.0
     best_return: float = -math.inf
+    best_time: float = math.inf  # mean simulated episode time of the best evaluation (the tie-break)
     metric_rows: int = 0
     eval_rows: int = 0
     last_episode: int = -1  # episode index of the last metrics row
 
+    ADDED_LATER: ClassVar[frozenset[str]] = frozenset({"best_time"})
+
     @classmethod
     def from_dict(cls, d: dict[str, Any], path: Path) -> "LoopState":
         names = {f.name for f in dataclasses.fields(cls)}
+        if isinstance(d, dict) and set(d) == names - cls.ADDED_LATER:  # a checkpoint written before they existed
+            d = {**d, "best_time": math.nan}
         if not isinstance(d, dict) or set(d) != names:
             raise CheckpointError(f"checkpoint {path}: its loop state {sorted(d) if isinstance(d, dict) else d!r} is "
                                   f"not this version's ({sorted(names)})")
@@ -140,6 +145,23 @@ def build_agent(algo: str, env, config: SACConfig, seed: int) -> Agent:
 def make_algo_env(algo: str, env_name: str, config: SACConfig, env_kwargs: dict | None = None):
     """The environment ``algo`` trains on (at its fixed rate, with its options, or plain elastic)."""
     return make_env(env_name, **ALGORITHMS[algo].env_options(config), **(env_kwargs or {}))
+
+
+RETURN_TIE = 1e-6  # relative: returns that differ by float rounding only (all episodes lapped) are a tie
+
+
+def is_better(mean_return: float, mean_time: float, best_return: float, best_time: float) -> bool:
+    """Whether an evaluation beats the best so far: a higher mean return, or, for an equal one (within
+    :data:`RETURN_TIE` relative), a shorter mean simulated episode time.
+
+    On the racing task every lapped episode returns the same (the track's progress plus the lap
+    bonus), so without the tie-break the best checkpoint would be the first all-lap evaluation,
+    however slow its laps.
+    """
+    tol = RETURN_TIE * max(1.0, abs(best_return)) if math.isfinite(best_return) else 0.0
+    if mean_return > best_return + tol:
+        return True
+    return abs(mean_return - best_return) <= tol and mean_time < best_time
 
 
 def load_agent(run_dir: str | Path, best: bool = False):
@@ -376,13 +398,13 @@ class Trainer:
         s.episode += 1
 
     def _evaluate(self, agent: Agent, eval_env, s: LoopState, log: RunLog, ckpts: CheckpointManager) -> EvalResult:
-        """Evaluate the deterministic policy; keep it in best_checkpoint.pt if its return is the best so far
-        (ties: the earliest)."""
+        """Evaluate the deterministic policy; keep it in best_checkpoint.pt if it is the best so far
+        (:func:`is_better`)."""
         res = evaluate(agent, eval_env, self.train_config.eval_episodes, self.train_config.seed)
         log.evaluation(res, s.decision, s.episode)
         s.eval_rows = log.eval_rows
-        if res.mean_return > s.best_return:
-            s.best_return = res.mean_return
+        if is_better(res.mean_return, res.mean_sim_time, s.best_return, s.best_time):
+            s.best_return, s.best_time = res.mean_return, res.mean_sim_time
             save_atomic({"agent_policy": agent.sac.actor.state_dict(), "decision": s.decision, "eval": res.to_dict(),
                          "config": self.run_config.to_dict()}, ckpts.best_path)
         return res

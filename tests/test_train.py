@@ -162,3 +162,17 @@ def test_diagnostics_columns_against_the_buffer(tmp_path):
     late = rows[-1]
     assert np.isfinite(float(late["q_mean"])) and float(late["td_abs"]) >= 0 and np.isfinite(float(late["q_start"]))
     assert 0.0 <= float(late["act_saturation"]) <= 1.0
+
+
+def test_best_checkpoint_rule_breaks_return_ties_by_time():
+    from lyap_rl.train import is_better
+
+    inf = float("inf")
+    assert is_better(1.0, 30.0, -inf, inf)  # the first evaluation
+    assert is_better(117.3, 33.0, 117.2, 20.0)  # a higher return wins whatever the time
+    assert not is_better(117.2, 20.0, 117.3, 33.0)
+    # all-lap evaluations return the same up to float rounding: the faster laps win, the slower do not
+    assert is_better(117.30000000000007, 29.0, 117.3, 33.0)
+    assert not is_better(117.29999999999995, 33.5, 117.3, 33.0)
+    assert not is_better(117.3, 33.0, 117.3, 33.0)  # an exact repeat keeps the earliest
+    assert is_better(117.3, 29.0, 117.3, float("nan")) is False  # an old checkpoint's unknown time: no tie-break
