@@ -17,6 +17,7 @@ Writes ``report.md``, ``summary.json`` (strict JSON) and the PNGs into the sweep
 from __future__ import annotations
 
 import math
+import re
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from .diagnostics import collapses, plot_diagnostics
 from .io import atomic_write, atomic_write_text, read_json, write_json
 from .runlog import EVALS, METRICS, read_rows
 from .stats import describe, paired_test
@@ -188,6 +190,7 @@ def build_report(out: str | Path, seed: int = 0, limit: bool = True, reference: 
             for which in ("final", "best"):
                 m[which] = {}
             m["stability"] = stability(rs)
+            m["collapses"] = [len(collapses(r.evals)) for r in rs]
             env_out["methods"][algo] = m
         for which in ("final", "best"):
             for metric in METRICS_REPORTED:
@@ -431,6 +434,13 @@ def write_report(report: Report, out: str | Path | None = None, figures: bool = 
         for env in s["envs"]:
             figs[env] = [p.name for p in (plot_learning_curves(report, env, out / f"curves_{env}.png"),
                                           plot_boxes(report, env, out / f"boxes_{env}.png")) if p is not None]
+            for method in s["envs"][env]["methods"]:
+                rs = sorted((r for r in report.runs if r.env == env and r.method == method), key=lambda r: r.seed)
+                safe = re.sub(r"[^A-Za-z0-9_.-]", "_", method)
+                p = plot_diagnostics([(f"seed {r.seed}", r.metrics, r.evals) for r in rs],
+                                     out / f"diagnostics_{env}_{safe}.png")
+                if p is not None:
+                    figs[env].append(p.name)
         if "racing" in s["envs"]:
             m = plot_duration_maps(report, out / "duration_map_racing.png")
             if m is not None:
@@ -458,11 +468,13 @@ def write_report(report: Report, out: str | Path | None = None, figures: bool = 
                       + ", ".join(f"{a} {_fmt(r)}" for a, r in lt["best_lap_over_t_star"].items()), ""]
         lines += ["Training stability: seeds whose final policy lapped in >= 90% of its evaluation episodes, and "
                   "the fraction of periodic evaluations after the first lap in which every episode lapped (mean over "
-                  "seeds):", "", "| method | final policy laps >= 90% | stays lapped |", "|---|---|---|"]
+                  "seeds), and collapses (stretches of evaluations without a lap after the first all-lap one, summed over "
+                  "seeds; `lyap_rl.diagnostics`):", "",
+                  "| method | final policy laps >= 90% | stays lapped | collapses |", "|---|---|---|---|"]
         for algo, m in e["methods"].items():
             st_ = m["stability"]
             lines.append(f"| {algo} | {st_['final_success_seeds']} of {st_['seeds']} seeds | "
-                         f"{_fmt(st_['stays_lapped'])} |")
+                         f"{_fmt(st_['stays_lapped'])} | {sum(m.get('collapses', []))} |")
         lines.append("")
         lines += ["Best policies on the shared evaluation episodes, pooled over seeds (the paper's statistics; "
                   "paired on episodes both methods lapped):", "", episodes_table(s, env), ""]
