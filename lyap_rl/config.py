@@ -374,6 +374,10 @@ class TrainConfig(ConfigBase):
         Threads for torch (the machine has 2 cores).
     progress : bool
         Show a live progress bar.
+    snapshots : tuple of int
+        Decisions at which the policy is also saved (``snapshots/policy-N.pt``), so one run
+        yields the final policy of every shorter budget: training does not depend on
+        ``steps``, so the snapshot at N is the final policy of the same run with ``steps=N``.
     """
 
     steps: int = 50_000
@@ -384,10 +388,15 @@ class TrainConfig(ConfigBase):
     checkpoint_seconds: float = 120.0
     torch_threads: int = 1
     progress: bool = True
+    snapshots: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
         self._coerce_fields()
         check_range("steps", self.steps, ge=1)
+        for n in self.snapshots:
+            check_range("snapshots", n, ge=1, le=self.steps)
+        if len(set(self.snapshots)) != len(self.snapshots):
+            raise ValueError(f"snapshots must be distinct decisions, got {list(self.snapshots)}")
         check_range("seed", self.seed, ge=0)
         check_range("eval_every", self.eval_every, ge=0)
         check_range("eval_episodes", self.eval_episodes, ge=1)

@@ -49,6 +49,7 @@ class RunRecord:
     evals: list[dict[str, str]]
     final: dict | None  # EvalResult.to_dict() of the final policy, None if missing
     best: dict | None
+    snapshots: dict[int, dict] = field(default_factory=dict)  # decision -> EvalResult.to_dict() of its snapshot
 
 
 @dataclass
@@ -87,7 +88,8 @@ def load_runs(out: str | Path) -> tuple[list[RunRecord], list[str]]:
             name[:-len(suffix)] if name.endswith(suffix) else cfg["algo_name"])
         runs.append(RunRecord(name, method, cfg["algo_name"], env, seed,
                               read_rows(d / METRICS), read_rows(d / EVALS),
-                              ev["final"] if ev else None, ev["best"] if ev else None))
+                              ev["final"] if ev else None, ev["best"] if ev else None,
+                              {int(k): v for k, v in ev.get("snapshots", {}).items()} if ev else {}))
     return runs, missing
 
 
@@ -153,9 +155,33 @@ def stability(runs: list[RunRecord], threshold: float = 0.9) -> dict[str, Any]:
     ``threshold`` of their evaluation episodes, and the mean over seeds of :func:`stays_lapped`."""
     finals = [r.final["summary"]["success_rate"] for r in runs if r.final is not None]
     stay = [x for x in (stays_lapped(r.evals) for r in runs) if math.isfinite(x)]
+    ratios = []  # final policy's time per success over the best checkpoint's, per seed where both succeed
+    for r in runs:
+        if r.final is not None and r.best is not None:
+            f, b = r.final["summary"]["time_per_success"], r.best["summary"]["time_per_success"]
+            if f is not None and b is not None and math.isfinite(f) and math.isfinite(b):
+                ratios.append(f / b)
     return {"final_success_seeds": int(sum(f >= threshold - 1e-12 for f in finals)), "seeds": len(finals),
             "threshold": threshold, "stays_lapped": float(np.mean(stay)) if stay else None,
-            "stays_lapped_per_seed": stay}
+            "stays_lapped_per_seed": stay, "final_over_best_time": float(np.median(ratios)) if ratios else None,
+            "final_over_best_time_per_seed": ratios}
+
+
+def snapshot_table(runs: list[RunRecord], seed: int = 0, threshold: float = 0.9) -> dict[int, dict[str, Any]]:
+    """Per snapshot decision N: the methods' final policies of the N-decision budget (IQM [CI] over seeds
+    of the lap rate, energy and time per success) and how many seeds lap in >= ``threshold`` of episodes."""
+    out: dict[int, dict[str, Any]] = {}
+    for n in sorted({n for r in runs for n in r.snapshots}):
+        rs = [r for r in runs if n in r.snapshots]
+        entry: dict[str, Any] = {}
+        for metric in ("success_rate", "energy_per_success", "time_per_success"):
+            vals = [r.snapshots[n]["summary"][metric] for r in rs]
+            arr = np.array([v for v in vals if v is not None and math.isfinite(v)], dtype=np.float64)
+            entry[metric] = {**interval_estimates({"x": arr}, seed)["x"], "per_seed": arr.tolist()}
+        rates = [r.snapshots[n]["summary"]["success_rate"] for r in rs]
+        entry["final_success_seeds"], entry["seeds"] = int(sum(x >= threshold - 1e-12 for x in rates)), len(rs)
+        out[n] = entry
+    return out
 
 
 def _per_seed(runs: list[RunRecord], which: str, metric: str) -> np.ndarray:
@@ -190,6 +216,7 @@ def build_report(out: str | Path, seed: int = 0, limit: bool = True, reference: 
             for which in ("final", "best"):
                 m[which] = {}
             m["stability"] = stability(rs)
+            m["snapshots"] = {str(n): v for n, v in snapshot_table(rs, seed).items()}
             m["collapses"] = [len(collapses(r.evals)) for r in rs]
             env_out["methods"][algo] = m
         for which in ("final", "best"):
@@ -470,12 +497,28 @@ def write_report(report: Report, out: str | Path | None = None, figures: bool = 
                   "the fraction of periodic evaluations after the first lap in which every episode lapped (mean over "
                   "seeds), and collapses (stretches of evaluations without a lap after the first all-lap one, summed over "
                   "seeds; `lyap_rl.diagnostics`):", "",
-                  "| method | final policy laps >= 90% | stays lapped | collapses |", "|---|---|---|---|"]
+                  "| method | final policy laps >= 90% | stays lapped | collapses | final / best lap time (median) |",
+                  "|---|---|---|---|---|"]
         for algo, m in e["methods"].items():
             st_ = m["stability"]
             lines.append(f"| {algo} | {st_['final_success_seeds']} of {st_['seeds']} seeds | "
-                         f"{_fmt(st_['stays_lapped'])} | {sum(m.get('collapses', []))} |")
+                         f"{_fmt(st_['stays_lapped'])} | {sum(m.get('collapses', []))} | "
+                         f"{_fmt(st_.get('final_over_best_time'), 3)} |")
         lines.append("")
+        budgets = sorted({int(n) for m in e["methods"].values() for n in m.get("snapshots", {})})
+        if budgets:
+            lines += ["Final policies at shorter budgets (policy snapshots of the same runs, which equal the final "
+                      "policies of runs of that length):", "",
+                      "| budget | method | lap rate | energy per lap | lap time (s) | seeds lapping >= 90% |",
+                      "|---|---|---|---|---|---|"]
+            for n in budgets:
+                for algo, m in e["methods"].items():
+                    t = m.get("snapshots", {}).get(str(n))
+                    if t is not None:
+                        lines.append(f"| {n:,} | {algo} | {_cell(t['success_rate'], 2)} | "
+                                     f"{_cell(t['energy_per_success'], 1)} | {_cell(t['time_per_success'], 2)} | "
+                                     f"{t['final_success_seeds']} of {t['seeds']} |")
+            lines.append("")
         lines += ["Best policies on the shared evaluation episodes, pooled over seeds (the paper's statistics; "
                   "paired on episodes both methods lapped):", "", episodes_table(s, env), ""]
         lines += [f"![{f}]({f})" for f in figs.get(env, [])] + [""]

@@ -11,8 +11,9 @@ A sweep config (JSON or TOML)::
 A method is an algorithm name, or ``ALGO@LABEL`` for a variant of it (``"moseac@lr1e-4": {"actor_lr":
 1e-4}`` next to ``"moseac": {}`` compares one change against the defaults in one sweep; the report
 groups runs by method). Every (method, env, seed) is one run of the library's :class:`~lyap_rl.train.Trainer` into
-``DIR/runs/ALGO-ENV-sSEED``, then an evaluation of its final policy (``final_episodes``) and of its
-best checkpoint (``best_episodes``), all on the episode seeds of ``evaluation.seed`` so that the
+``DIR/runs/METHOD-ENV-sSEED``, then an evaluation of its final policy (``final_episodes``), of its
+best checkpoint (``best_episodes``) and of each policy snapshot (``train.snapshots``, e.g.
+``[40000]`` in a 60k run: the final policy of the 40k budget, ``final_episodes``), all on the episode seeds of ``evaluation.seed`` so that the
 methods are compared on the same starts (``sweep_eval.json`` in the run folder). With the Ray
 backend each run is one Ray task (``num_cpus=1``) on a local Ray instance started here (all
 cores, or ``--cpus N``) or on an existing cluster (``--address``; the output folder must then be
@@ -243,6 +244,15 @@ def _run_one(run_dir: Path, rc: RunConfig, plan: EvalPlan) -> dict[str, Any]:
         finally:
             env.close()
     out["best_decision"] = load(run_dir / BEST)["decision"]
+    snaps = {}
+    for n in sorted(rc.train.snapshots):  # the final policy of each shorter budget
+        agent, env, _ = load_agent(run_dir, snapshot=n)
+        try:
+            snaps[str(n)] = evaluate(agent, env, plan.final_episodes, plan.seed).to_dict()
+        finally:
+            env.close()
+    if snaps:
+        out["snapshots"] = snaps
     write_json(run_dir / EVAL_FILE, out)
     return {"status": "trained" if state != "trained" else "evaluated", "wall_time": time.perf_counter() - t0}
 

@@ -41,7 +41,7 @@ __all__ = ["BEST", "CHECKPOINT", "EVAL_FIELDS", "METRIC_FIELDS", "RunDirError", 
 CONFIG = "config.json"
 # what a run writes into its folder (--overwrite removes exactly these)
 RUN_FILES = (CONFIG, "metrics.csv", "eval_metrics.csv", CHECKPOINT, BEST, "curves.png", "eval.json", "eval_best.json",
-             "tb")
+             "tb", "snapshots")
 
 
 class RunDirError(ValueError):
@@ -164,8 +164,17 @@ def is_better(mean_return: float, mean_time: float, best_return: float, best_tim
     return abs(mean_return - best_return) <= tol and mean_time < best_time
 
 
-def load_agent(run_dir: str | Path, best: bool = False):
-    """Rebuild the agent of a run folder from its final (or best) checkpoint.
+SNAPSHOTS = "snapshots"
+
+
+def snapshot_path(run_dir: str | Path, decision: int) -> Path:
+    """Where the policy snapshot at ``decision`` of a run lives (:attr:`TrainConfig.snapshots`)."""
+    return Path(run_dir) / SNAPSHOTS / f"policy-{decision}.pt"
+
+
+def load_agent(run_dir: str | Path, best: bool = False, snapshot: int | None = None):
+    """Rebuild the agent of a run folder from its final (or best) checkpoint, or with the policy of
+    its snapshot at decision ``snapshot``.
 
     Returns
     -------
@@ -174,12 +183,14 @@ def load_agent(run_dir: str | Path, best: bool = False):
     """
     run_dir = Path(run_dir)
     trainer = Trainer.from_run_dir(run_dir)
-    path = run_dir / (BEST if best else CHECKPOINT)
+    if best and snapshot is not None:
+        raise ValueError("load_agent: give best or snapshot, not both")
+    path = snapshot_path(run_dir, snapshot) if snapshot is not None else run_dir / (BEST if best else CHECKPOINT)
     state = load(path)  # before building anything: a missing or truncated file is one line
     env = make_algo_env(trainer.algo, trainer.env_name, trainer.algo_config, trainer.env_kwargs)
     agent = build_agent(trainer.algo, env, trainer.algo_config, trainer.train_config.seed)
     try:
-        if best:
+        if best or snapshot is not None:
             agent.sac.actor.load_state_dict(state["agent_policy"])
         else:
             agent.load_state_dict(state["agent"])
@@ -342,6 +353,11 @@ class Trainer:
             # learn
             if s.decision > ac.k_init and agent.buffer.size >= ac.batch_size:
                 losses = self._update(agent, s, losses, float(info["duration"]))
+            if s.decision in tc.snapshots:
+                path = snapshot_path(self.out, s.decision)
+                path.parent.mkdir(exist_ok=True)
+                save_atomic({"agent_policy": agent.sac.actor.state_dict(), "decision": s.decision,
+                             "config": self.run_config.to_dict()}, path)
             # evaluate
             if tc.eval_every and s.decision % tc.eval_every == 0 and s.decision < tc.steps:
                 self._evaluate(agent, eval_env, s, log, ckpts)

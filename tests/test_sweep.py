@@ -211,7 +211,8 @@ def test_stability_figures_by_hand():
 
 def test_variants_of_one_algorithm_are_methods_of_their_own(tmp_path):
     """``ALGO@LABEL`` trains ALGO with the variant's overrides; the report groups and compares by method."""
-    cfg = SweepConfig.from_dict({**TINY, "algos": {"seac": NET, "seac@lr": {**NET, "actor_lr": 1e-4}}, "seeds": [0]})
+    cfg = SweepConfig.from_dict({**TINY, "algos": {"seac": NET, "seac@lr": {**NET, "actor_lr": 1e-4}}, "seeds": [0],
+                                 "train": {**TINY["train"], "snapshots": [200]}})
     specs = {sp.name: sp for sp in cfg.runs()}
     assert set(specs) == {"seac-point_mass-s0", "seac@lr-point_mass-s0"}
     assert specs["seac@lr-point_mass-s0"].algo == "seac"
@@ -224,6 +225,13 @@ def test_variants_of_one_algorithm_are_methods_of_their_own(tmp_path):
     env = summary["envs"]["point_mass"]
     assert set(env["methods"]) == {"seac", "seac@lr"}
     assert summary["reference"] == "seac" and set(env["probability_of_improvement"]) == {"seac>seac@lr"}
+    # the snapshot at 200 decisions is evaluated like a final policy and reported per budget
+    ev = json.loads((tmp_path / "runs/seac-point_mass-s0/sweep_eval.json").read_text())
+    assert len(ev["snapshots"]["200"]["episodes"]) == TINY["evaluation"]["final_episodes"]
+    snap = env["methods"]["seac"]["snapshots"]["200"]
+    assert snap["seeds"] == 1 and snap["success_rate"]["per_seed"] == [ev["snapshots"]["200"]["summary"]["success_rate"]]
+    write_report(build_report(tmp_path, reference="seac"), figures=False)
+    assert "| 200 | seac |" in (tmp_path / "report.md").read_text()
     # without sweep.json the method is read back from the folder name
     (tmp_path / "sweep.json").unlink()
     assert {r.method for r in build_report(tmp_path, limit=False).runs} == {"seac", "seac@lr"}

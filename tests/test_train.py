@@ -176,3 +176,27 @@ def test_best_checkpoint_rule_breaks_return_ties_by_time():
     assert not is_better(117.29999999999995, 33.5, 117.3, 33.0)
     assert not is_better(117.3, 33.0, 117.3, 33.0)  # an exact repeat keeps the earliest
     assert is_better(117.3, 29.0, 117.3, float("nan")) is False  # an old checkpoint's unknown time: no tie-break
+
+
+def test_snapshot_equals_the_final_policy_of_the_shorter_run(tmp_path):
+    """The docstring's promise: the snapshot at N of a longer run is the final policy of a run of N decisions."""
+    import torch
+
+    from lyap_rl.config import SEACConfig, TrainConfig
+    from lyap_rl.train import Trainer, load_agent, snapshot_path
+
+    algo = SEACConfig(hidden=(16, 16), batch_size=32, k_init=50)
+    for name, steps, snaps in (("long", 300, (200,)), ("short", 200, ())):
+        Trainer("seac", "point_mass", tmp_path / name, algo,
+                TrainConfig(steps=steps, seed=3, eval_every=100, eval_episodes=1, progress=False,
+                            snapshots=snaps)).run()
+    assert snapshot_path(tmp_path / "long", 200).is_file()
+    snap, env1, _ = load_agent(tmp_path / "long", snapshot=200)
+    short, env2, _ = load_agent(tmp_path / "short")
+    for p, q in zip(snap.sac.actor.parameters(), short.sac.actor.parameters()):
+        assert torch.equal(p, q)
+    env1.close(), env2.close()
+    with pytest.raises(ValueError, match="snapshots"):
+        TrainConfig(steps=100, snapshots=(150,))
+    with pytest.raises(ValueError, match="snapshots"):
+        TrainConfig(steps=100, snapshots=(50, 50))
