@@ -13,7 +13,7 @@ import math
 import sys
 from pathlib import Path
 
-from .config import ALGO_CONFIGS, load_config_file
+from .config import ALGO_CONFIGS, NAMED_PRESETS, load_config_file
 from .environments import ENV_NAMES
 
 DEFAULT_STEPS = 60_000
@@ -38,7 +38,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     from .train import Trainer
 
     if args.resume:
-        clash = [f"--{k.replace('_', '-')}" for k in ("algo", "env", "config", "seed", "out")
+        clash = [f"--{k.replace('_', '-')}" for k in ("algo", "env", "config", "seed", "out", "preset")
                  if getattr(args, k) is not None]
         if clash or args.overwrite:
             raise ValueError(f"--resume continues the run as configured in its folder; {', '.join(clash or ['--overwrite'])}"
@@ -57,7 +57,7 @@ def cmd_train(args: argparse.Namespace) -> int:
                 train[key] = value
         if args.no_progress:
             train["progress"] = False
-        rc = RunConfig.build(algo, env, {**sections, "train": train})
+        rc = RunConfig.build(algo, env, {**sections, "train": train}, preset=args.preset)
         out = args.out or f"runs/{algo}-{env}-s{rc.train.seed}"
         trainer = Trainer(rc.algo_name, rc.env_name, out, rc.algo, rc.train, rc.env)
         result = trainer.run(overwrite=args.overwrite)
@@ -219,6 +219,8 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--seed", type=_int_at_least(0), default=None)
     t.add_argument("--out", default=None, help="run folder (default runs/ALGO-ENV-sSEED)")
     t.add_argument("--config", default=None, help='JSON file {"algo": {...}, "train": {...}, "env": {...}}')
+    t.add_argument("--preset", choices=sorted(NAMED_PRESETS), default=None,
+                   help="named settings under --config: 'paper' = the reference code's hyper-parameters")
     t.add_argument("--resume", default=None, metavar="DIR", help="continue the run in DIR from its checkpoint")
     t.add_argument("--overwrite", action="store_true", help="replace the run already in the --out folder")
     t.add_argument("--eval-episodes", type=_int_at_least(0), default=5,

@@ -425,12 +425,31 @@ ENV_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
 }
 
 
-def default_algo_config(algo: str, env_name: str, **overrides: Any) -> SACConfig:
-    """The configuration used when none is given: dataclass defaults + ``ENV_PRESETS`` + ``overrides``."""
+# The reference code's settings (REFERENCE.md, "Reference hyperparameters"): the Trackmania MOSEAC code for
+# the shared SAC and MOSEAC (psi = 1e-4, alpha_max = 10, window 20, c = 0.02), its SEAC weights, and the
+# original CTCO code's example values where the CTCO paper gives none (rho = 0.4, c_D = 0.02, tau = 0.01,
+# batch 100). The paper's squared-error critic loss and per-decision discount are kept too.
+_PAPER_SAC = {"hidden": (256, 256), "actor_lr": 2e-4, "critic_lr": 3e-4, "batch_size": 256, "buffer_size": 100_000,
+              "gamma": 0.95, "discount": "per-decision", "tau": 0.005, "temperature": 0.01, "k_init": 5000,
+              "critic_loss": "mse"}
+NAMED_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
+    "paper": {"moseac": {**_PAPER_SAC, "psi": 1e-4, "alpha_max": 10.0, "window": 20, "eps_coef": 0.02},
+              "seac": {**_PAPER_SAC, "w_task": 3.0, "w_energy": 0.001, "w_time": 0.01},
+              "sac": {**_PAPER_SAC, "fixed_rate_hz": 20.0},
+              "ctco": {**_PAPER_SAC, "rho": 0.4, "duration_penalty": 0.02, "tau": 0.01, "batch_size": 100}},
+}
+
+
+def default_algo_config(algo: str, env_name: str, preset: str | None = None, **overrides: Any) -> SACConfig:
+    """The configuration used when none is given: dataclass defaults + ``ENV_PRESETS`` + the named
+    ``preset`` (:data:`NAMED_PRESETS`, e.g. ``"paper"``) + ``overrides``."""
     if algo not in ALGO_CONFIGS:
         raise ValueError(f"algo must be one of {sorted(ALGO_CONFIGS)}, got {algo!r}")
-    preset = ENV_PRESETS.get(env_name, {}).get(algo, {})
-    return ALGO_CONFIGS[algo].from_dict({**preset, **overrides}, "algo")
+    if preset is not None and preset not in NAMED_PRESETS:
+        raise ValueError(f"preset must be one of {sorted(NAMED_PRESETS)} or None, got {preset!r}")
+    named = NAMED_PRESETS[preset][algo] if preset is not None else {}
+    env_preset = ENV_PRESETS.get(env_name, {}).get(algo, {})
+    return ALGO_CONFIGS[algo].from_dict({**env_preset, **named, **overrides}, "algo")
 
 
 SECTIONS = ("algo", "train", "env")
@@ -465,9 +484,10 @@ class RunConfig:
     env: dict[str, Any]
 
     @classmethod
-    def build(cls, algo_name: str, env_name: str, sections: dict[str, Any] | None = None) -> "RunConfig":
+    def build(cls, algo_name: str, env_name: str, sections: dict[str, Any] | None = None,
+              preset: str | None = None) -> "RunConfig":
         """Validate ``sections`` (``algo`` / ``train`` / ``env``, as in a config file) for ``algo_name`` on
-        ``env_name``; the algorithm section goes on top of :func:`default_algo_config`."""
+        ``env_name``; the algorithm section goes on top of :func:`default_algo_config` (with ``preset``)."""
         from .environments import validate_env_config
 
         sections = dict(sections or {})
@@ -478,7 +498,7 @@ class RunConfig:
             if not isinstance(sections.get(name, {}), dict):
                 raise ValueError(f"config section {name!r} must be an object, got {sections[name]!r}")
         env = validate_env_config(env_name, sections.get("env", {}))
-        algo = default_algo_config(algo_name, env_name, **sections.get("algo", {}))
+        algo = default_algo_config(algo_name, env_name, preset, **sections.get("algo", {}))
         train = TrainConfig.from_dict(sections.get("train", {}), "train")
         return cls(algo_name, env_name, algo, train, env)
 

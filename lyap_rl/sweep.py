@@ -6,7 +6,8 @@ A sweep config (JSON or TOML)::
      "envs": {"racing": {}},                                       # name -> env settings (or a list)
      "seeds": [0, 1, 2, 3, 4],
      "train": {"steps": 60000, "eval_every": 2500, "eval_episodes": 3},
-     "evaluation": {"final_episodes": 10, "best_episodes": 30, "seed": 12345}}
+     "evaluation": {"final_episodes": 10, "best_episodes": 30, "seed": 12345},
+     "preset": null}                                               # or "paper": the reference code's settings
 
 A method is an algorithm name, or ``ALGO@LABEL`` for a variant of it (``"moseac@lr1e-4": {"actor_lr":
 1e-4}`` next to ``"moseac": {}`` compares one change against the defaults in one sweep; the report
@@ -36,7 +37,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
-from .config import ALGO_CONFIGS, ConfigBase, RunConfig, check_range
+from .config import ALGO_CONFIGS, NAMED_PRESETS, ConfigBase, RunConfig, check_range
 from .environments import ENVS
 from .io import read_json, write_json
 
@@ -96,8 +97,9 @@ class SweepConfig:
     seeds: tuple[int, ...]
     train: dict[str, Any]
     evaluation: EvalPlan
+    preset: str | None = None
 
-    KEYS = ("algos", "envs", "seeds", "train", "evaluation")
+    KEYS = ("algos", "envs", "seeds", "train", "evaluation", "preset")
 
     @classmethod
     def from_dict(cls, d: Any, source: str = "sweep config") -> "SweepConfig":
@@ -126,7 +128,10 @@ class SweepConfig:
         if "seed" in train:
             raise ValueError(f"{source}: train.seed: the sweep's seeds list sets every run's seed")
         evaluation = EvalPlan.from_dict(d.get("evaluation", {}), "evaluation")
-        cfg = cls(algos, envs, tuple(seeds), dict(train), evaluation)
+        preset = d.get("preset")
+        if preset is not None and preset not in NAMED_PRESETS:
+            raise ValueError(f"{source}: preset must be one of {sorted(NAMED_PRESETS)} or null, got {preset!r}")
+        cfg = cls(algos, envs, tuple(seeds), dict(train), evaluation, preset)
         cfg.runs()  # builds (and so validates) every run's configuration
         return cfg
 
@@ -172,7 +177,8 @@ class SweepConfig:
                 for seed in self.seeds:
                     try:
                         rc = RunConfig.build(algo, env, {"algo": algo_cfg, "env": env_cfg,
-                                                         "train": {"progress": False, **self.train, "seed": seed}})
+                                                         "train": {"progress": False, **self.train, "seed": seed}},
+                                             preset=self.preset)
                     except ValueError as exc:
                         raise ValueError(f"algos.{method} on envs.{env}: {exc}") from None
                     out.append(RunSpec(f"{method}-{env}-s{seed}", method, algo, env, seed, rc))
@@ -318,7 +324,8 @@ def run_sweep(cfg: SweepConfig, out: str | Path, *, backend: str = "ray", addres
         run_state(out / "runs" / sp.name, sp.config)
     (out / "runs").mkdir(parents=True, exist_ok=True)
     write_json(out / "sweep.json", {"algos": cfg.algos, "envs": cfg.envs, "seeds": list(cfg.seeds),
-                                    "train": cfg.train, "evaluation": dataclasses.asdict(cfg.evaluation)})
+                                    "train": cfg.train, "evaluation": dataclasses.asdict(cfg.evaluation),
+                                    "preset": cfg.preset})
     echo = echo or (lambda s: None)
     args = {sp.name: (str(out / "runs" / sp.name), sp.config.to_dict(), dataclasses.asdict(cfg.evaluation),
                       str(out / "logs" / f"{sp.name}.log")) for sp in specs}

@@ -39,3 +39,33 @@ def test_round_trip_and_unknown_keys():
     assert MOSEACConfig.from_dict(c.to_dict()) == c
     with pytest.raises(ValueError, match="unknown"):
         MOSEACConfig.from_dict({"psy": 0.1})
+
+
+def test_paper_preset_is_the_reference_codes_settings():
+    from lyap_rl.config import RunConfig, default_algo_config
+
+    m = default_algo_config("moseac", "racing", "paper")
+    assert (m.hidden, m.actor_lr, m.critic_lr, m.gamma, m.temperature, m.k_init, m.psi, m.alpha_max, m.eps_coef,
+            m.critic_loss) == ((256, 256), 2e-4, 3e-4, 0.95, 0.01, 5000, 1e-4, 10.0, 0.02, "mse")
+    s = default_algo_config("seac", "racing", "paper")
+    assert (s.w_task, s.w_energy, s.w_time) == (3.0, 0.001, 0.01)
+    c = default_algo_config("ctco", "racing", "paper")
+    assert (c.rho, c.duration_penalty, c.tau, c.batch_size) == (0.4, 0.02, 0.01, 100)  # over the racing env preset
+    assert default_algo_config("sac", "racing", "paper").fixed_rate_hz == 20.0
+    # explicit settings go on top of the preset; an unknown preset is one line naming it
+    assert RunConfig.build("moseac", "racing", {"algo": {"gamma": 0.9}}, preset="paper").algo.gamma == 0.9
+    with pytest.raises(ValueError, match="preset must be one of"):
+        default_algo_config("moseac", "racing", "papr")
+
+
+def test_cli_train_preset(tmp_path):
+    import json
+
+    from lyap_rl.cli import main
+
+    out = tmp_path / "run"
+    assert main(["train", "--env", "point_mass", "--preset", "paper", "--steps", "60", "--out", str(out),
+                 "--eval-episodes", "0", "--no-progress"]) == 0
+    cfg = json.loads((out / "config.json").read_text())
+    assert cfg["algo"]["gamma"] == 0.95 and cfg["algo"]["hidden"] == [256, 256]
+    assert main(["train", "--resume", str(out), "--preset", "paper"]) == 2

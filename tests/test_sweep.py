@@ -46,6 +46,7 @@ def _strict(path):
     ({"evaluation": {"best_episodes": 1}}, "best_episodes"),
     ({"algos": []}, "algos"),
     ({"algos": {"moseac@a/b": {}}}, "moseac@a/b"),
+    ({"preset": "papr"}, "preset"),
     ({"algos": {"mosea@x": {}}}, "mosea"),
     ({"algos": {"moseac@lr": {"actor_lr": -1}}}, "actor_lr"),
 ])
