@@ -1,20 +1,29 @@
-"""The teaching notebook's code cells run as written (slow: it trains for half a minute)."""
+"""The teaching notebooks are committed executed: every code cell has run, in order, without an error.
+
+(The notebooks themselves are executed by the test command, ``pytest --nbmake tests examples``.)
+"""
 
 import json
 from pathlib import Path
 
 import pytest
 
-NOTEBOOK = Path(__file__).resolve().parents[1] / "examples" / "01_elastic_time_steps.ipynb"
+NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "examples").glob("*.ipynb"))
 
 
-@pytest.mark.slow
-def test_notebook_cells_run(tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)
-    nb = json.loads(NOTEBOOK.read_text())
-    env: dict = {}
-    for cell in nb["cells"]:
-        if cell["cell_type"] == "code":
-            exec(compile("".join(cell["source"]), str(NOTEBOOK), "exec"), env)
-    assert env["res"].final_eval.summary()["success_rate"] >= 0.8
-    assert (tmp_path / "runs/notebook/metrics.csv").exists()
+def test_the_six_lessons_are_there():
+    assert [p.name[:3] for p in NOTEBOOKS] == ["01_", "02_", "03_", "04_", "05_", "06_"]
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
+def test_notebook_is_committed_with_its_outputs(path):
+    nb = json.loads(path.read_text())
+    code = [c for c in nb["cells"] if c["cell_type"] == "code"]
+    assert code, "a lesson without code"
+    assert [c["execution_count"] for c in code] == list(range(1, len(code) + 1)), "not executed top to bottom"
+    for c in code:
+        assert not [o for o in c["outputs"] if o["output_type"] == "error"], "committed with an error"
+    figures = sum("image/png" in o.get("data", {}) for c in code for o in c["outputs"])
+    assert figures >= 1, "a lesson without a figure"
+    markdown = "".join("".join(c["source"]) for c in nb["cells"] if c["cell_type"] == "markdown")
+    assert "## Exercises" in markdown

@@ -7,14 +7,17 @@
 * :class:`FiniteSMDP`, :func:`soft_q_star`: finite semi-MDPs with exact soft Q*.
 * :class:`ElasticLQ`: the held double integrator with Riccati Q* (python-control).
 * :func:`check_robbins_monro`, :func:`check_two_timescale`: step-size conditions.
+* :func:`check_alpha_m_schedule`: claim 1's properties for any object with ``observe_episode``.
 """
 
+from .alpha_m import check_alpha_m_schedule
 from .falsify import FalsifyResult, falsify
 from .lq import ElasticLQ, closed_loop, zoh
 from .result import STATUSES, VerificationResult, verdict_from_margins
 from .smdp import FiniteSMDP, SoftQStar, soft_bellman, soft_policy_evaluation, soft_q_star, soft_value
 from .stepsizes import check_robbins_monro, check_two_timescale
 
-__all__ = ["STATUSES", "ElasticLQ", "FalsifyResult", "FiniteSMDP", "SoftQStar", "VerificationResult", "check_robbins_monro",
+__all__ = ["STATUSES", "ElasticLQ", "FalsifyResult", "FiniteSMDP", "SoftQStar", "VerificationResult",
+           "check_alpha_m_schedule", "check_robbins_monro",
            "check_two_timescale", "closed_loop", "falsify", "soft_bellman", "soft_policy_evaluation", "soft_q_star",
            "soft_value", "verdict_from_margins", "zoh"]
