@@ -72,6 +72,9 @@ ENVS: dict[str, EnvEntry] = {
         EnvEntry("point_mass", "lyap_rl/ElasticPointMass-v0", "lyap_rl.envs.point_mass:PointMassEnv",
                  "lyap_rl.envs.point_mass:PointMassConfig", gym_kwargs={"duration_action": "normalised"},
                  mujoco=False),
+        EnvEntry("finite_smdp", "lyap_rl/FiniteSMDP-v0", "lyap_rl.verify.smdp_env:SMDPEnv",
+                 "lyap_rl.verify.smdp_env:SMDPEnvConfig", gym_kwargs={"duration_action": "normalised"},
+                 mujoco=False),
         *(EnvEntry(name, _suite_gym_id(name), f"{_GYM}:make_suite_gym", "lyap_rl.envs.elastic:SuiteConfig",
                    kwargs={"name": name}) for name in SUITE_TASKS),
     ]

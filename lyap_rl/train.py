@@ -19,7 +19,7 @@ import shutil
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Sequence
 
 import numpy as np
 import torch
@@ -200,6 +200,18 @@ def load_agent(run_dir: str | Path, best: bool = False, snapshot: int | None = N
     return agent, env, trainer
 
 
+class Callback:
+    """Hooks of :meth:`Trainer.run` (override what you need): after each gradient update (``updates``
+    done so far, at decision ``decision``) and after each episode end (after the agent's own
+    end-of-episode hook, so MOSEAC's alpha_m is already updated)."""
+
+    def on_update(self, agent: Agent, updates: int, decision: int) -> None:
+        pass
+
+    def on_episode_end(self, agent: Agent, episode: int, decision: int) -> None:
+        pass
+
+
 class Trainer:
     """Train one algorithm on one environment, writing a run folder.
 
@@ -297,7 +309,8 @@ class Trainer:
         return s
 
     # -- the loop ----------------------------------------------------------------
-    def run(self, resume: bool = False, overwrite: bool = False) -> TrainResult:
+    def run(self, resume: bool = False, overwrite: bool = False,
+            callbacks: "Sequence[Callback]" = ()) -> TrainResult:
         """Train until ``train_config.steps`` decisions; returns a :class:`TrainResult`.
 
         Parameters
@@ -306,7 +319,11 @@ class Trainer:
             Continue the run in ``out_dir`` from its checkpoint.
         overwrite
             Replace a run already in ``out_dir`` (without it, that is an error).
+        callbacks
+            :class:`Callback` objects called after every gradient update and every episode end
+            (e.g. :class:`lyap_rl.verify.LyapunovMonitor`); they observe and must not draw randomness.
         """
+        self._callbacks = tuple(callbacks)
         tc = self.train_config
         torch.set_num_threads(tc.torch_threads)
         self._prepare_folder(resume, overwrite)
@@ -385,6 +402,8 @@ class Trainer:
             losses = agent.update()
             s.updates += 1
             s.utd_acc -= 1.0
+            for cb in self._callbacks:
+                cb.on_update(agent, s.updates, s.decision)
             if not bool(torch.isfinite(losses).all()):
                 raise NonFiniteLossError(
                     f"non-finite loss at decision {s.decision} (critic, actor, temperature, entropy = "
@@ -394,6 +413,8 @@ class Trainer:
     def _end_episode(self, agent: Agent, s: LoopState, ep: _Episode, info: dict, losses: torch.Tensor, log: RunLog,
                      wall0: float) -> None:
         sched = agent.on_episode_end(np.array(ep.rewards if ep.rewards else [0.0]))
+        for cb in self._callbacks:
+            cb.on_episode_end(agent, s.episode, s.decision)
         now = time.perf_counter()
         log.episode({
             "decision": s.decision, "episode": s.episode, "return": ep.task, "shaped_return": ep.shaped,

@@ -278,7 +278,15 @@ def test_planted_growing_lyapunov_trajectory_is_reported():
 def test_claim2_refutes_on_a_real_run():
     from lyap_rl.proofs import claim2_paper_lyapunov as c2
 
-    a, b, c, d = c2.run(quick=True)
-    assert a.status == "refuted" and a.counterexample["alpha_m_k+1"] > a.counterexample["alpha_m_k"]
+    a, b, c, d, e = c2.run(quick=True)
+    # exact iteration, Q* at the current alpha_m: no rise at the cap on this run (a search cannot prove it)
+    assert a.status == "inconclusive" and a.evidence["steps_at_cap"] > 0 and a.evidence["rises_at_cap"] == 0
+    assert a.evidence["V_rises_at_alpha_m_increases"] > 0  # reported as evidence, not as a refutation
+    # Q* frozen at alpha_m0: V rises after the cap, converging to a positive constant
+    assert b.status == "refuted" and b.counterexample["V_k+1"] > b.counterexample["V_k"]
+    assert b.counterexample["alpha_m"] == 2.0
     assert c.status == "refuted" and abs(c.counterexample["dropped_dQstar_term"]) > c.counterexample["second_order"]
-    assert d.status == "refuted" and d.counterexample["V_k+1"] > d.counterexample["V_k"]  # the LQ testbed
+    assert d.status == "inconclusive"  # the LQ testbed contracts at the cap
+    # the real learner: sampled updates raise V at alpha_max
+    assert e.status == "refuted" and e.counterexample["V_k+1"] > e.counterexample["V_k"]
+    assert e.counterexample["alpha_m"] == 1.3 and e.evidence["V_rises_by_cause"]["learning"] >= 1

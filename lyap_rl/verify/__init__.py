@@ -8,6 +8,8 @@
 * :class:`ElasticLQ`: the held double integrator with Riccati Q* (python-control).
 * :func:`check_robbins_monro`, :func:`check_two_timescale`: step-size conditions.
 * :func:`check_alpha_m_schedule`: claim 1's properties for any object with ``observe_episode``.
+* :class:`LyapunovMonitor`: the paper's V along real MOSEAC training on the finite-SMDP env
+  (:mod:`~lyap_rl.verify.smdp_env`), a Trainer callback.
 """
 
 from .alpha_m import check_alpha_m_schedule
@@ -18,6 +20,15 @@ from .smdp import FiniteSMDP, SoftQStar, soft_bellman, soft_policy_evaluation, s
 from .stepsizes import check_robbins_monro, check_two_timescale
 
 __all__ = ["STATUSES", "ElasticLQ", "FalsifyResult", "FiniteSMDP", "SoftQStar", "VerificationResult",
-           "check_alpha_m_schedule", "check_robbins_monro",
+           "LyapunovMonitor", "check_alpha_m_schedule", "check_robbins_monro",
            "check_two_timescale", "closed_loop", "falsify", "soft_bellman", "soft_policy_evaluation", "soft_q_star",
            "soft_value", "verdict_from_margins", "zoh"]
+
+
+def __getattr__(name: str):
+    # imported on use: the monitor needs the trainer, which the rest of verify does not
+    if name == "LyapunovMonitor":
+        from .monitor import LyapunovMonitor
+
+        return LyapunovMonitor
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
