@@ -181,7 +181,7 @@ def cmd_report(args: argparse.Namespace) -> int:
         path = write_report(report, figures=not args.no_figures)
         summary, message = report.summary, f"{len(report.runs)} runs ({len(report.missing)} missing) -> {path}"
     if args.readme:
-        update_readme(d / "summary.json", args.readme)
+        update_readme(d / "summary.json", args.readme, block=args.block, table=args.table)
     print(headline_table(summary) if args.markdown else message)
     return 0
 
@@ -252,6 +252,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("dir", help="a sweep folder, or a folder holding a copied summary.json (--readme/--markdown only)")
     r.add_argument("--markdown", action="store_true", help="print the headline table (markdown)")
     r.add_argument("--readme", default=None, help="fill the sweep-table block of this README from summary.json")
+    r.add_argument("--block", default="sweep-table", help="README block to fill: <!-- BLOCK:begin --> ... end")
+    r.add_argument("--table", choices=["headline", "stability"], default="headline", help="what --readme writes")
     r.add_argument("--no-figures", action="store_true")
     r.add_argument("--reference", default="moseac",
                    help="method the others are compared with (paired tests, probability of improvement)")

@@ -413,13 +413,16 @@ ALGO_CONFIGS: dict[str, type[SACConfig]] = {"moseac": MOSEACConfig, "seac": SEAC
 # Per-environment recommended overrides, applied on top of the dataclass
 # defaults when no configuration is given (documented in the README).
 ENV_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
-    # TMRL's progress reward is ~v/300 per decision at D_min; the paper's c = 0.2
-    # (alpha_eps = 0.1) would make every decision a loss and crashing optimal.
-    # c = 0.02 is the authors' Trackmania value.
+    # TMRL's progress reward makes a MOSEAC decision worth alpha_m v D_min / 10 - alpha_eps whatever D, so a
+    # decision pays only above v = 10 alpha_eps / (alpha_m D_min): 30 m/s with the paper's c = 0.2 (every
+    # decision a loss), 3 m/s with the authors' Trackmania c = 0.02, 1.5 m/s with c = 0.01. With c = 0.02 the
+    # critic underestimated the start (Q(s0) ~ 0 against realised discounted returns of 2-3) and standing
+    # still until the no-progress end competed with driving: final policies collapsed on 2 of 3 seeds
+    # (README, "Training stability"); c = 0.01 kept them lapping (tuned on seeds 0-2, confirmed on 0-4).
     # CTCO: our laps take 30-45 s, not the original's 10 s episodes; rho = 0.1/s is the per-second
     # discount that gamma = 0.99 per decision implies at ~0.1 s decisions (the other methods'), and
     # c_D = 0.01 is MOSEAC's per-decision penalty here (alpha_eps at alpha_m = 1).
-    "racing": {"moseac": {"eps_coef": 0.02}, "ctco": {"rho": 0.1, "duration_penalty": 0.01}},
+    "racing": {"moseac": {"eps_coef": 0.01}, "ctco": {"rho": 0.1, "duration_penalty": 0.01}},
     # the point mass's time quantum is 0.05 s: re-evaluate the option's control every quantum
     "point_mass": {"ctco": {"option_substep": 1}},
 }

@@ -430,6 +430,31 @@ def headline_table(summary: dict, env: str = "racing") -> str:
     return "\n".join(lines)
 
 
+def stability_table(summary: dict, env: str = "racing") -> str:
+    """Markdown: per method, the final policy's lap rate and time, and the training-stability figures
+    (with the seeds lapping at each shorter budget, where the runs kept policy snapshots)."""
+    e = summary["envs"].get(env)
+    if e is None:
+        return f"(no {env} runs)"
+    budgets = sorted({int(n) for m in e["methods"].values() for n in m.get("snapshots", {})})
+    head = ("| method | seeds | final lap rate | final lap time (s) | final laps >= 90% | "
+            + "".join(f"at {n:,}: laps >= 90% | " for n in budgets)
+            + "stays lapped | collapses | final / best lap time |")
+    lines = [head, "|" + "---|" * (8 + len(budgets))]
+    for algo, m in e["methods"].items():
+        st_ = m["stability"]
+        snaps = "".join((f"{t['final_success_seeds']} of {t['seeds']} | " if (t := m.get("snapshots", {}).get(str(n)))
+                         else "- | ") for n in budgets)
+        lines.append(f"| {algo} | {len(m['seeds'])} | {_cell(m['final']['success_rate'], 2)} | "
+                     f"{_cell(m['final']['time_per_success'], 2)} | {st_['final_success_seeds']} of {st_['seeds']} | "
+                     f"{snaps}{_fmt(st_['stays_lapped'])} | {sum(m.get('collapses', []))} | "
+                     f"{_fmt(st_.get('final_over_best_time'), 3)} |")
+    return "\n".join(lines)
+
+
+TABLES = {"headline": headline_table, "stability": stability_table}
+
+
 def episodes_table(summary: dict, env: str = "racing") -> str:
     e = summary["envs"].get(env)
     if e is None:
@@ -493,18 +518,11 @@ def write_report(report: Report, out: str | Path | None = None, figures: bool = 
             lines += [f"Lap-time limit T* = {lt['t_star']:.2f} s (standing start, the point-mass car model of "
                       "`lyap_rl.envs.min_time`); best-policy lap time (IQM) / T*: "
                       + ", ".join(f"{a} {_fmt(r)}" for a, r in lt["best_lap_over_t_star"].items()), ""]
-        lines += ["Training stability: seeds whose final policy lapped in >= 90% of its evaluation episodes, and "
-                  "the fraction of periodic evaluations after the first lap in which every episode lapped (mean over "
-                  "seeds), and collapses (stretches of evaluations without a lap after the first all-lap one, summed over "
-                  "seeds; `lyap_rl.diagnostics`):", "",
-                  "| method | final policy laps >= 90% | stays lapped | collapses | final / best lap time (median) |",
-                  "|---|---|---|---|---|"]
-        for algo, m in e["methods"].items():
-            st_ = m["stability"]
-            lines.append(f"| {algo} | {st_['final_success_seeds']} of {st_['seeds']} seeds | "
-                         f"{_fmt(st_['stays_lapped'])} | {sum(m.get('collapses', []))} | "
-                         f"{_fmt(st_.get('final_over_best_time'), 3)} |")
-        lines.append("")
+        lines += ["Training stability: seeds whose final policy lapped in >= 90% of its evaluation episodes, the "
+                  "fraction of periodic evaluations after the first lap in which every episode lapped (mean over "
+                  "seeds), collapses (stretches of evaluations without a lap after the first all-lap one, summed over "
+                  "seeds; `lyap_rl.diagnostics`) and the final policy's lap time over the best checkpoint's:", "",
+                  stability_table(s, env), ""]
         budgets = sorted({int(n) for m in e["methods"].values() for n in m.get("snapshots", {})})
         if budgets:
             lines += ["Final policies at shorter budgets (policy snapshots of the same runs, which equal the final "
@@ -526,17 +544,20 @@ def write_report(report: Report, out: str | Path | None = None, figures: bool = 
     return out / "report.md"
 
 
-BEGIN, END = "<!-- sweep-table:begin -->", "<!-- sweep-table:end -->"
 
 
-def update_readme(summary_path: str | Path, readme: str | Path, env: str = "racing") -> None:
-    """Replace the block between the sweep-table markers in ``readme`` by the table of ``summary_path``."""
+def update_readme(summary_path: str | Path, readme: str | Path, env: str = "racing", block: str = "sweep-table",
+                  table: str = "headline") -> None:
+    """Replace the block between ``<!-- BLOCK:begin -->`` and ``<!-- BLOCK:end -->`` in ``readme`` by the
+    ``table`` (:data:`TABLES`: ``"headline"`` or ``"stability"``) of ``summary_path``."""
+    if table not in TABLES:
+        raise ValueError(f"table must be one of {sorted(TABLES)}, got {table!r}")
+    begin, end = f"<!-- {block}:begin -->", f"<!-- {block}:end -->"
     summary = read_json(summary_path, "sweep summary")
     text = Path(readme).read_text()
-    if BEGIN not in text or END not in text:
-        raise ValueError(f"{readme}: no {BEGIN} ... {END} block to fill")
-    head, rest = text.split(BEGIN, 1)
-    _, tail = rest.split(END, 1)
-    table = headline_table(summary, env)
-    atomic_write_text(readme, f"{head}{BEGIN}\n{table}\n{END}{tail}")
+    if begin not in text or end not in text:
+        raise ValueError(f"{readme}: no {begin} ... {end} block to fill")
+    head, rest = text.split(begin, 1)
+    _, tail = rest.split(end, 1)
+    atomic_write_text(readme, f"{head}{begin}\n{TABLES[table](summary, env)}\n{end}{tail}")
 

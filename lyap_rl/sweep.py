@@ -200,6 +200,7 @@ def run_state(run_dir: Path, config: RunConfig) -> str:
     wanted = config.to_dict()
     for d in (existing, wanted):
         d["train"].pop("progress", None)
+        d["train"].pop("snapshots", None)  # they add files, they do not change the training
     if existing != wanted:
         diff = sorted(f"{sec}.{k}" for sec in ("algo", "train", "env") for k in
                       set(existing.get(sec, {})) | set(wanted.get(sec, {}))
@@ -233,7 +234,7 @@ def run_one(run_dir: str, config: dict[str, Any], evaluation: dict[str, Any], lo
 def _run_one(run_dir: Path, rc: RunConfig, plan: EvalPlan) -> dict[str, Any]:
     from .checkpoint import BEST, load
     from .evaluate import evaluate
-    from .train import Trainer, load_agent
+    from .train import Trainer, load_agent, snapshot_path
 
     t0 = time.perf_counter()
     state = run_state(run_dir, rc)
@@ -252,6 +253,8 @@ def _run_one(run_dir: Path, rc: RunConfig, plan: EvalPlan) -> dict[str, Any]:
     out["best_decision"] = load(run_dir / BEST)["decision"]
     snaps = {}
     for n in sorted(rc.train.snapshots):  # the final policy of each shorter budget
+        if not snapshot_path(run_dir, n).is_file():  # a run trained before the snapshot was asked for
+            continue
         agent, env, _ = load_agent(run_dir, snapshot=n)
         try:
             snaps[str(n)] = evaluate(agent, env, plan.final_episodes, plan.seed).to_dict()

@@ -196,6 +196,19 @@ def test_readme_block_is_filled_from_the_summary(tmp_path):
     table = headline_table(summary)
     assert "| lap-time limit T* (car model, casadi) | - | standing start | - | - | 20.00 | - |" in table
     assert "1.00 [0.50, 1.50] (n=2) = 0.05 T*" in table
+    # the stability table into a second block, with a snapshot budget column
+    m = summary["envs"]["racing"]["methods"]["moseac"]
+    m["stability"] = {"final_success_seeds": 1, "seeds": 2, "stays_lapped": 0.75, "final_over_best_time": 1.04}
+    m["collapses"] = [2, 1]
+    m["snapshots"] = {"40000": {"final_success_seeds": 2, "seeds": 2}}
+    (tmp_path / "summary.json").write_text(json.dumps(summary))
+    readme.write_text("<!-- stab:begin -->\n<!-- stab:end -->\n")
+    update_readme(tmp_path / "summary.json", readme, block="stab", table="stability")
+    text = readme.read_text()
+    assert "at 40,000: laps >= 90%" in text
+    assert "| moseac | 2 | 1.00 [0.50, 1.50] (n=2) | 1.00 [0.50, 1.50] (n=2) | 1 of 2 | 2 of 2 | 0.75 | 3 | 1.040 |" in text
+    with pytest.raises(ValueError, match="no <!-- other:begin -->"):
+        update_readme(tmp_path / "summary.json", readme, block="other")
 
 
 def test_stability_figures_by_hand():
