@@ -84,13 +84,24 @@ def run(quick: bool = False, seed: int = 0) -> list[VerificationResult]:
     eps = alpha_eps(alphas, c)
     positive_until = float(alphas[np.argmax(eps <= 0)]) if np.any(eps <= 0) else float("inf")
     reach = alphas <= 10.0
-    m_range = min(float(eps[reach].min()), float((c - eps[reach]).min()))
-    m_mono = float(-np.diff(eps[reach]).min())
+    a_r, e_r = alphas[reach], eps[reach]
+    in_range = np.minimum(e_r, c - e_r)
+    steps = -np.diff(e_r)
+    m_range, m_mono = float(in_range.min()), float(steps.min())
+    if min(m_range, m_mono) >= 0:
+        eps_cex = None
+    elif m_range <= m_mono:  # the worst violation: out of (0, c) ...
+        i = int(np.argmin(in_range))
+        eps_cex = {"property": "alpha_eps in (0, c)", "alpha_m": float(a_r[i]), "alpha_eps": float(e_r[i]), "c": c}
+    else:  # ... or an increase between neighbouring grid points
+        i = int(np.argmin(steps))
+        eps_cex = {"property": "alpha_eps decreasing", "alpha_m": [float(a_r[i]), float(a_r[i + 1])],
+                   "alpha_eps": [float(e_r[i]), float(e_r[i + 1])]}
     eps_res = VerificationResult(
         "1b", "alpha_eps(alpha_m) = c(1 - sigmoid(alpha_m - 1)) lies in (0, c) and decreases in alpha_m",
-        "holds" if min(m_range, m_mono) >= 0 else "refuted", min(m_range, m_mono),
+        "holds" if eps_cex is None else "refuted", min(m_range, m_mono),
         "analytic (sigmoid is strictly increasing with range (0, 1)) + exact float64 evaluation on a 1e-3 grid of "
-        "the reachable range [0, 10]", int(reach.sum()), None, None, time.perf_counter() - t0,
+        "the reachable range [0, 10]", int(reach.sum()), None, eps_cex, time.perf_counter() - t0,
         {"float64_alpha_eps_is_zero_from_alpha_m": positive_until,
          "note": "in floating point alpha_eps underflows to exactly 0 for alpha_m >= about 38; keep alpha_max below"})
 
@@ -103,13 +114,16 @@ def run(quick: bool = False, seed: int = 0) -> list[VerificationResult]:
     al = rng.uniform(a0, amax, k)
     R = moseac_reward(r_t, d, alpha_m=al, d_min=d_min, eps_coef=c)
     margin = float(bound - np.abs(R).max())
+    j = int(np.argmax(np.abs(R)))
+    r_cex = None if margin >= 0 else {"R_t": float(r_t[j]), "D": float(d[j]), "alpha_m": float(al[j]),
+                                      "abs_R": float(abs(R[j])), "bound": bound}
     # near-tight corner: R_t = -r_max, D = D_min, alpha_m = alpha_max
     corner = float(abs(moseac_reward(-r_max, d_min, alpha_m=amax, d_min=d_min, eps_coef=c)))
     r_res = VerificationResult(
         "1c", "|R| <= alpha_max * max|R_t| + alpha_eps(alpha_m0) for the MOSEAC reward",
         "holds" if margin >= 0 else "refuted", margin,
         "analytic (R_tau = D_min/D in (0, 1], alpha_eps decreasing so <= alpha_eps(alpha_m0)) + sampled check",
-        k, seed, None, time.perf_counter() - t0,
+        k, seed, r_cex, time.perf_counter() - t0,
         {"bound": bound, "max_sampled_abs_R": float(np.abs(R).max()), "corner_value": corner,
          "setting": {"alpha_m0": a0, "alpha_max": amax, "max_abs_R_t": r_max, "c": c}})
     return [bounded, eps_res, r_res]

@@ -290,3 +290,78 @@ def test_claim2_refutes_on_a_real_run():
     # the real learner: sampled updates raise V at alpha_max
     assert e.status == "refuted" and e.counterexample["V_k+1"] > e.counterexample["V_k"]
     assert e.counterexample["alpha_m"] == 1.3 and e.evidence["V_rises_by_cause"]["learning"] >= 1
+
+
+def test_planted_penalty_and_reward_bound_violations_are_reported(monkeypatch):
+    """1b and 1c must refute a penalty that grows with alpha_m and a reward that exceeds its bound."""
+    from lyap_rl.proofs import claim1_alpha_m_bounded as c1
+    from lyap_rl.rewards import moseac_reward
+
+    monkeypatch.setattr(c1, "alpha_eps", lambda a, c: c / (1.0 + np.exp(-(np.asarray(a) - 1.0))))  # increasing
+    b = next(r for r in c1.run(quick=True) if r.claim_id == "1b")
+    assert b.status == "refuted" and b.margin < 0
+    monkeypatch.undo()
+    monkeypatch.setattr(c1, "moseac_reward", lambda *a, **k: 3.0 * moseac_reward(*a, **k))  # over the bound
+    c = next(r for r in c1.run(quick=True) if r.claim_id == "1c")
+    assert c.status == "refuted" and c.margin < 0
+
+
+def test_planted_qstar_bound_violation_is_reported(monkeypatch):
+    """4b must refute a Q* that moves with alpha_m faster than its sup-norm bound allows."""
+    from lyap_rl.proofs import claim4_qstar_alpha as c4
+
+    orig = c4.soft_q_star
+
+    def drifting(mdp, **kw):
+        out = orig(mdp, **kw)
+        out.q = out.q + 100.0 * kw["alpha_m"]
+        return out
+
+    monkeypatch.setattr(c4, "soft_q_star", drifting)
+    b = c4.run(quick=True)[1]
+    assert b.claim_id == "4b" and b.status == "refuted" and b.margin < 0
+
+
+def test_planted_constant_factor_violation_is_reported(monkeypatch):
+    """5b must refute when the scaled objective's gradient is not parallel (a sign flip of the factor)."""
+    from lyap_rl.proofs import claim5_gradient_direction as c5
+
+    orig = c5._cosine
+    monkeypatch.setattr(c5, "_cosine", lambda th, fn: -orig(th, fn))
+    b = c5.run(quick=True)[1]
+    assert b.claim_id == "5b" and b.status == "refuted" and b.counterexample is not None
+
+
+def test_interval_certificate_is_not_fooled_by_a_failure_between_grid_points():
+    """A gain and P whose decrease condition fails only on a band of D narrower than the grid spacing:
+    the grid alone would say "holds", the Lipschitz certificate must not."""
+    from lyap_rl.proofs import claim7_closed_loop_lq as c7
+
+    # found by a random search: lambda_min(P - A_cl(D)' P A_cl(D)) has an interior minimum at D ~ 0.133
+    P = np.array([[2.98755177, 0.03542515], [0.03542515, 0.06145982]])
+    K = np.array([[5.67885294, 3.57118852]])
+
+    def lam(D, kappa):  # independent of the certificate's code: direct eigenvalues
+        A = np.array([[1 - K[0, 0] * D * D / 2, D - K[0, 1] * D * D / 2], [-K[0, 0] * D, 1 - K[0, 1] * D]])
+        return np.linalg.eigvalsh((1 - kappa) * P - A.T @ P @ A).min()
+
+    dense = np.linspace(c7.D_MIN, c7.D_MAX, 20001)
+    lo, hi = -1.0, 0.0  # bisect kappa so that the worst D just fails
+    for _ in range(60):
+        mid = (lo + hi) / 2
+        lo, hi = (mid, hi) if min(lam(D, mid) for D in dense[::20]) > 0 else (lo, mid)
+    kappa = hi + 1e-4
+    vals = np.array([lam(D, kappa) for D in dense])
+    bad = dense[vals < 0]
+    assert len(bad) and bad.min() > c7.D_MIN + 0.01 and bad.max() < c7.D_MAX - 0.01  # an interior band
+    d_star = float(bad.mean())
+    # a grid whose points straddle the band: D* midway between two grid points
+    h = (c7.D_MAX - c7.D_MIN) / round((c7.D_MAX - c7.D_MIN) / (4 * (bad.max() - bad.min()) + 1e-3))
+    n = int(round((c7.D_MAX - c7.D_MIN) / h)) + 1
+    cert = c7.interval_certificate(P, K, kappa, n)
+    grid = cert["grid"]
+    if np.min(np.abs(grid - d_star)) < (bad.max() - bad.min()):  # shift so the band falls between points
+        n += 1
+        cert = c7.interval_certificate(P, K, kappa, n)
+    assert cert["grid_min"] > 0, "the grid itself saw the band; the test needs a coarser grid"
+    assert cert["certified_min"] < 0  # not certified: the band between the grid points is covered
