@@ -81,10 +81,18 @@ class ReferenceDriver:
         profile times ``speed_scale`` the target speed.
     speed_scale : float
         Factor on the line's speed profile (<= 1 leaves the tracking controller a margin).
+    speed_lead : float or None
+        Speed target over the next ``speed_lead`` seconds of track (the minimum of the reference there).
+        None (default): the conservative preview, the minimum over three lateral previews, which the
+        centreline profile needs; a line's speed profile already brakes for its corners, and 0.2 s
+        is enough to follow it (:func:`lyap_rl.envs.min_time.validate_in_simulator`).
     """
 
     def __init__(self, env: RacingEnvironment, params: DriverParams = DriverParams(), elastic: bool = False,
-                 line=None, speed_scale: float = 1.0) -> None:
+                 line=None, speed_scale: float = 1.0, speed_lead: float | None = None) -> None:
+        if speed_lead is not None and not speed_lead >= 0:
+            raise ValueError(f"speed_lead must be >= 0 seconds or None, got {speed_lead}")
+        self.speed_lead = speed_lead
         self.env = env
         self.p = params
         self.elastic = elastic and env.durations.fixed_duration is None
@@ -118,7 +126,11 @@ class ReferenceDriver:
         delta = self.p.wheelbase * kappa - float(k_gain @ np.array([e_y, e_psi]))
         steer = np.clip(delta / self.max_steer, -1.0, 1.0)
         window = (np.arange(i, i + 3 * ahead + 10)) % tr.n_points
-        v_target = float(self.v_ref[window].min())
+        if self.speed_lead is None:
+            v_target = float(self.v_ref[window].min())
+        else:
+            lead = int(round(max(v, 2.0) * self.speed_lead / tr.spacing))
+            v_target = float(self.v_ref[(np.arange(i, i + lead + 1)) % tr.n_points].min())
         err = v_target - v
         gas = np.clip(self.p.speed_gain * err, 0.0, 1.0) * 2 - 1
         brake = np.clip(-self.p.speed_gain * err, 0.0, 1.0) * 2 - 1

@@ -171,3 +171,35 @@ def min_time_lap(track: Track | None = None, car: CarParams | None = None, *, st
     line = pts + E[:, None] * nrm / np.linalg.norm(nrm, axis=1, keepdims=True)
     return MinTimeLap(float(np.sum(np.asarray(get(dt)))), s, E, XI, V, np.asarray(get(ax)).ravel(),
                       np.asarray(get(kv)).ravel(), line, start, solve_time, status)
+
+
+def validate_in_simulator(margin: float = 0.25, speed_lead: float = 0.2, rate_hz: float = 30.0, seed: int = 1,
+                          speed_scale: float = 1.0) -> dict[str, float]:
+    """Drive the minimum-time line in MuJoCo and compare the lap time with ``T*``.
+
+    The line is solved on the track narrowed by ``margin`` metres on each side (room for the tracking
+    errors of a real controller), and driven by :class:`~lyap_rl.envs.driver.ReferenceDriver` with that
+    line's references, its speed profile times ``speed_scale`` and a ``speed_lead`` speed preview, at
+    ``rate_hz``, from the environment's standing start.
+
+    Returns
+    -------
+    dict
+        ``t_star`` (full width), ``t_star_line`` (the narrowed track's, the line driven), ``lap_time``
+        (MuJoCo, simulated seconds), ``lap_completed`` and ``ratio = lap_time / t_star_line``.
+    """
+    from .driver import ReferenceDriver, drive_lap
+    from .racing import RacingConfig, make_racing
+
+    if not 0 <= margin < Track().width / 2:
+        raise ValueError(f"margin must be in [0, {Track().width / 2}) metres, got {margin}")
+    full = min_time_lap(start="standing")
+    line = min_time_lap(Track(width=Track().width - 2 * margin), start="standing")
+    env = make_racing(RacingConfig(fixed_rate_hz=rate_hz), seed=seed)
+    try:
+        res = drive_lap(env, ReferenceDriver(env, line=line, speed_scale=speed_scale, speed_lead=speed_lead))
+    finally:
+        env.close()
+    return {"t_star": full.lap_time, "t_star_line": line.lap_time, "lap_time": res.lap_time,
+            "lap_completed": bool(res.lap_completed), "ratio": res.lap_time / line.lap_time,
+            "decisions": res.decisions}

@@ -56,3 +56,16 @@ def test_the_reference_driver_can_track_the_optimal_line_at_reduced_speed():
     np.testing.assert_allclose(drv.e_ref[0], lap.offset[0], atol=1e-9)
     res = drive_lap(env, drv)
     assert res.lap_completed and lap.lap_time < res.lap_time < 45.0
+
+
+@pytest.mark.slow
+def test_the_optimal_line_is_driven_in_mujoco_within_a_quarter_of_t_star():
+    """Measured (README): tracking the line of the track narrowed by 0.25 m a side, at its full speed profile
+    with a 0.2 s speed preview, the MuJoCo car laps in 24.6 s against that line's T* = 20.8 s."""
+    from lyap_rl.envs.min_time import validate_in_simulator
+
+    v = validate_in_simulator()
+    assert v["lap_completed"]
+    assert v["t_star"] < v["t_star_line"] < v["lap_time"] < 1.25 * v["t_star_line"]
+    with pytest.raises(ValueError, match="margin"):
+        validate_in_simulator(margin=2.0)
