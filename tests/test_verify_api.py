@@ -211,3 +211,14 @@ def test_soft_q_star_certified_bound_against_a_newton_solution(mdp, tol):
     err = np.abs(res.q - sol.x.reshape(mdp.shape)).max()
     assert err <= res.error_bound + 1e-10
     assert res.error_bound <= tol
+
+
+def test_the_readme_example_runs():
+    """The README's "Checking your own code" block is executed as written."""
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    section = text.split("### Checking your own code", 1)[1]
+    code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    exec(compile(code, "README.md", "exec"), {})
