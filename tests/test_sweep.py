@@ -249,3 +249,9 @@ def test_variants_of_one_algorithm_are_methods_of_their_own(tmp_path):
     # without sweep.json the method is read back from the folder name
     (tmp_path / "sweep.json").unlink()
     assert {r.method for r in build_report(tmp_path, limit=False).runs} == {"seac", "seac@lr"}
+
+
+@pytest.mark.parametrize("name", ["paper.json", "tried_changes.json"])
+def test_the_committed_sweep_configs_validate(name):
+    cfg = SweepConfig.load(Path(__file__).resolve().parents[1] / "examples" / "sweeps" / name)
+    assert len(cfg.runs()) == len(cfg.algos) * len(cfg.envs) * len(cfg.seeds)
