@@ -292,9 +292,13 @@ class Trainer:
         state = ckpts.load()
         s = LoopState.from_dict(state["loop"], ckpts.path)
         saved, now = dict(state.get("config", {})), self.run_config.to_dict()
-        for d in (saved, now):  # what a resume may change: the budget and the progress bar
-            d.get("train", {}).pop("steps", None)
-            d.get("train", {}).pop("progress", None)
+        try:  # a checkpoint written before a setting existed gets that setting's default
+            saved = RunConfig.from_dict(saved).to_dict()
+        except ValueError as exc:
+            raise CheckpointError(f"checkpoint {ckpts.path}: its configuration is not valid here ({exc})") from None
+        for d in (saved, now):  # what a resume may change: the budget, the progress bar, the snapshots
+            for key in ("steps", "progress", "snapshots"):
+                d.get("train", {}).pop(key, None)
         if saved != now:
             raise RunDirError(f"{self.out / CONFIG} differs from the configuration its checkpoint was trained with; "
                               "a run folder holds one run")

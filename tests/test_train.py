@@ -200,3 +200,29 @@ def test_snapshot_equals_the_final_policy_of_the_shorter_run(tmp_path):
         TrainConfig(steps=100, snapshots=(150,))
     with pytest.raises(ValueError, match="snapshots"):
         TrainConfig(steps=100, snapshots=(50, 50))
+
+
+def test_a_checkpoint_from_before_new_settings_existed_resumes(tmp_path):
+    """Settings added to the library later (with defaults) must not make old checkpoints unresumable; a
+    genuinely different setting still does."""
+    import torch
+
+    from lyap_rl.config import SEACConfig, TrainConfig
+    from lyap_rl.train import RunDirError, Trainer
+
+    algo = SEACConfig(hidden=(16, 16), batch_size=32, k_init=50)
+    out = tmp_path / "run"
+    Trainer("seac", "point_mass", out, algo, TrainConfig(steps=200, seed=0, eval_every=0, eval_episodes=1,
+                                                         progress=False)).run()
+    state = torch.load(out / "checkpoint.pt", weights_only=False)
+    del state["config"]["algo"]["critic_layer_norm"], state["config"]["algo"]["max_grad_norm"]  # an older version's
+    del state["config"]["train"]["snapshots"]
+    del state["loop"]["best_time"]
+    torch.save(state, out / "checkpoint.pt")
+    res = Trainer.from_run_dir(out, steps=300, progress=False).run(resume=True)
+    assert res.decisions == 300
+    state = torch.load(out / "checkpoint.pt", weights_only=False)
+    state["config"]["algo"]["actor_lr"] = 0.123
+    torch.save(state, out / "checkpoint.pt")
+    with pytest.raises(RunDirError, match="differs"):
+        Trainer.from_run_dir(out, steps=400, progress=False).run(resume=True)
