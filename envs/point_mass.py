@@ -19,7 +19,7 @@ import gymnasium as gym
 import numpy as np
 
 from lyap_rl.config import ConfigBase, check_range
-from lyap_rl.durations import DurationSpec, to_seconds
+from lyap_rl.durations import DurationSpec, action_bounds, parse_action
 from lyap_rl.options import OptionSpec
 
 SUCCESS_BONUS = 10.0
@@ -78,8 +78,6 @@ class PointMassEnv(gym.Env):
         self.option = OptionSpec.from_dict(option, "option") if isinstance(option, dict) else option
         if fixed_rate_hz is not None:
             check_range("fixed_rate_hz", fixed_rate_hz, gt=0)
-        if duration_action not in ("seconds", "normalised"):
-            raise ValueError(f"duration_action must be 'seconds' or 'normalised', got {duration_action!r}")
         self.durations = DurationSpec(cfg.d_min, cfg.d_max, cfg.dt,
                                       None if fixed_rate_hz is None else 1.0 / fixed_rate_hz)
         self.time_limit = cfg.time_limit
@@ -87,11 +85,8 @@ class PointMassEnv(gym.Env):
         self._elastic = self.durations.fixed_duration is None
         if self.option is not None and not self._elastic:
             raise ValueError("option: an option chooses its duration; it needs elastic durations (no fixed_rate_hz)")
-        normalised = duration_action == "normalised"
         n_ctrl = 1 if self.option is None else self.option.z_dim(1)
-        lo = np.array([-1.0] * n_ctrl + ([-1.0 if normalised else cfg.d_min] if self._elastic else []), np.float32)
-        hi = np.array([1.0] * n_ctrl + ([1.0 if normalised else cfg.d_max] if self._elastic else []), np.float32)
-        self.action_space = gym.spaces.Box(lo, hi, dtype=np.float32)
+        self.action_space = gym.spaces.Box(*action_bounds(self.durations, n_ctrl, duration_action), dtype=np.float32)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (3,), np.float32)
         self.state = np.zeros(2)
         self.t = 0.0
@@ -122,17 +117,7 @@ class PointMassEnv(gym.Env):
     def step(self, action):
         if self._needs_reset:
             raise RuntimeError("step() called before reset() or after the episode ended; call reset() first")
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape != self.action_space.shape:
-            raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"action must be finite, got {a}")
-        requested = None
-        if self._elastic:
-            requested = float(a[-1])
-            if self.duration_action == "normalised":
-                requested = float(to_seconds(requested, self.durations.d_min, self.durations.d_max))
-        n, d = self.durations.quantise(0.0 if requested is None else requested)
+        a, requested, n, d = parse_action(action, self.action_space.shape, self.durations, self.duration_action)
         if self.option is None:
             segments, controls = np.array([n]), np.array([[np.clip(a[0], -1.0, 1.0)]])
         else:

@@ -96,9 +96,8 @@ def _smooth(x: np.ndarray, y: np.ndarray, width: float) -> tuple[np.ndarray, np.
         return x, y
     edges = np.arange(0.0, x.max() + width, width)
     idx = np.digitize(x, edges)
-    xs = np.array([x[idx == i].mean() for i in np.unique(idx)])
-    ys = np.array([y[idx == i].mean() for i in np.unique(idx)])
-    return xs, ys
+    bins = np.unique(idx)
+    return np.array([x[idx == i].mean() for i in bins]), np.array([y[idx == i].mean() for i in bins])
 
 
 def plot_diagnostics(runs: list[tuple[str, list[dict[str, str]], list[dict[str, str]]]], path: str | Path,

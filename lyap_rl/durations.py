@@ -90,3 +90,39 @@ def to_seconds(y, d_min: float, d_max: float):
 def to_normalised(duration, d_min: float, d_max: float):
     """Seconds -> normalised duration in [-1, 1] (no clipping)."""
     return (duration - d_min) / (d_max - d_min) * 2.0 - 1.0
+
+
+DURATION_ACTIONS = ("seconds", "normalised")
+
+
+def action_bounds(spec: DurationSpec, n_ctrl: int, duration_action: str) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds of a simple elastic environment's action: ``n_ctrl`` controls in [-1, 1], then (elastic only)
+    the duration, in seconds (``"seconds"``) or in [-1, 1] (``"normalised"``)."""
+    if duration_action not in DURATION_ACTIONS:
+        raise ValueError(f"duration_action must be 'seconds' or 'normalised', got {duration_action!r}")
+    elastic = spec.fixed_duration is None
+    normalised = duration_action == "normalised"
+    lo = [-1.0] * n_ctrl + ([-1.0 if normalised else spec.d_min] if elastic else [])
+    hi = [1.0] * n_ctrl + ([1.0 if normalised else spec.d_max] if elastic else [])
+    return np.array(lo, np.float32), np.array(hi, np.float32)
+
+
+def parse_action(action, shape: tuple[int, ...], spec: DurationSpec,
+                 duration_action: str) -> tuple[np.ndarray, float | None, int, float]:
+    """Check an action against ``shape`` (one-line errors) and read its duration.
+
+    Returns ``(a, requested, n, d)``: the action as float64, the requested duration in seconds (None at a
+    fixed rate), and the executed one as ``n`` time steps of ``d`` seconds in all (:meth:`DurationSpec.quantise`).
+    """
+    a = np.asarray(action, dtype=np.float64)
+    if a.shape != shape:
+        raise ValueError(f"action must have shape {shape}, got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"action must be finite, got {a}")
+    requested = None
+    if spec.fixed_duration is None:
+        requested = float(a[-1])
+        if duration_action == "normalised":
+            requested = float(to_seconds(requested, spec.d_min, spec.d_max))
+    n, d = spec.quantise(0.0 if requested is None else requested)
+    return a, requested, n, d

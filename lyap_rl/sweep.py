@@ -243,23 +243,18 @@ def _run_one(run_dir: Path, rc: RunConfig, plan: EvalPlan) -> dict[str, Any]:
     if state in ("new", "partial"):
         trainer = Trainer(rc.algo_name, rc.env_name, run_dir, rc.algo, rc.train, rc.env)
         trainer.run(resume=state == "partial", overwrite=state == "new")
-    out = {"eval_seed": plan.seed}
-    for which, episodes in (("final", plan.final_episodes), ("best", plan.best_episodes)):
-        agent, env, _ = load_agent(run_dir, best=which == "best")
+    def evaluated(episodes: int, **which) -> dict:
+        agent, env, _ = load_agent(run_dir, **which)
         try:
-            out[which] = evaluate(agent, env, episodes, plan.seed).to_dict()
+            return evaluate(agent, env, episodes, plan.seed).to_dict()
         finally:
             env.close()
-    out["best_decision"] = load(run_dir / BEST)["decision"]
-    snaps = {}
-    for n in sorted(rc.train.snapshots):  # the final policy of each shorter budget
-        if not snapshot_path(run_dir, n).is_file():  # a run trained before the snapshot was asked for
-            continue
-        agent, env, _ = load_agent(run_dir, snapshot=n)
-        try:
-            snaps[str(n)] = evaluate(agent, env, plan.final_episodes, plan.seed).to_dict()
-        finally:
-            env.close()
+
+    out = {"eval_seed": plan.seed, "final": evaluated(plan.final_episodes),
+           "best": evaluated(plan.best_episodes, best=True), "best_decision": load(run_dir / BEST)["decision"]}
+    # the final policy of each shorter budget (a run trained before the snapshot was asked for has none)
+    snaps = {str(n): evaluated(plan.final_episodes, snapshot=n) for n in sorted(rc.train.snapshots)
+             if snapshot_path(run_dir, n).is_file()}
     if snaps:
         out["snapshots"] = snaps
     write_json(run_dir / EVAL_FILE, out)

@@ -20,7 +20,6 @@ def test_env_follows_the_mdp_rewards_and_transitions():
     obs, info = env.reset(seed=0)
     assert obs.tolist() == np.eye(3)[info["state"]].tolist()
     counts = np.zeros(3)
-    s0 = None
     for _ in range(4000):
         s = int(np.argmax(obs))
         obs, r, term, trunc, info = env.step(np.array([0.5, 0.1]))  # action 1, D = 0.1 s = 2 units

@@ -20,7 +20,7 @@ import gymnasium as gym
 import numpy as np
 
 from ..config import ConfigBase, check_range
-from ..durations import DurationSpec, to_seconds
+from ..durations import DurationSpec, action_bounds, parse_action
 from .smdp import FiniteSMDP
 
 
@@ -93,14 +93,8 @@ class SMDPEnv(gym.Env):
         self.mdp = c.mdp()
         self.durations = DurationSpec(c.unit, c.n_durations * c.unit, c.unit,
                                       None if fixed_rate_hz is None else 1.0 / fixed_rate_hz)
-        if duration_action not in ("seconds", "normalised"):
-            raise ValueError(f"duration_action must be 'seconds' or 'normalised', got {duration_action!r}")
         self.duration_action = duration_action
-        self._elastic = self.durations.fixed_duration is None
-        normalised = duration_action == "normalised"
-        lo = [-1.0] + ([-1.0 if normalised else self.durations.d_min] if self._elastic else [])
-        hi = [1.0] + ([1.0 if normalised else self.durations.d_max] if self._elastic else [])
-        self.action_space = gym.spaces.Box(np.array(lo, np.float32), np.array(hi, np.float32), dtype=np.float32)
+        self.action_space = gym.spaces.Box(*action_bounds(self.durations, 1, duration_action), dtype=np.float32)
         self.observation_space = gym.spaces.Box(0.0, 1.0, (c.n_states,), np.float32)
         self.state, self.t, self.k = 0, 0.0, 0
         self._needs_reset = True
@@ -119,17 +113,7 @@ class SMDPEnv(gym.Env):
     def step(self, action):
         if self._needs_reset:
             raise RuntimeError("step() called before reset() or after the episode ended; call reset() first")
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape != self.action_space.shape:
-            raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"action must be finite, got {a}")
-        requested = None
-        if self._elastic:
-            requested = float(a[-1])
-            if self.duration_action == "normalised":
-                requested = float(to_seconds(requested, self.durations.d_min, self.durations.d_max))
-        n, d = self.durations.quantise(0.0 if requested is None else requested)
+        a, requested, n, d = parse_action(action, self.action_space.shape, self.durations, self.duration_action)
         ai, ki = action_index(float(a[0]), self.config.n_actions), n - 1
         s = self.state
         reward = float(self.mdp.r_task[s, ai, ki])
