@@ -378,6 +378,14 @@ class TrainConfig(ConfigBase):
         Decisions at which the policy is also saved (``snapshots/policy-N.pt``), so one run
         yields the final policy of every shorter budget: training does not depend on
         ``steps``, so the snapshot at N is the final policy of the same run with ``steps=N``.
+    async_env : bool
+        Step the training environment in a worker process (:class:`lyap_rl.env_worker.EnvWorker`)
+        while the learner does the updates owed for the previous decision, on a second core.
+        The policy that acts has then not yet had the previous decision's updates (one decision
+        stale); every update still samples from the buffer it would sample from synchronously, and
+        all pending updates are done before evaluations, snapshots and episode ends (so
+        checkpoints fall at the same states). Deterministic for a seed, but a different run from
+        the synchronous one of the same seed.
     """
 
     steps: int = 50_000
@@ -389,6 +397,7 @@ class TrainConfig(ConfigBase):
     torch_threads: int = 1
     progress: bool = True
     snapshots: tuple[int, ...] = ()
+    async_env: bool = False
 
     def __post_init__(self) -> None:
         self._coerce_fields()

@@ -14,6 +14,7 @@ extending a finished run with ``--resume --steps N`` starts a fresh episode ther
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import shutil
 import time
@@ -29,6 +30,7 @@ from .algos.sac_core import LOSS_NAMES
 from .algos.agent import Agent
 from .checkpoint import BEST, CHECKPOINT, CheckpointError, CheckpointManager, load, save_atomic
 from .config import ALGO_CONFIGS, RunConfig, SACConfig, TrainConfig, default_algo_config
+from .env_worker import EnvWorker
 from .environments import env_durations, make_env, validate_env_config
 from .evaluate import EvalResult, episode_outcome, evaluate
 from .io import read_json, remove_stale_temporaries, write_json
@@ -332,10 +334,11 @@ class Trainer:
         torch.set_num_threads(tc.torch_threads)
         self._prepare_folder(resume, overwrite)
         ckpts = CheckpointManager(self.out, tc.checkpoint_every, tc.checkpoint_seconds)
-        env = make_algo_env(self.algo, self.env_name, self.algo_config, self.env_kwargs)
-        eval_env = make_algo_env(self.algo, self.env_name, self.algo_config, self.env_kwargs)
+        make = functools.partial(make_algo_env, self.algo, self.env_name, self.algo_config, self.env_kwargs)
+        eval_env = make()
+        env = EnvWorker(make) if tc.async_env else make()
         try:
-            agent = build_agent(self.algo, env, self.algo_config, tc.seed)
+            agent = build_agent(self.algo, eval_env, self.algo_config, tc.seed)
             if resume:
                 s = self._restore(ckpts, agent)
                 write_json(self.out / CONFIG, self.run_config.to_dict())  # the budget may have grown
@@ -360,10 +363,17 @@ class Trainer:
         losses = torch.full((len(LOSS_NAMES),), float("nan"))
         obs, _ = env.reset(seed=episode_seed(tc.seed, "train", s.episode))
         ep = _Episode(time.perf_counter(), s.decision)
+        pending: float | None = None  # async_env: duration of the decision whose updates are still owed
         while s.decision < tc.steps:
-            # collect one decision
+            # collect one decision (async_env: the worker simulates while the previous decision's updates run)
             y = agent.random_action() if s.decision < ac.k_init else agent.sac.act(obs)
-            next_obs, r_task, term, trunc, info = env.step(agent.normalised_to_env(y))
+            if tc.async_env:
+                env.step_async(agent.normalised_to_env(y))
+                if pending is not None:
+                    losses, pending = self._update(agent, s, losses, pending), None
+                next_obs, r_task, term, trunc, info = env.step_wait()
+            else:
+                next_obs, r_task, term, trunc, info = env.step(agent.normalised_to_env(y))
             s.decision += 1
             shaped = None
             if not info.get("diverged", False):
@@ -373,14 +383,18 @@ class Trainer:
             obs = next_obs
             # learn
             if s.decision > ac.k_init and agent.buffer.size >= ac.batch_size:
-                losses = self._update(agent, s, losses, float(info["duration"]))
+                pending = float(info["duration"])
+            eval_due = bool(tc.eval_every) and s.decision % tc.eval_every == 0 and s.decision < tc.steps
+            if pending is not None and (not tc.async_env or eval_due or term or trunc or s.decision in tc.snapshots
+                                        or s.decision >= tc.steps):
+                losses, pending = self._update(agent, s, losses, pending), None
             if s.decision in tc.snapshots:
                 path = snapshot_path(self.out, s.decision)
                 path.parent.mkdir(exist_ok=True)
                 save_atomic({"agent_policy": agent.sac.actor.state_dict(), "decision": s.decision,
                              "config": self.run_config.to_dict()}, path)
             # evaluate
-            if tc.eval_every and s.decision % tc.eval_every == 0 and s.decision < tc.steps:
+            if eval_due:
                 self._evaluate(agent, eval_env, s, log, ckpts)
             # end of episode: log it, start the next, checkpoint if due
             if term or trunc:

@@ -33,12 +33,13 @@ def test_same_seed_same_metrics(tmp_path):
     assert _rows(tmp_path / "a/eval_metrics.csv") == _rows(tmp_path / "b/eval_metrics.csv")
 
 
-def test_interrupted_and_resumed_run_matches_uninterrupted(tmp_path, monkeypatch):
-    full = _train(tmp_path / "full", 700)
+@pytest.mark.parametrize("async_env", [False, True])
+def test_interrupted_and_resumed_run_matches_uninterrupted(tmp_path, monkeypatch, async_env):
+    full = _train(tmp_path / "full", 700, async_env=async_env)
     full.run()
 
     # interrupt: crash the run partway through (after a periodic checkpoint was written)
-    part = _train(tmp_path / "part", 700)
+    part = _train(tmp_path / "part", 700, async_env=async_env)
     calls = {"n": 0}
     orig_update = type(part).run.__globals__["Agent"].update
 
@@ -61,6 +62,48 @@ def test_interrupted_and_resumed_run_matches_uninterrupted(tmp_path, monkeypatch
     b = torch.load(tmp_path / "part/checkpoint.pt", weights_only=False)["agent"]["sac"]["actor"]
     for k in a:
         torch.testing.assert_close(a[k], b[k], rtol=0, atol=0)
+
+
+def test_async_env_is_deterministic_and_owes_the_same_updates(tmp_path):
+    sync = _train(tmp_path / "s", 500).run()
+    runs = [_train(tmp_path / n, 500, async_env=True).run() for n in ("a", "b")]
+    assert _rows(tmp_path / "a/metrics.csv") == _rows(tmp_path / "b/metrics.csv")
+    assert _rows(tmp_path / "a/eval_metrics.csv") == _rows(tmp_path / "b/eval_metrics.csv")
+    assert runs[0].updates == sync.updates == 500 - 100  # one update per decision after k_init
+    # before learning starts the policy is the same, so the warm-up episodes are the same
+    s_rows, a_rows = _rows(tmp_path / "s/metrics.csv"), _rows(tmp_path / "a/metrics.csv")
+    warm = [r for r in s_rows if int(r["decision"]) <= 100]
+    assert warm and a_rows[: len(warm)] == warm
+    # after it, acting one decision behind on the updates makes it a different run
+    assert a_rows != s_rows
+
+
+def test_env_worker_steps_like_the_local_env():
+    from lyap_rl.env_worker import EnvWorker
+    from lyap_rl.environments import make_env
+
+    import functools
+
+    factory = functools.partial(make_env, "point_mass")
+    local, worker = factory(), EnvWorker(factory)
+    try:
+        rng = np.random.default_rng(0)
+        for episode in range(2):
+            a, b = local.reset(seed=episode), worker.reset(seed=episode)
+            np.testing.assert_array_equal(a[0], b[0])
+            for _ in range(200):
+                action = rng.uniform(local.action_space.low, local.action_space.high)
+                la, wa = local.step(action), worker.step(action)
+                np.testing.assert_array_equal(la[0], wa[0])
+                assert la[1:4] == wa[1:4]
+                assert set(la[4]) == set(wa[4])
+                for k, v in la[4].items():
+                    np.testing.assert_array_equal(v, wa[4][k], err_msg=k)
+                if la[2] or la[3]:
+                    break
+    finally:
+        local.close()
+        worker.close()
 
 
 def test_checkpoint_holds_schedules_buffer_and_rngs(tmp_path):

@@ -11,7 +11,10 @@ It also prints the matmul bound: the measured single-thread float32 matmul peak
 on the real update, the update time they imply, the measured update time and the
 fraction of the bound reached. Needs ``pip install -e ".[bench]"``. Nothing is asserted.
 
-Run: ``python examples/benchmarks/bench_throughput.py [--decisions 3000] [--hidden 64 64]``
+With ``--async-env`` it also times ``TrainConfig(async_env=True)`` (the env steps in a worker process on
+a second core while the learner updates), interleaved with the others and reported separately.
+
+Run: ``python examples/benchmarks/bench_throughput.py [--decisions 3000] [--hidden 64 64] [--async-env]``
 """
 
 from __future__ import annotations
@@ -28,17 +31,18 @@ import lyap_rl.envs  # noqa: F401  (registers the Gymnasium ids)
 from lyap_rl import FixedSACConfig, Trainer, TrainConfig
 
 
-def ours(decisions: int, warmup: int, hidden: list[int], batch: int) -> float:
+def ours(decisions: int, warmup: int, hidden: list[int], batch: int, async_env: bool = False) -> float:
     cfg = FixedSACConfig(hidden=tuple(hidden), batch_size=batch, k_init=warmup, buffer_size=100_000, utd=1.0)
     with tempfile.TemporaryDirectory() as tmp:
         # time the warm-up alone, then the whole run; the difference is the learning phase
         t0 = time.perf_counter()
         Trainer("sac", "racing", tmp + "/w", cfg, TrainConfig(steps=warmup, eval_every=0, eval_episodes=1,
-                                                              progress=False)).run()
+                                                              progress=False, async_env=async_env)).run()
         t_warm = time.perf_counter() - t0
         t0 = time.perf_counter()
         Trainer("sac", "racing", tmp + "/r", cfg, TrainConfig(steps=warmup + decisions, eval_every=0,
-                                                              eval_episodes=1, progress=False)).run()
+                                                              eval_episodes=1, progress=False,
+                                                              async_env=async_env)).run()
         t_all = time.perf_counter() - t0
     return decisions / (t_all - t_warm)
 
@@ -107,12 +111,16 @@ def main() -> None:
     p.add_argument("--hidden", type=int, nargs="+", default=[64, 64])
     p.add_argument("--batch", type=int, default=256)
     p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--async-env", action="store_true",
+                   help="also time lyap_rl with TrainConfig(async_env=True): the env on a second core")
     a = p.parse_args()
     torch.set_num_threads(1)
-    r_ours, r_sb3 = [], []
+    r_ours, r_sb3, r_async = [], [], []
     for _ in range(a.repeats):
         r_ours.append(ours(a.decisions, a.warmup, a.hidden, a.batch))
         r_sb3.append(sb3(a.decisions, a.warmup, a.hidden, a.batch))
+        if a.async_env:
+            r_async.append(ours(a.decisions, a.warmup, a.hidden, a.batch, async_env=True))
     mo, ms = statistics.median(r_ours), statistics.median(r_sb3)
     print(f"learning-phase decisions/s (hidden {a.hidden}, batch {a.batch}, 1 update/decision, 1 thread), "
           f"median of {a.repeats} interleaved runs")
@@ -120,6 +128,10 @@ def main() -> None:
     print(f"  SB3 SAC     : {ms:8.1f}   (runs: {', '.join(f'{x:.1f}' for x in r_sb3)})")
     print(f"  ratio       : {mo / ms:8.2f}x  (per-pair ratios: "
           f"{', '.join(f'{x / y:.2f}' for x, y in zip(r_ours, r_sb3))})")
+    if r_async:
+        ma = statistics.median(r_async)
+        print(f"  lyap_rl SAC, async_env (env in a worker process, 2 cores): {ma:8.1f}   "
+              f"({ma / mo:.2f}x the synchronous run, {ma / ms:.2f}x SB3; runs: {', '.join(f'{x:.1f}' for x in r_async)})")
     peak = matmul_peak()
     flops, t_update = update_flops_and_time(a.hidden, a.batch)
     bound = flops / (peak * 1e9)
