@@ -22,8 +22,11 @@ from .rewards import DISCOUNT_MODES
 
 
 def check_range(name: str, value: float, *, gt: float | None = None, ge: float | None = None,
-           lt: float | None = None, le: float | None = None) -> None:
-    """Raise ValueError naming ``name`` and the allowed range unless ``value`` is a finite number in it."""
+                lt: float | None = None, le: float | None = None, bound_of: str | None = None) -> None:
+    """Raise ValueError naming ``name`` and the allowed range unless ``value`` is a finite number in it.
+
+    ``bound_of`` names the parameter a bound comes from (``alpha_max >= alpha_m0``), so the message
+    names both: the one the user changed may be either."""
     try:
         ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
     except OverflowError:  # an int too large for a float
@@ -33,7 +36,7 @@ def check_range(name: str, value: float, *, gt: float | None = None, ge: float |
     if not ok:
         lo = f"> {gt}" if gt is not None else (f">= {ge}" if ge is not None else "")
         hi = f"< {lt}" if lt is not None else (f"<= {le}" if le is not None else "")
-        rng = " and ".join(x for x in (lo, hi) if x)
+        rng = " and ".join(x for x in (lo, hi) if x) + (f" ({bound_of})" if bound_of else "")
         raise ValueError(f"{name} must be a finite number{' ' + rng if rng else ''}, got {value!r}")
 
 
@@ -210,7 +213,7 @@ class SACConfig(ConfigBase):
         for name in ("actor_lr", "critic_lr", "temperature_lr", "dt_ref", "init_temperature"):
             check_range(name, getattr(self, name), gt=0)
         check_range("batch_size", self.batch_size, ge=1)
-        check_range("buffer_size", self.buffer_size, ge=self.batch_size)
+        check_range("buffer_size", self.buffer_size, ge=self.batch_size, bound_of="batch_size")
         check_range("gamma", self.gamma, gt=0, lt=1)
         check_range("tau", self.tau, gt=0, le=1)
         check_range("utd", self.utd, gt=0)
@@ -262,7 +265,7 @@ class MOSEACConfig(SACConfig):
         super().__post_init__()
         check_range("alpha_m0", self.alpha_m0, gt=0)
         check_range("psi", self.psi, gt=0)
-        check_range("alpha_max", self.alpha_max, ge=self.alpha_m0)
+        check_range("alpha_max", self.alpha_max, ge=self.alpha_m0, bound_of="alpha_m0")
         check_range("window", self.window, ge=2)
         check_range("eps_coef", self.eps_coef, ge=0)
 

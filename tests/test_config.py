@@ -69,3 +69,14 @@ def test_cli_train_preset(tmp_path):
     cfg = json.loads((out / "config.json").read_text())
     assert cfg["algo"]["gamma"] == 0.95 and cfg["algo"]["hidden"] == [256, 256]
     assert main(["train", "--resume", str(out), "--preset", "paper"]) == 2
+
+
+@pytest.mark.parametrize("kwargs, names", [({"alpha_m0": 11.0}, ("alpha_max", "alpha_m0")),
+                                           ({"batch_size": 512, "buffer_size": 100}, ("buffer_size", "batch_size"))])
+def test_a_bound_set_by_another_parameter_names_both(kwargs, names):
+    # found by the config fuzz test: alpha_m0 = 11 above the default cap named only alpha_max
+    from lyap_rl import MOSEACConfig
+
+    with pytest.raises(ValueError) as err:
+        MOSEACConfig(**kwargs)
+    assert all(n in str(err.value) for n in names), str(err.value)
