@@ -54,7 +54,8 @@ class AlphaMSchedule:
 
         check_range("alpha_m0", alpha_m0, gt=0)
         check_range("psi", psi, gt=0)  # finite: psi = inf would jump to the cap in one step
-        check_range("alpha_max", alpha_max, ge=alpha_m0, bound_of="alpha_m0")  # finite: with inf the cap test is meaningless
+        # finite: with alpha_max = inf the cap test is meaningless
+        check_range("alpha_max", alpha_max, ge=alpha_m0, bound_of="alpha_m0")
         if isinstance(window, bool) or not isinstance(window, (int, np.integer)) or window < 2:
             raise ValueError(f"window must be an integer >= 2, got {window!r}")
         self.alpha_m0 = float(alpha_m0)

@@ -111,3 +111,107 @@ def test_cap_one_ulp_above_start_allows_no_increase():
     s.observe_episode(1.0)
     s.observe_episode(0.0)
     assert s.increases == 0 == s.max_increases
+
+
+# -- step-size families: hand-computed values and exact messages (each formula and each check pinned) --------
+from lyap_rl.schedules import (Constant, Cosine, Exponential, LinearDecay, Piecewise,  # noqa: E402
+                               PowerDecay, StepDecay, StepSize, trainer_step_sizes)
+
+
+@pytest.mark.parametrize("schedule, ks, expected", [
+    (Constant(0.3), [0, 7], [0.3, 0.3]),
+    (PowerDecay(2.0, 0.5, 3.0), [0, 1, 6], [2 / math.sqrt(3), 1.0, 2 / 3]),
+    (PowerDecay(2.0, 1.0), [0, 3], [2.0, 0.5]),  # k0 defaults to 1
+    (Exponential(2.0, 0.5), [0, 1, 3], [2.0, 1.0, 0.25]),
+    (Exponential(2.0, 1.0), [0, 50], [2.0, 2.0]),
+    (StepDecay(1.0, 0.5, 3), [0, 2, 3, 5, 6], [1.0, 1.0, 0.5, 0.5, 0.25]),
+    # a_min + (a0 - a_min) (1 + cos(pi k / T)) / 2 with a0 = 1, a_min = 0.2, T = 4
+    (Cosine(1.0, 4, 0.2), [0, 1, 2, 3, 4, 9], [1.0, 0.2 + 0.4 * (1 + math.sqrt(0.5)), 0.6,
+                                                0.2 + 0.4 * (1 - math.sqrt(0.5)), 0.2, 0.2]),
+    (Cosine(1.0, 2), [1, 2], [0.5, 0.0]),  # a_min defaults to 0
+    (LinearDecay(1.0, 4, 0.2), [0, 1, 3, 4, 10], [1.0, 0.8, 0.4, 0.2, 0.2]),
+    (LinearDecay(1.0, 2), [1, 2], [0.5, 0.0]),
+    # pieces restart their index at each boundary
+    (Piecewise([Constant(1.0), LinearDecay(1.0, 2), Constant(0.1)], [2, 4]), [0, 1, 2, 3, 4, 100],
+     [1.0, 1.0, 1.0, 0.5, 0.1, 0.1]),
+    (Piecewise([StepDecay(1.0, 0.5, 1), Exponential(4.0, 0.5)], [3]), [2, 3, 4], [0.25, 4.0, 2.0]),
+    (Piecewise([Constant(0.7)], []), [0, 9], [0.7, 0.7]),
+])
+def test_step_size_values_by_hand(schedule, ks, expected):
+    assert [schedule(k) for k in ks] == pytest.approx(expected, rel=1e-12, abs=0)
+
+
+def test_factor_divides_by_the_base():
+    f = LinearDecay(0.4, 4).factor(0.4)
+    assert [f(k) for k in (0, 1, 4)] == pytest.approx([1.0, 0.75, 0.0], abs=1e-15)
+    with pytest.raises(NotImplementedError):
+        StepSize()(0)
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda: Constant(0.0), "a must be > 0, got 0.0"),
+    (lambda: PowerDecay(0.0, 1.0), "c must be > 0, got 0.0"),
+    (lambda: PowerDecay(1.0, -0.1), "p must be >= 0, got -0.1"),
+    (lambda: PowerDecay(1.0, 1.0, 0.0), "k0 must be > 0, got 0.0"),
+    (lambda: Exponential(0.0, 0.5), "a0 must be > 0, got 0.0"),
+    (lambda: Exponential(1.0, 0.0), "r must be in (0, 1], got 0.0"),
+    (lambda: Exponential(1.0, 1.5), "r must be in (0, 1], got 1.5"),
+    (lambda: StepDecay(0.0, 0.5, 1), "a0 must be > 0, got 0.0"),
+    (lambda: StepDecay(1.0, 0.0, 1), "gamma must be in (0, 1], got 0.0"),
+    (lambda: StepDecay(1.0, 1.5, 1), "gamma must be in (0, 1], got 1.5"),
+    (lambda: StepDecay(1.0, 0.5, 0), "every must be an integer >= 1, got 0"),
+    (lambda: StepDecay(1.0, 0.5, 1.5), "every must be an integer >= 1, got 1.5"),
+    (lambda: Cosine(0.0, 2), "a0 must be > 0, got 0.0"),
+    (lambda: Cosine(1.0, 0), "T must be an integer >= 1, got 0"),
+    (lambda: Cosine(1.0, 2.5), "T must be an integer >= 1, got 2.5"),
+    (lambda: Cosine(1.0, 2, -0.1), "a_min must be in [0, a0], got -0.1"),
+    (lambda: Cosine(1.0, 2, 1.5), "a_min must be in [0, a0], got 1.5"),
+    (lambda: LinearDecay(0.0, 2), "a0 must be > 0, got 0.0"),
+    (lambda: LinearDecay(1.0, 0), "T must be an integer >= 1, got 0"),
+    (lambda: LinearDecay(1.0, 2.5), "T must be an integer >= 1, got 2.5"),
+    (lambda: LinearDecay(1.0, 2, -0.1), "a_end must be in [0, a0], got -0.1"),
+    (lambda: LinearDecay(1.0, 2, 1.5), "a_end must be in [0, a0], got 1.5"),
+    (lambda: Piecewise([Constant(1.0)], [3]), "pieces must have one more entry than boundaries"),
+    (lambda: Piecewise([Constant(1.0)] * 3, [3, 3]), "boundaries must be increasing positive integers, got [3, 3]"),
+    (lambda: Piecewise([Constant(1.0)] * 3, [3, 2]), "boundaries must be increasing positive integers, got [3, 2]"),
+    (lambda: Piecewise([Constant(1.0)] * 2, [0]), "boundaries must be increasing positive integers, got [0]"),
+])
+def test_step_size_errors_are_exact(make, message):
+    with pytest.raises(ValueError) as err:
+        make()
+    assert str(err.value) == message
+
+
+@pytest.mark.parametrize("make", [
+    lambda: PowerDecay(1.0, 0.0), lambda: Exponential(1.0, 1.0), lambda: StepDecay(1.0, 1.0, 1),
+    lambda: Cosine(1.0, 1, 1.0), lambda: Cosine(1.0, 1, 0.0), lambda: LinearDecay(1.0, 1, 1.0),
+    lambda: LinearDecay(1.0, 1, 0.0), lambda: Piecewise([Constant(1.0)] * 2, [1]),
+    lambda: Piecewise([Constant(1.0)] * 3, [1, 2]),
+])
+def test_step_size_parameters_at_their_bounds_are_accepted(make):
+    assert make()(0) == 1.0  # constructed, and a_0 = a0 for every family
+
+
+def test_stored_parameters_are_floats_and_ints():
+    s = StepDecay(1, 0.5, 2.0)
+    assert (type(s.a0), type(s.gamma), type(s.every)) == (float, float, int)
+    c = Cosine(2, 3.0, 1)
+    assert (type(c.a0), type(c.T), type(c.a_min)) == (float, int, float)
+    lin = LinearDecay(2, 3.0, 1)
+    assert (type(lin.a0), type(lin.T), type(lin.a_end)) == (float, int, float)
+    assert Piecewise([Constant(1)] * 2, [np.int64(3)]).boundaries == [3]
+    assert type(Piecewise([Constant(1)] * 2, [np.int64(3)]).boundaries[0]) is int
+    e = Exponential(1, 1)
+    assert (type(e.a0), type(e.r)) == (float, float)
+
+
+@pytest.mark.parametrize("power, k0, expected", [(0.0, 1000, [3e-4, 3e-4]), (0.5, 4, [3e-4, 3e-4 * math.sqrt(4 / 16)])])
+def test_trainer_step_sizes_by_hand(power, k0, expected):
+    from lyap_rl import SACConfig
+
+    cfg = SACConfig(actor_lr=3e-4, critic_lr=1e-3, lr_decay_power_actor=power, lr_decay_k0=k0)
+    steps = trainer_step_sizes(cfg)
+    # lr_k = lr (k0 / (k + k0))^p: k = 0 gives lr, k = 12 with k0 = 4 gives lr (4 / 16)^p
+    assert [steps["actor"](0), steps["actor"](12)] == pytest.approx(expected, rel=1e-12)
+    assert isinstance(steps["actor"], Constant if power == 0 else PowerDecay)
+    assert steps["critic"](12) == pytest.approx(1e-3, rel=1e-12) and isinstance(steps["critic"], Constant)

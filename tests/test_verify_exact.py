@@ -1,0 +1,292 @@
+"""Exact outputs of the verification checkers: the counterexample records, statements, methods and error
+messages users read, and the tolerances at their edges. Each expected value is written out by hand."""
+
+import math
+
+import numpy as np
+import pytest
+
+from lyap_rl.schedules import AlphaMSchedule
+from lyap_rl.verify.alpha_m import _violation, check_alpha_m_schedule
+
+
+class Scripted:
+    """A schedule that returns the given values, one per episode (then repeats the last)."""
+
+    def __init__(self, values):
+        self.values, self.t = list(values), 0
+
+    def observe_episode(self, mean_reward):
+        v = self.values[min(self.t, len(self.values) - 1)]
+        self.t += 1
+        return v
+
+
+def _v(values, stream, *, alpha_m0=1.0, psi=0.5, alpha_max=2.0, window=2, rtol=1e-12):
+    bound = max(0, math.ceil((alpha_max - alpha_m0) / psi))
+    return _violation(lambda: Scripted(values), list(stream), alpha_m0=alpha_m0, psi=psi, alpha_max=alpha_max,
+                      window=window, bound=bound, rtol=rtol)
+
+
+def test_bounded_violation_record():
+    over = math.nextafter(2.0, 3.0)
+    assert _v([1.0, over], [0.0, -1.0]) == {"property": "bounded: alpha_m0 <= alpha_m <= alpha_max", "episode": 2,
+                                            "alpha_m": over, "previous": 1.0}
+    below = _v([0.5], [0.0])
+    assert below == {"property": "bounded: alpha_m0 <= alpha_m <= alpha_max", "episode": 1, "alpha_m": 0.5,
+                     "previous": 1.0}
+    assert _v([math.nan], [0.0])["property"].startswith("bounded")  # NaN is out of bounds, not ignored
+    assert _v([1.0, math.inf], [0.0, 0.0])["episode"] == 2
+
+
+def test_monotone_violation_record():
+    # a legitimate increase on a falling window, then a decrease
+    assert _v([1.0, 1.5, 1.0], [1.0, 0.0, 0.0]) == {"property": "monotone: alpha_m never decreases", "episode": 3,
+                                                    "alpha_m": 1.0, "previous": 1.5}
+
+
+def test_increase_count_violation_record():
+    # bound ceil((2 - 1) / 0.5) = 2; the steps are psi, psi (up to 1e-13) and a last one to the cap
+    near = 2.0 - 1e-13
+    rec = _v([1.0, 1.5, 1.5, near, near, 2.0], [1.0, 0.0, 1.0, 0.0, 1.0, 0.0])
+    assert rec == {"property": "at most ceil((alpha_max - alpha_m0) / psi) = 2 increases", "increases": 3,
+                   "episode": 6, "alpha_m": 2.0, "previous": near}
+
+
+def test_increase_size_violation_record():
+    assert _v([1.0, 1.25], [1.0, 0.0]) == {"property": "an increase is by psi or to the cap", "step": 0.25,
+                                           "episode": 2, "alpha_m": 1.25, "previous": 1.0}
+
+
+def test_window_violation_records():
+    early = _v([1.5], [0.0])
+    assert set(early) == {"property", "window_rewards", "slope", "episode", "alpha_m", "previous"}
+    assert early["property"] == "an increase needs a full window with a falling trend"
+    assert early["window_rewards"] == [0.0] and math.isnan(early["slope"])
+    assert (early["episode"], early["alpha_m"], early["previous"]) == (1, 1.5, 1.0)
+    rising = _v([1.0, 1.5], [0.0, 0.5])
+    assert rising == {"property": "an increase needs a full window with a falling trend", "window_rewards": [0.0, 0.5],
+                      "slope": 0.5, "episode": 2, "alpha_m": 1.5, "previous": 1.0}
+    flat = _v([1.0, 1.5], [1.0, 1.0])  # a zero slope is not a fall
+    assert flat["property"] == "an increase needs a full window with a falling trend" and flat["slope"] == 0.0
+    # the window since the last increase only: a fall before it does not count
+    rec = _v([1.0, 1.5, 2.0], [1.0, 0.0, -1.0], window=2)
+    assert rec["window_rewards"] == [-1.0] and rec["episode"] == 3
+
+
+def test_legal_increases_pass():
+    assert _v([1.0, 1.5, 1.5, 2.0], [1.0, 0.0, 1.0, 0.0]) is None
+    assert _v([1.0, 1.2], [1.0, 0.0], alpha_max=1.2) is None  # a step short of psi that lands on the cap
+    assert _v([1.0, 1.2], [1.0, 0.0], alpha_max=1.2, rtol=0.0) is None  # exactly on the cap, zero tolerance
+    assert _v([1.0, 1.0 + 0.5 * (1 + 1e-7)], [1.0, 0.0]) is None  # psi up to a relative 1e-6
+    assert _v([1.0, 1.0 + 0.5 * 1.9], [1.0, 0.0], alpha_max=3.0)["step"] == pytest.approx(0.95)
+    # psi = 1e-8: a step 5e-13 off is 5e-5 relative (over 1e-6) but within the absolute 1e-12
+    assert _v([1.0, 1.0 + 1e-8 + 5e-13], [1.0, 0.0], psi=1e-8) is None
+    # the absolute tolerance scales with alpha_max: 1e-12 * 1000 = 1e-9
+    assert _v([1.0, 1000.0 - 5e-10], [1.0, 0.0], psi=600.0, alpha_max=1000.0) is None
+    # ... and is 1e-12 (not more) for alpha_max <= 1: a step short of the cap by 1.5e-12 is no step to the cap
+    rec = _v([0.5, 1.0 - 1.5e-12], [1.0, 0.0], alpha_m0=0.5, psi=0.3, alpha_max=1.0)
+    assert rec["property"] == "an increase is by psi or to the cap"
+
+
+def test_check_alpha_m_schedule_result_fields():
+    r = check_alpha_m_schedule(lambda: AlphaMSchedule(1.0, 0.5, 2.0, 2), alpha_m0=1.0, psi=0.5, alpha_max=2.0,
+                               window=2, max_examples=5, seed=3, name="lib")
+    assert r.claim_id == "alpha_m:lib" and r.status == "inconclusive" and math.isnan(r.margin) and r.seed == 3
+    assert r.statement == ("alpha_m in [alpha_m0, alpha_max], monotone, at most 2 increases of psi, only on a falling "
+                           "window (alpha_m0=1.0, psi=0.5, alpha_max=2.0, window=2)")
+    assert r.method == ("hypothesis-driven adversarial search over reward streams (shrunk counterexample, re-checked "
+                        "on a fresh schedule) + a falling probe stream reaching the cap")
+    assert r.evidence == {"note": "no violation found; a black-box schedule can be tested, not proved",
+                         "cap_probe": True, "cap_probe_episodes": 8}  # (bound + 2) * window
+    assert r.counterexample is None and 1 < r.n_checked <= 6  # the probe plus at most max_examples streams
+
+
+def test_check_alpha_m_schedule_without_the_probe():
+    r = check_alpha_m_schedule(lambda: AlphaMSchedule(1.0, 0.5, 2.0, 2), alpha_m0=1.0, psi=0.5, alpha_max=2.0,
+                               window=2, max_examples=3, probe_limit=7)
+    assert not r.method.endswith("cap") and r.evidence["cap_probe"] is False and r.n_checked <= 3
+
+
+def test_check_alpha_m_schedule_refutes_with_the_probe_stream():
+    # steps by 2 psi on the probe's first full falling window
+    r = check_alpha_m_schedule(lambda: Scripted([1.0, 1.5]), alpha_m0=1.0, psi=0.25, alpha_max=2.0, window=2)
+    assert r.status == "refuted" and r.margin == -1.0 and r.n_checked == 1
+    assert r.counterexample["stream"] == [float(x) for x in np.linspace(1.0, -1.0, (4 + 2) * 2)]
+    assert {k: r.counterexample[k] for k in ("property", "episode", "alpha_m")} == {
+        "property": "an increase is by psi or to the cap", "episode": 2, "alpha_m": 1.5}
+
+
+def test_check_alpha_m_schedule_refutes_by_search():
+    r = check_alpha_m_schedule(lambda: Scripted([1.5]), alpha_m0=1.0, psi=0.5, alpha_max=2.0, window=2,
+                               probe_limit=1, max_examples=20)
+    assert r.status == "refuted" and r.counterexample["property"].startswith("an increase needs")
+    assert r.counterexample["episode"] == 1 and 1 <= len(r.counterexample["stream"]) <= 2  # shrunk
+    assert r.n_checked >= 1 and not r.method.endswith("cap")
+
+
+@pytest.mark.parametrize("kw, message", [
+    ({"alpha_m0": 0.0}, "alpha_m0 must be a finite number > 0, got 0.0"),
+    ({"psi": -1.0}, "psi must be a finite number > 0, got -1.0"),
+    ({"alpha_max": math.inf}, "alpha_max must be a finite number > 0, got inf"),
+    ({"psi": "1"}, "psi must be a finite number > 0, got '1'"),
+    ({"alpha_max": 0.5}, "alpha_max must be >= alpha_m0 = 1.0, got 0.5"),
+    ({"window": 1}, "window must be an integer >= 2, got 1"),
+    ({"window": True}, "window must be an integer >= 2, got True"),
+    ({"window": 2.0}, "window must be an integer >= 2, got 2.0"),
+])
+def test_check_alpha_m_schedule_argument_errors(kw, message):
+    args = {"alpha_m0": 1.0, "psi": 0.5, "alpha_max": 2.0, "window": 2, **kw}
+    with pytest.raises(ValueError) as err:
+        check_alpha_m_schedule(lambda: AlphaMSchedule(), **args)
+    assert str(err.value) == message
+
+
+def test_alpha_max_equal_to_alpha_m0_is_accepted():
+    r = check_alpha_m_schedule(lambda: AlphaMSchedule(1.0, 0.5, 1.0, 2), alpha_m0=1.0, psi=0.5, alpha_max=1.0,
+                               window=2, max_examples=3)
+    assert r.status == "inconclusive" and "at most 0 increases" in r.statement
+
+
+# -- Robbins-Monro and two-timescale checks: every certificate computed by hand ----------------------------
+from lyap_rl.schedules import (Constant, Cosine, Exponential, LinearDecay, Piecewise, PowerDecay,  # noqa: E402
+                               StepDecay, StepSize)
+from lyap_rl.verify.stepsizes import (STATEMENT, _exact, _power_divergence_index,  # noqa: E402
+                                      check_robbins_monro, check_two_timescale, family_of)
+
+PS = "p-series: sum (k+k0)^-p diverges iff p <= 1"
+
+
+@pytest.mark.parametrize("schedule, status, violated, cert, why", [
+    (Constant(0.1), "refuted", ["sum a_k^2 < inf"], {"sum_a2_exceeds": 1e6, "by_index": 100_000_000},
+     "a_k = a > 0: both series diverge"),
+    (PowerDecay(1.0, 0.75), "holds", None, {"p": 0.75}, PS),
+    # sum_k 2/(k+2)^2 <= 2 (2^-2 + 2^-1 / 1) = 1.5 (the true sum is 2 (pi^2/6 - 1) = 1.29)
+    (PowerDecay(2.0, 2.0, 2.0), "refuted", ["sum a_k = inf"], {"p": 2.0, "sum_a_at_most": 1.5}, PS),
+    # 2p = 1/2: the partial sum of (k+1)^-1/2 is >= 2 (sqrt(N+1) - 1) = 1e6 at N = 500001^2 - 1
+    (PowerDecay(1.0, 0.25), "refuted", ["sum a_k^2 < inf"],
+     {"p": 0.25, "sum_a2_exceeds": 1e6, "by_index": 500_001**2 - 1}, PS),
+    (PowerDecay(1.0, 0.5), "refuted", ["sum a_k^2 < inf"], {"p": 0.5, "sum_a2_exceeds": 1e6, "by_index": -1}, PS),
+    (PowerDecay(1.0, 1.5), "refuted", ["sum a_k = inf"], {"p": 1.5, "sum_a_at_most": 3.0}, PS),
+    (PowerDecay(1.0, 0.0), "refuted", ["sum a_k^2 < inf"], {"p": 0.0, "sum_a2_exceeds": 1e6, "by_index": 1_000_000},
+     PS),
+    (Exponential(2.0, 0.5), "refuted", ["sum a_k = inf"], {"sum_a_equals": 4.0}, "geometric series"),
+    (Exponential(2.0, 1.0), "refuted", ["sum a_k^2 < inf"], {"sum_a2_exceeds": 1e6, "by_index": 250_000},
+     "a_k = a > 0: both series diverge"),
+    (StepDecay(1.0, 0.5, 3), "refuted", ["sum a_k = inf"], {"sum_a_equals": 6.0}, "geometric blocks"),
+    (StepDecay(0.5, 1.0, 3), "refuted", ["sum a_k^2 < inf"], {"sum_a2_exceeds": 1e6, "by_index": 4_000_000},
+     "a_k = a > 0: both series diverge"),
+    (Cosine(1.0, 4, 0.2), "refuted", ["sum a_k^2 < inf"],
+     {"tail_constant": 0.2, "sum_a2_exceeds": 1e6, "by_index": 4 + 25_000_000}, "constant tail after T"),
+    (Cosine(1.0, 4), "refuted", ["sum a_k = inf"], {"sum_a_equals": 2.5}, "zero after T steps: finite sum"),
+    (LinearDecay(1.0, 4), "refuted", ["sum a_k = inf"], {"sum_a_equals": 2.5}, "zero after T steps: finite sum"),
+    (LinearDecay(1.0, 4, 0.5), "refuted", ["sum a_k^2 < inf"],
+     {"tail_constant": 0.5, "sum_a2_exceeds": 1e6, "by_index": 4 + 4_000_000}, "constant tail after T"),
+    (Piecewise([Constant(1.0), PowerDecay(1.0, 0.75)], [10]), "holds", None, {"p": 0.75, "decided_by": "last piece"},
+     "a finite prefix does not change convergence; " + PS),
+])
+def test_robbins_monro_exact_verdicts(schedule, status, violated, cert, why):
+    r = check_robbins_monro(schedule, name="s")
+    assert (r.claim_id, r.statement, r.status, r.n_checked) == ("robbins-monro:s", STATEMENT, status, 1)
+    assert r.method == f"exact: closed form of {type(schedule).__name__} ({why})"
+    assert math.isnan(r.margin)
+    _same(r.evidence, cert)
+    if violated is None:
+        assert r.counterexample is None
+    else:
+        ce = dict(r.counterexample)
+        assert ce.pop("violated") == violated
+        _same(ce, cert)
+
+
+def _same(got, expected):
+    """Equal dicts; floats to 1e-12 relative, everything else exactly (an int stays an int)."""
+    assert set(got) == set(expected)
+    for k, v in expected.items():
+        if isinstance(v, float):
+            assert got[k] == pytest.approx(v, rel=1e-12), k
+        else:
+            assert got[k] == v and type(got[k]) is type(v), k
+
+
+def test_power_divergence_indices_reach_the_level():
+    # p = 1 (the square of p = 1/2): c log((N + k0) / k0) >= level at N = ceil(k0 e^(level / c) - k0)
+    n = _power_divergence_index(1e5, 1.0, 1.0, 1e6)
+    assert n == math.ceil(math.exp(10.0) - 1) == 22026
+    assert 1e5 * np.sum(1.0 / np.arange(1, n + 1)) >= 1e6
+    n = _power_divergence_index(1.0, 0.5, 4.0, 100.0)  # (100 * 0.5 + 2)^2 - 4 = 2700
+    assert n == 2700 and np.sum(1.0 / np.sqrt(np.arange(n) + 4.0)) >= 100.0
+    assert _power_divergence_index(1e-300, 0.25, 1.0, 1e6) == -1  # beyond floating point
+    assert _power_divergence_index(1e-3, 1.0, 1.0, 1e6) == -1
+
+
+def test_family_of_and_exact_refuse_what_they_cannot_prove():
+    class Override(PowerDecay):
+        def __call__(self, k):
+            return 1e-3
+
+    class Custom(StepSize):
+        def __call__(self, k):
+            return 1.0
+
+    assert family_of(PowerDecay(1.0, 1.0)) is PowerDecay and family_of(Override(1.0, 1.0)) is None
+    assert family_of(Piecewise([Constant(1.0), Override(1.0, 1.0)], [3])) is None
+    assert family_of(Piecewise([Override(1.0, 1.0), Constant(1.0)], [3])) is Piecewise  # the prefix is free
+    assert family_of(Custom()) is None and family_of(lambda k: 1.0) is None
+    with pytest.raises(TypeError) as err:
+        _exact(Custom())
+    assert str(err.value) == "no exact rule for Custom"
+
+
+@pytest.mark.parametrize("fn, p, lean, near", [
+    (lambda k: (k + 1.0) ** -0.75, 0.75, "holds", False),
+    (lambda k: (k + 1.0) ** -0.55, 0.55, "holds", True),
+    (lambda k: (k + 1.0) ** -0.95, 0.95, "holds", True),
+    (lambda k: (k + 1.0) ** -2.0, 2.0, "refuted", False),
+    (lambda k: 0.01, 0.0, "refuted", False),
+    (lambda k: (k + 1.0) ** -0.92 if k % 2 else 0.0, 0.92, "holds", True),  # zeros are left out of the fit
+])
+def test_black_box_tail_fit(fn, p, lean, near):
+    r = check_robbins_monro(fn, name="bb", k_max=10**5)
+    ks = np.unique(np.logspace(3, 5, 60).astype(np.int64))
+    assert (r.claim_id, r.status, r.n_checked) == ("robbins-monro:bb", "inconclusive", len(ks))
+    assert r.method == "numerical tail analysis of a black-box callable (no proof possible)"
+    assert r.counterexample is None and math.isnan(r.margin)
+    assert r.evidence["fitted_exponent"] == pytest.approx(p, abs=2e-3)
+    assert (r.evidence["evidence_leans"], r.evidence["near_boundary"]) == (lean, near)
+    assert r.evidence["k_range"] == [1000, 100_000]
+
+
+def test_black_box_edge_cases():
+    r = check_robbins_monro(lambda k: 0.0)
+    assert r.evidence["fitted_exponent"] == math.inf and r.evidence["evidence_leans"] == "refuted"
+    assert r.evidence["near_boundary"] is False and r.evidence["k_range"] == [1000, 10**7]
+    assert r.claim_id == "robbins-monro:schedule"
+    for bad in (lambda k: math.nan, lambda k: -1e-3, lambda k: math.inf):
+        with pytest.raises(ValueError) as err:
+            check_robbins_monro(bad, name="mine")
+        assert str(err.value) == "mine: step sizes must be finite and >= 0"
+    assert check_robbins_monro(lambda k: 1e-3 if k < 10**6 else 0.0).evidence["fitted_exponent"] == pytest.approx(0)
+
+
+def test_two_timescale_exact():
+    r = check_two_timescale(PowerDecay(1.0, 0.8), PowerDecay(2.0, 0.6), name="ac")
+    assert (r.claim_id, r.statement, r.status, r.method, r.n_checked) == (
+        "two-timescale:ac", "b_k / a_k -> 0 (actor slower than critic)", "holds", "exact: ratio of power laws", 1)
+    assert r.margin == pytest.approx(0.2) and r.counterexample is None
+    assert r.evidence == pytest.approx({"p_actor": 0.8, "p_critic": 0.6})
+    r = check_two_timescale(Constant(1e-4), Constant(1e-3))
+    assert r.claim_id == "two-timescale:actor/critic" and r.status == "refuted"
+    assert r.margin == pytest.approx(-0.1)
+    assert r.counterexample == pytest.approx({"p_actor": 0.0, "p_critic": 0.0, "limit_of_ratio": 0.1,
+                                              "ratio_at_k=1e9": 0.1})
+    r = check_two_timescale(PowerDecay(1.0, 0.5), PowerDecay(1.0, 0.7))  # actor faster: the ratio grows
+    assert r.status == "refuted" and r.margin == -math.inf
+    assert r.counterexample["limit_of_ratio"] == math.inf
+    assert r.counterexample["ratio_at_k=1e9"] == pytest.approx((1e9 + 1) ** 0.2, rel=1e-9)
+    assert check_two_timescale(Constant(1.0), PowerDecay(1.0, 0.5)).margin == -math.inf
+    with pytest.raises(TypeError) as err:
+        check_two_timescale(Exponential(1.0, 0.5), Constant(1.0))
+    assert str(err.value) == "two-timescale check needs Constant or PowerDecay, got Exponential"
+    with pytest.raises(TypeError):
+        check_two_timescale(Constant(1.0), StepDecay(1.0, 0.5, 2))
