@@ -290,3 +290,182 @@ def test_two_timescale_exact():
     assert str(err.value) == "two-timescale check needs Constant or PowerDecay, got Exponential"
     with pytest.raises(TypeError):
         check_two_timescale(Constant(1.0), StepDecay(1.0, 0.5, 2))
+
+
+# -- falsify: the sampler, the multi-start and the clipping pinned against independent computations -------
+from lyap_rl.verify.falsify import FalsifyResult, falsify  # noqa: E402
+
+
+def _bowl(x):
+    return (x[0] - 0.3) ** 2 + (x[1] - 0.7) ** 2 - 0.01
+
+
+def test_falsify_finds_the_minimum_and_counts_every_evaluation():
+    r = falsify(_bowl, np.zeros(2), np.ones(2), n_samples=50, n_starts=3, seed=4)
+    assert isinstance(r, FalsifyResult) and r.found
+    assert r.min_margin == pytest.approx(-0.01, abs=1e-9)
+    np.testing.assert_allclose(r.argmin, [0.3, 0.7], atol=1e-5)
+    assert r.n_evaluated == 50 + 3
+
+
+def test_falsify_without_local_search_returns_the_best_sample():
+    # ipopt_iter = 0: every local search stays at its start, so the answer is the best of the seeded samples
+    lb, ub = np.array([-1.0, 2.0]), np.array([1.0, 5.0])
+    r = falsify(lambda x: (x[0] - 0.5) ** 2 + x[1], lb, ub, n_samples=40, n_starts=2, seed=7, ipopt_iter=0)
+    samples = lb + (ub - lb) * np.random.default_rng(7).uniform(size=(40, 2))
+    vals = (samples[:, 0] - 0.5) ** 2 + samples[:, 1]
+    assert r.min_margin == pytest.approx(vals.min(), rel=1e-12)
+    np.testing.assert_allclose(r.argmin, samples[np.argmin(vals)], rtol=1e-12)
+    assert not r.found and r.n_evaluated == 42
+
+
+def test_falsify_keeps_the_answer_in_the_box():
+    # the unconstrained minimum (x = -1) is outside: the answer is the bound, never beyond it
+    r = falsify(lambda x: (x[0] + 1.0) ** 2, np.array([0.0]), np.array([1.0]), n_samples=20, n_starts=2)
+    assert r.argmin[0] == pytest.approx(0.0, abs=1e-8) and 0.0 <= r.argmin[0] <= 1.0
+    assert r.min_margin == pytest.approx(1.0, abs=1e-7) and not r.found
+    r = falsify(lambda x: (x[0] - 3.0) ** 2 - 5.0, np.array([0.0]), np.array([1.0]), n_samples=20, n_starts=2)
+    assert r.argmin[0] == pytest.approx(1.0, abs=1e-8) and r.argmin[0] <= 1.0
+    assert r.min_margin == pytest.approx(-1.0, abs=1e-7) and r.found
+
+
+def test_falsify_is_seeded():
+    a = falsify(_bowl, np.zeros(2), np.ones(2), n_samples=30, n_starts=0, seed=1)
+    b = falsify(_bowl, np.zeros(2), np.ones(2), n_samples=30, n_starts=0, seed=1)
+    c = falsify(_bowl, np.zeros(2), np.ones(2), n_samples=30, n_starts=0, seed=2)
+    assert a.min_margin == b.min_margin and a.min_margin != c.min_margin and a.n_evaluated == 30
+
+
+# -- margin functions: hand values --------------------------------------------------------------------------
+from lyap_rl.verify import margins as M  # noqa: E402
+
+
+def test_margins_by_hand():
+    assert M.interval_margin([0.2, 0.9], 0.0, 1.0) == pytest.approx(0.1)  # min(0.2, 0.8, 0.9, 0.1)
+    assert M.interval_margin([1.5], 0.0, 1.0) == pytest.approx(-0.5)
+    assert M.interval_margin([-0.25], 0.0, 1.0) == pytest.approx(-0.25)
+    assert M.monotone_margin([1.0, 3.0, 3.5]) == pytest.approx(0.5)
+    assert M.monotone_margin([1.0, 0.0]) == -1.0
+    assert M.monotone_margin([2.0]) == math.inf and M.monotone_margin([]) == math.inf
+    assert M.count_margin(3, 5) == 2.0 and M.count_margin(6, 5) == -1.0
+    assert M.contraction_margin(2.0, 1.0, 0.9) == pytest.approx(0.8)
+    assert M.decrease_margin(2.0, 1.0) == 1.0 and M.decrease_margin(2.0, 1.0, kappa=0.25) == pytest.approx(0.5)
+    assert M.psd_margin(np.array([[2.0, 1.0], [1.0, 2.0]])) == pytest.approx(1.0)
+    assert M.psd_margin(np.array([[1.0, 4.0], [0.0, 1.0]])) == pytest.approx(-1.0)  # symmetric part [[1, 2], [2, 1]]
+    assert M.bound_margin(0.3, 1.0) == pytest.approx(0.7)
+    # cos = (1*1 + 0*1) / sqrt(2) = 0.7071...
+    assert M.cosine_margin([1.0, 0.0], [1.0, 1.0]) == pytest.approx(math.sqrt(0.5) - (1 - 1e-9), rel=1e-12)
+    assert M.cosine_margin([1.0, 2.0], [2.0, 4.0]) == pytest.approx(1e-9, abs=1e-15)
+    assert M.cosine_margin([1.0, 2.0], [2.0, 4.0], tol=0.5) == pytest.approx(0.5, rel=1e-12)
+    assert M.cosine_margin([1.0, 0.0], [-3.0, 0.0], tol=0.0) == pytest.approx(-2.0)
+    assert M.cosine_margin([0.0, 0.0], [1.0, 0.0]) == 0.0 and M.cosine_margin([1.0], [0.0]) == 0.0
+    assert M.cosine_margin([3.0, 4.0], [3.0, 4.0], tol=0.0) == pytest.approx(0.0, abs=1e-15)
+
+
+# -- the hypothesis strategies: every documented range is respected and reached ---------------------------
+from hypothesis import HealthCheck, find, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from lyap_rl.verify.strategies import (alpha_m_params, duration_sets, finite_smdps, reward_streams,  # noqa: E402
+                                       step_size_schedules)
+
+_FIND = settings(max_examples=3000, database=None, suppress_health_check=list(HealthCheck))
+
+STEP_RANGES = {  # family: {attribute: (lo, hi)}
+    Constant: {"a": (1e-6, 1.0)},
+    PowerDecay: {"c": (1e-6, 1.0), "p": (0.05, 2.0), "k0": (1.0, 1e4)},
+    Exponential: {"a0": (1e-6, 1.0), "r": (0.5, 1.0)},
+    StepDecay: {"a0": (1e-6, 1.0), "gamma": (0.1, 1.0), "every": (1, 1000)},
+}
+
+
+@settings(max_examples=200, deadline=None)
+@given(step_size_schedules())
+def test_step_size_schedules_stay_in_their_ranges(s):
+    ranges = STEP_RANGES[type(s)]
+    for attr, (lo, hi) in ranges.items():
+        assert lo <= getattr(s, attr) <= hi, attr
+
+
+@pytest.mark.parametrize("family, attr, end", [(f, a, e) for f, r in STEP_RANGES.items() for a in r for e in (0, 1)])
+def test_step_size_schedules_reach_both_ends(family, attr, end):
+    target = STEP_RANGES[family][attr][end]
+    found = find(step_size_schedules(), lambda s: type(s) is family and getattr(s, attr) == target, settings=_FIND)
+    assert getattr(found, attr) == target
+
+
+@settings(max_examples=200, deadline=None)
+@given(alpha_m_params(max_window=7))
+def test_alpha_m_params_are_valid(p):
+    a0, psi, a_max, w = p
+    assert 1e-3 <= a0 <= 100.0 and 1e-6 <= psi <= 10.0 and 0.0 <= a_max - a0 <= 1000.0 + 1e-9 and 2 <= w <= 7
+    AlphaMSchedule(a0, psi, a_max, w)
+
+
+@pytest.mark.parametrize("pred", [
+    lambda p: p[0] == 1e-3, lambda p: p[0] == 100.0, lambda p: p[1] == 1e-6, lambda p: p[1] == 10.0,
+    lambda p: p[2] == p[0], lambda p: p[2] - p[0] == pytest.approx(1000.0), lambda p: p[3] == 2, lambda p: p[3] == 7,
+])
+def test_alpha_m_params_reach_their_ends(pred):
+    find(alpha_m_params(max_window=7), pred, settings=_FIND)
+
+
+def test_alpha_m_params_default_window_reaches_30():
+    assert find(alpha_m_params(), lambda p: p[3] == 30, settings=_FIND)[3] == 30
+
+
+@settings(max_examples=200, deadline=None)
+@given(duration_sets(max_size=3, unit=0.5, max_multiple=4))
+def test_duration_sets_are_sorted_distinct_multiples(d):
+    assert 1 <= len(d) <= 3 and np.all(np.diff(d) > 0) and d.dtype == np.float64
+    k = d / 0.5
+    assert np.all(k == np.round(k)) and k.min() >= 1 and k.max() <= 4
+
+
+def test_duration_sets_reach_their_ends():
+    assert len(find(duration_sets(max_size=3), lambda d: len(d) == 3, settings=_FIND)) == 3
+    assert find(duration_sets(max_multiple=4), lambda d: d.max() == 4.0, settings=_FIND).max() == 4.0
+    assert find(duration_sets(), lambda d: d.min() == 1.0, settings=_FIND).min() == 1.0
+    assert find(duration_sets(), lambda d: len(d) == 4, settings=_FIND).max() <= 6.0  # the defaults: 4 and 6
+
+
+@settings(max_examples=60, deadline=None)
+@given(finite_smdps(max_states=3, max_actions=2, max_durations=2, reward_bound=0.5))
+def test_finite_smdps_respect_their_sizes(m):
+    n_s, n_a, n_d = m.r_task.shape
+    assert 1 <= n_s <= 3 and 1 <= n_a <= 2 and 1 <= n_d <= 2 and m.P.shape == (n_s, n_a, n_d, n_s)
+    assert np.all(np.abs(m.r_task) <= 0.5) and np.all(m.P > 0)
+    np.testing.assert_allclose(m.P.sum(-1), 1.0, rtol=1e-12)
+
+
+@pytest.mark.parametrize("pred", [
+    lambda m: m.r_task.shape[0] == 4, lambda m: m.r_task.shape[1] == 3, lambda m: m.r_task.shape[2] == 3,
+    lambda m: m.r_task.shape[0] == 1, lambda m: np.max(m.r_task) == 1.0, lambda m: np.min(m.r_task) == -1.0,
+])
+def test_finite_smdps_reach_their_ends(pred):
+    find(finite_smdps(), pred, settings=_FIND)
+
+
+@settings(max_examples=200, deadline=None)
+@given(reward_streams(window=4, max_length=30))
+def test_reward_streams_are_bounded_blocks(s):
+    assert len(s) <= 30 and all(-1e3 - 4 * 10.0 <= r <= 1e3 + 4 * 10.0 for r in s)
+
+
+@pytest.mark.parametrize("pred", [
+    lambda s: len(s) == 30,  # reaches max_length
+    lambda s: len(s) >= 4 and all(b - a == pytest.approx(-10.0) for a, b in zip(s[:4], s[1:4])),  # steepest fall
+    lambda s: len(s) >= 4 and all(b - a == pytest.approx(1e-3) for a, b in zip(s[:4], s[1:4])),  # gentlest rise
+    lambda s: len(s) >= 4 and len(set(s[:4])) == 1,  # a flat block
+    lambda s: len(s) == 1,  # a free block of one value
+    lambda s: len(s) >= 1 and s[0] == 1e3, lambda s: len(s) >= 1 and s[0] == -1e3,
+])
+def test_reward_streams_reach_each_kind(pred):
+    find(reward_streams(window=4, max_length=30), pred, settings=_FIND)
+
+
+def test_reward_streams_can_be_empty_and_default_to_window_20():
+    assert find(reward_streams(), lambda s: len(s) == 0, settings=_FIND) == []
+    s = find(reward_streams(), lambda s: len(s) >= 20 and len(set(np.sign(np.diff(s[:20])))) == 1
+             and s[1] < s[0], settings=_FIND)
+    assert len(s) >= 20
