@@ -364,7 +364,6 @@ def test_margins_by_hand():
 
 # -- the hypothesis strategies: every documented range is respected and reached ---------------------------
 from hypothesis import HealthCheck, find, given, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
 
 from lyap_rl.verify.strategies import (alpha_m_params, duration_sets, finite_smdps, reward_streams,  # noqa: E402
                                        step_size_schedules)
@@ -842,3 +841,171 @@ def test_monitor_arguments_cadence_and_summaries():
     assert len(d["records"]) == 6 and len(d["increases"]) == 3
     mon.alpha_max = 2.5  # below the cap at both records: no rise is "at the cap"
     assert mon.at_cap() == []
+
+
+# -- the elastic LQ testbed by hand -----------------------------------------------------------------------
+from lyap_rl.verify.lq import ElasticLQ, closed_loop, riccati_by_iteration, zoh, zoh_control  # noqa: E402
+
+
+def test_zoh_by_hand_and_against_python_control():
+    A, B = zoh(0.5)
+    np.testing.assert_array_equal(A, [[1.0, 0.5], [0.0, 1.0]])
+    np.testing.assert_array_equal(B, [[0.125], [0.5]])
+    Ac, Bc = zoh_control(0.5)
+    np.testing.assert_allclose(Ac, A, atol=1e-14)
+    np.testing.assert_allclose(Bc, B, atol=1e-14)
+    with pytest.raises(ValueError) as err:
+        zoh(0.0)
+    assert str(err.value) == "D must be > 0, got 0.0"
+    K = np.array([[2.0, 3.0]])
+    np.testing.assert_allclose(closed_loop(0.5, K), [[1 - 0.25, 0.5 - 0.375], [-1.0, 1 - 1.5]])
+
+
+def test_elastic_lq_defaults_and_checks():
+    lq = ElasticLQ()
+    np.testing.assert_array_equal(lq.Q, np.eye(2))
+    np.testing.assert_array_equal(lq.R, [[0.1]])
+    assert lq.gamma == 0.99 and ElasticLQ(gamma=1.0).gamma == 1.0
+    assert ElasticLQ(Q=[[2, 0], [0, 1]]).Q.dtype == np.float64
+    for g in (0.0, 1.5):
+        with pytest.raises(ValueError) as err:
+            ElasticLQ(gamma=g)
+        assert str(err.value) == f"gamma must be in (0, 1], got {g}"
+
+
+def test_riccati_gain_and_q_star_against_the_iteration():
+    lq = ElasticLQ(Q=np.diag([1.0, 0.5]), R=np.array([[0.2]]), gamma=0.9)
+    D = 0.2
+    A, B = zoh(D)
+    P_it = riccati_by_iteration(A, B, lq.Q, lq.R, lq.gamma)
+    P, K = lq.riccati(D)
+    np.testing.assert_allclose(P, P_it, rtol=1e-9)
+    np.testing.assert_allclose(K, np.linalg.solve(lq.R + 0.9 * B.T @ P_it @ B, 0.9 * B.T @ P_it @ A), rtol=1e-9)
+    x, u = np.array([[1.0, -0.5]]), np.array([[0.3]])
+    xn = A @ x[0] + B @ u[0]
+    want = x[0] @ lq.Q @ x[0] + 0.2 * 0.09 + 0.9 * xn @ P_it @ xn
+    assert lq.q_star(D, x, u)[0] == pytest.approx(want, rel=1e-9)
+    # the greedy control u = -K x attains the value x' P x (Bellman optimality)
+    xs = ElasticLQ.probe_states(3, 1.0)
+    np.testing.assert_allclose(lq.q_star(D, xs, -xs @ K.T), np.einsum("ni,ij,nj->n", xs, P_it, xs), rtol=1e-8)
+    assert lq.q_star(D, x[0], u[0]).shape == (1,)  # one state as a 1-D array
+    with pytest.raises(RuntimeError) as err:
+        riccati_by_iteration(A, B, lq.Q, lq.R, lq.gamma, max_iter=2)
+    assert str(err.value) == "Riccati iteration did not converge"
+    loose = riccati_by_iteration(A, B, lq.Q, lq.R, lq.gamma, tol=1e-2)
+    assert 0 < np.abs(loose - P_it).max() < 1.0
+
+
+def test_probe_states_grid():
+    np.testing.assert_array_equal(ElasticLQ.probe_states(3, 1.0), [[-1, -1], [0, -1], [1, -1], [-1, 0], [0, 0],
+                                                                    [1, 0], [-1, 1], [0, 1], [1, 1]])
+    g = ElasticLQ.probe_states()
+    assert g.shape == (81, 2) and g.min() == -1.5 and g.max() == 1.5
+
+
+# -- results, and AlphaMSchedule / trend_slope at their edges ---------------------------------------------
+from lyap_rl.schedules import trend_slope  # noqa: E402
+from lyap_rl.verify.result import VerificationResult, _jsonable, timed, verdict_from_margins  # noqa: E402
+
+
+def test_verification_result_checks_and_json():
+    with pytest.raises(ValueError) as err:
+        VerificationResult("c", "s", "maybe", 0.0, "m", 1)
+    assert str(err.value) == "status must be one of ('holds', 'refuted', 'inconclusive'), got 'maybe'"
+    with pytest.raises(ValueError) as err:
+        VerificationResult("c", "s", "refuted", -1.0, "m", 1)
+    assert str(err.value) == "a refuted claim needs its counterexample"
+    r = VerificationResult("c", "s", "refuted", -1.0, "m", 2, seed=None, counterexample={"x": np.array([1.5])})
+    assert r.to_dict() == {"claim_id": "c", "statement": "s", "status": "refuted", "margin": -1.0, "method": "m",
+                           "n_checked": 2, "seed": None, "counterexample": {"x": [1.5]}, "runtime": 0.0,
+                           "evidence": {}}
+    j = _jsonable({1: (np.float32(0.5), np.int64(3), np.bool_(True), math.inf, -math.inf, math.nan, "s", None)})
+    assert j == {"1": [0.5, 3, True, "inf", "-inf", "nan", "s", None]}
+    assert type(j["1"][1]) is int and type(j["1"][2]) is bool and type(j["1"][0]) is float
+    assert _jsonable(np.arange(2).reshape(1, 2)) == [[0, 1]]
+    assert verdict_from_margins(np.array([0.0, 1.0]), exhaustive=True) == "holds"  # a zero margin holds
+    assert verdict_from_margins(np.array([-1e-300]), exhaustive=True) == "refuted"
+    with timed() as box:
+        pass
+    assert box["runtime"] >= 0.0 and "t0" in box
+    with pytest.raises(KeyError):
+        with timed() as box:
+            raise KeyError("x")
+    assert box["runtime"] >= 0.0
+
+
+def test_trend_slope_by_hand():
+    assert trend_slope(np.array([1.0, 3.0, 5.0])) == pytest.approx(2.0)
+    assert trend_slope(np.array([2.0, 1.0])) == pytest.approx(-1.0)
+    assert trend_slope(np.array([0.0, 0.0, 0.0])) == 0.0
+    # scaled by max|y| so that huge finite means keep their sign
+    assert trend_slope(np.array([1.7e308, 1.6e308, 1.5e308])) == pytest.approx(-1e307, rel=1e-9)
+    assert trend_slope(np.array([-4.0, 0.0, 4.0, 8.0])) == pytest.approx(4.0)
+    assert isinstance(trend_slope(np.array([1.0, 2.0])), float)
+
+
+@pytest.mark.parametrize("kw, message", [
+    ({"alpha_m0": 0.0}, "alpha_m0 must be a finite number > 0, got 0.0"),
+    ({"psi": 0.0}, "psi must be a finite number > 0, got 0.0"),
+    ({"psi": math.inf}, "psi must be a finite number > 0, got inf"),
+    ({"alpha_max": 0.5}, "alpha_max must be a finite number >= 1.0 (alpha_m0), got 0.5"),
+    ({"alpha_max": math.inf}, "alpha_max must be a finite number >= 1.0 (alpha_m0), got inf"),
+    ({"window": 1}, "window must be an integer >= 2, got 1"),
+    ({"window": True}, "window must be an integer >= 2, got True"),
+    ({"window": 2.0}, "window must be an integer >= 2, got 2.0"),
+])
+def test_alpha_m_schedule_errors_are_exact(kw, message):
+    with pytest.raises(ValueError) as err:
+        AlphaMSchedule(**kw)
+    assert str(err.value) == message
+
+
+def test_alpha_m_schedule_defaults_steps_and_state():
+    s = AlphaMSchedule()
+    assert (s.alpha_m0, s.psi, s.alpha_max, s.window, s.alpha_m, s.increases) == (1.0, 1e-4, 10.0, 20, 1.0, 0)
+    assert type(s.window) is int and AlphaMSchedule(window=np.int64(3)).window == 3
+    s = AlphaMSchedule(1.0, 0.25, 2.0, 3)
+    assert [s.observe_episode(r) for r in (3.0, 2.0)] == [1.0, 1.0]  # window not full yet
+    assert s.observe_episode(1.0) == 1.25 and s.increases == 1 and s.state_dict()["rewards"] == []  # cleared
+    assert [s.observe_episode(r) for r in (1.0, 1.0, 1.0)] == [1.25, 1.25, 1.25]  # flat: no fall
+    assert s.state_dict() == {"alpha_m": 1.25, "increases": 1, "rewards": [1.0, 1.0, 1.0]}  # full, kept
+    assert s.observe_episode(0.0) == 1.5
+    with pytest.raises(ValueError) as err:
+        s.observe_episode(math.nan)
+    assert str(err.value) == "mean_reward must be finite, got nan"
+    assert AlphaMSchedule(1.0, 0.3, 2.0, 2).max_increases == 4  # ceil(1 / 0.3)
+    assert AlphaMSchedule(1.0, 0.5, 2.0, 2).max_increases == 2  # exactly 2: no extra increase
+    # the last increase lands exactly on the cap, not above it
+    c = AlphaMSchedule(1.0, 0.3, 2.0, 2)
+    vals = [c.observe_episode(r) for r in (1.0, 0.0) * 6]
+    assert vals[1::2] == pytest.approx([1.3, 1.6, 1.9, 2.0, 2.0, 2.0]) and vals[-1] == 2.0 and c.increases == 4
+
+
+@pytest.mark.parametrize("state, message", [
+    ({"alpha_m": 1.0, "increases": -1, "rewards": []}, "increases must be an integer in [0, 4], got -1"),
+    ({"alpha_m": 1.0, "increases": 5, "rewards": []}, "increases must be an integer in [0, 4], got 5"),
+    ({"alpha_m": 1.0, "increases": True, "rewards": []}, "increases must be an integer in [0, 4], got True"),
+    ({"alpha_m": 1.0, "increases": 1.0, "rewards": []}, "increases must be an integer in [0, 4], got 1.0"),
+    ({"alpha_m": 1.5, "increases": 1, "rewards": []},
+     "alpha_m = 1.5 does not follow from 1 increases of psi = 0.3 from alpha_m0 = 1.0 capped at alpha_max = 2.0"),
+    ({"alpha_m": 2.5, "increases": 4, "rewards": []},
+     "alpha_m = 2.5 does not follow from 4 increases of psi = 0.3 from alpha_m0 = 1.0 capped at alpha_max = 2.0"),
+    ({"alpha_m": 0.5, "increases": 0, "rewards": []},
+     "alpha_m = 0.5 does not follow from 0 increases of psi = 0.3 from alpha_m0 = 1.0 capped at alpha_max = 2.0"),
+    ({"alpha_m": 1.0, "increases": 0, "rewards": [1.0, 2.0, 3.0]},
+     "rewards must be at most window = 2 finite values, got 3"),
+    ({"alpha_m": 1.0, "increases": 0, "rewards": [math.inf]}, "rewards must be at most window = 2 finite values, got 1"),
+])
+def test_alpha_m_load_state_errors_are_exact(state, message):
+    with pytest.raises(ValueError) as err:
+        AlphaMSchedule(1.0, 0.3, 2.0, 2).load_state_dict(state)
+    assert str(err.value) == message
+
+
+def test_alpha_m_load_state_accepts_reachable_states():
+    s = AlphaMSchedule(1.0, 0.3, 2.0, 2)
+    s.load_state_dict({"alpha_m": 2.0, "increases": 4, "rewards": [0.5, 0.25]})
+    assert (s.alpha_m, s.increases, list(s._rewards)) == (2.0, 4, [0.5, 0.25])
+    assert type(s.increases) is int and s._rewards.maxlen == 2
+    s.load_state_dict({"alpha_m": 1.0 + 0.3, "increases": np.int64(1), "rewards": []})
+    assert s.alpha_m == 1.3 and s.increases == 1
