@@ -1009,3 +1009,72 @@ def test_alpha_m_load_state_accepts_reachable_states():
     assert type(s.increases) is int and s._rewards.maxlen == 2
     s.load_state_dict({"alpha_m": 1.0 + 0.3, "increases": np.int64(1), "rewards": []})
     assert s.alpha_m == 1.3 and s.increases == 1
+
+
+# -- second round: survivors of the first mutation run --------------------------------------------------------
+def test_a_margin_that_could_not_be_evaluated_proves_nothing():
+    assert verdict_from_margins(np.array([1.0, math.nan]), exhaustive=True) == "inconclusive"
+    assert verdict_from_margins([1.0, None], exhaustive=True) == "inconclusive"
+    assert verdict_from_margins([math.nan, -1.0], exhaustive=True) == "refuted"
+
+
+def test_checkers_time_themselves():
+    for r in (check_robbins_monro(PowerDecay(1.0, 0.75)), check_robbins_monro(lambda k: 1.0 / (k + 1), k_max=10**4),
+              check_two_timescale(PowerDecay(1.0, 0.8), Constant(1.0))):
+        assert 0.0 < r.runtime < 60.0
+
+
+def test_black_box_statement_and_integer_indices():
+    r = check_robbins_monro(lambda k: 1.0 / (k + 1), k_max=1040)
+    assert r.statement == STATEMENT
+    # the log-spaced indices are rounded to integers and deduplicated: fewer than 60 between 1000 and 1040
+    assert r.n_checked == len(np.unique(np.logspace(3, math.log10(1040), 60).astype(np.int64))) < 60
+
+
+def test_exact_certificates_use_c_squared_and_the_last_of_several_pieces():
+    # sum (2 / (k+1)^0.25)^2 = 4 sum (k+1)^-1/2 >= 8 (sqrt(N+1) - 1): 1e6 at N = 125001^2 - 1
+    assert check_robbins_monro(PowerDecay(2.0, 0.25)).evidence["by_index"] == 125_001**2 - 1
+    r = check_robbins_monro(Piecewise([Constant(1.0), Constant(2.0), PowerDecay(1.0, 0.75)], [3, 5]))
+    assert r.status == "holds" and r.evidence == {"p": 0.75, "decided_by": "last piece"}
+
+
+def test_linear_decay_ends_exactly_at_a_end():
+    # 0.3 + (0.1 - 0.3) * 4 / 4 is 0.10000000000000003: from T on the value is a_end itself
+    assert LinearDecay(0.3, 4, 0.1)(4) == 0.1 and LinearDecay(0.3, 4, 0.1)(5) == 0.1
+
+
+def test_float32_inputs_are_computed_in_float64():
+    r32, dt32 = np.array([0.1, 0.3], np.float32), np.array([0.1, 0.2], np.float32)
+    r, dt = r32.astype(np.float64), dt32.astype(np.float64)
+    t = np.array([0.0, dt[0]])
+    want = float(np.sum(r / dt * np.exp(-0.5 * t) * (-np.expm1(-0.5 * dt)) / 0.5))
+    assert R.ctco_option_reward(r32, dt32, rho=0.5, duration_penalty=0.0) == pytest.approx(want, rel=1e-13)
+    g1, g2 = np.array([1.0, 1e-4], np.float32), np.array([1.0, 2e-4], np.float32)
+    a, b = g1.astype(np.float64), g2.astype(np.float64)
+    want = float(a @ b / (np.linalg.norm(a) * np.linalg.norm(b)) - (1 - 1e-9))
+    assert M.cosine_margin(g1, g2) == pytest.approx(want, abs=1e-15)
+    assert M.cosine_margin(g1, g2.astype(np.float64)) == pytest.approx(want, abs=1e-15)
+
+
+def test_falsify_defaults_and_its_silent_solver(capfd):
+    r = falsify(_bowl, np.zeros(2), np.ones(2))
+    assert r.n_evaluated == 2000 + 8  # n_samples, n_starts
+    assert capfd.readouterr().out == ""  # IPOPT prints nothing (no banner, no timing)
+    r0 = falsify(lambda x: x[0] + x[1], np.zeros(2), np.ones(2), n_starts=0)  # seed 0 by default
+    samples = np.random.default_rng(0).uniform(size=(2000, 2))
+    assert r0.min_margin == pytest.approx(samples.sum(1).min(), rel=1e-12)
+    np.testing.assert_array_equal(r0.argmin, samples[np.argmin(samples.sum(1))])
+    assert not falsify(lambda x: 0 * x[0], np.zeros(1), np.ones(1), n_samples=5, n_starts=1).found  # 0 is no violation
+
+
+@pytest.mark.parametrize("shift", [-1.0, 1.0])
+def test_falsify_local_search_respects_each_bound(shift):
+    # the unconstrained minimum lies outside the box; clipping an unconstrained answer back into the box
+    # would land on f = 3.5 instead of the constrained minimum f = 1 at (edge, edge + 0.5 shift)
+    def f(x):
+        return (x[0] - 1.0 - shift) ** 2 + 10 * (x[1] - x[0] + 0.5 * shift) ** 2 if shift > 0 else \
+            (x[0] + 1.0) ** 2 + 10 * (x[1] - 0.5 - x[0]) ** 2
+
+    lb, ub = np.zeros(2), np.ones(2)
+    r = falsify(f, lb, ub, n_samples=200, n_starts=4)
+    assert r.min_margin == pytest.approx(1.0, abs=1e-6)

@@ -86,11 +86,13 @@ class VerificationResult:
 
 
 def verdict_from_margins(margins: np.ndarray, *, exhaustive: bool) -> str:
-    """``refuted`` if any margin < 0; ``holds`` only if the domain was exhausted; else ``inconclusive``."""
+    """``refuted`` if any margin < 0; ``holds`` only if the domain was exhausted and every margin was
+    evaluated; else ``inconclusive``. A NaN (or None) margin is a case that could not be evaluated: it
+    refutes nothing and proves nothing."""
     m = np.asarray(margins, dtype=np.float64)
     if np.any(m < 0):
         return "refuted"
-    return "holds" if exhaustive else "inconclusive"
+    return "holds" if exhaustive and not np.any(np.isnan(m)) else "inconclusive"
 
 
 @contextmanager

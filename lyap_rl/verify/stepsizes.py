@@ -73,9 +73,9 @@ def _exact(schedule: StepSize) -> tuple[bool, bool, dict, str]:
         cert: dict = {"p": p}
         if not sum_div:
             cert["sum_a_at_most"] = _power_sum_bound(c, p, k0)
-        if not sq_conv:
+        if not sq_conv:  # 2p <= 1: the squares a p-series with exponent 2p
             cert["sum_a2_exceeds"] = LEVEL
-            cert["by_index"] = _power_divergence_index(c * c, 2 * p, k0, LEVEL) if 2 * p <= 1 else None
+            cert["by_index"] = _power_divergence_index(c * c, 2 * p, k0, LEVEL)
         return sum_div, sq_conv, cert, "p-series: sum (k+k0)^-p diverges iff p <= 1"
     if isinstance(schedule, Exponential):
         if schedule.r == 1:
@@ -155,22 +155,24 @@ def check_two_timescale(actor: StepSize, critic: StepSize, *, name: str = "actor
     """
     t0 = time.perf_counter()
 
-    def exponent(s: StepSize) -> tuple[float, float, float]:
+    def power_law(s: StepSize) -> tuple[float, float]:
+        """``(c, p)`` of ``a_k ~ c k^-p``."""
         fam = family_of(s)
         if fam is Constant:
-            return s.a, 0.0, 1.0
+            return s.a, 0.0
         if fam is PowerDecay:
-            return s.c, s.p, s.k0
+            return s.c, s.p
         raise TypeError(f"two-timescale check needs Constant or PowerDecay, got {type(s).__name__}")
 
-    cb, pb, _ = exponent(actor)
-    ca, pa, _ = exponent(critic)
-    ok = pb > pa
-    limit = 0.0 if ok else (cb / ca if pb == pa else float("inf"))
-    cert = None if ok else {"p_actor": pb, "p_critic": pa, "limit_of_ratio": limit,
-                            "ratio_at_k=1e9": actor(10**9) / critic(10**9)}
+    cb, pb = power_law(actor)
+    ca, pa = power_law(critic)
+    if pb > pa:
+        status, margin, cert = "holds", pb - pa, None
+    else:
+        limit = cb / ca if pb == pa else float("inf")
+        status, margin = "refuted", -limit
+        cert = {"p_actor": pb, "p_critic": pa, "limit_of_ratio": limit, "ratio_at_k=1e9": actor(10**9) / critic(10**9)}
     return VerificationResult(
-        claim_id=f"two-timescale:{name}", statement="b_k / a_k -> 0 (actor slower than critic)",
-        status="holds" if ok else "refuted", margin=(pb - pa) if ok else -limit, method="exact: ratio of power laws",
-        n_checked=1, counterexample=cert, runtime=time.perf_counter() - t0,
-        evidence={"p_actor": pb, "p_critic": pa})
+        claim_id=f"two-timescale:{name}", statement="b_k / a_k -> 0 (actor slower than critic)", status=status,
+        margin=margin, method="exact: ratio of power laws", n_checked=1, counterexample=cert,
+        runtime=time.perf_counter() - t0, evidence={"p_actor": pb, "p_critic": pa})
