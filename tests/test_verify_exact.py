@@ -232,6 +232,7 @@ def test_family_of_and_exact_refuse_what_they_cannot_prove():
     assert family_of(PowerDecay(1.0, 1.0)) is PowerDecay and family_of(Override(1.0, 1.0)) is None
     assert family_of(Piecewise([Constant(1.0), Override(1.0, 1.0)], [3])) is None
     assert family_of(Piecewise([Override(1.0, 1.0), Constant(1.0)], [3])) is Piecewise  # the prefix is free
+    assert family_of(Piecewise([Constant(1.0), Override(1.0, 1.0), Constant(1.0)], [3, 6])) is Piecewise
     assert family_of(Custom()) is None and family_of(lambda k: 1.0) is None
     with pytest.raises(TypeError) as err:
         _exact(Custom())
@@ -364,6 +365,7 @@ def test_margins_by_hand():
 
 # -- the hypothesis strategies: every documented range is respected and reached ---------------------------
 from hypothesis import HealthCheck, find, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
 
 from lyap_rl.verify.strategies import (alpha_m_params, duration_sets, finite_smdps, reward_streams,  # noqa: E402
                                        step_size_schedules)
@@ -378,9 +380,11 @@ STEP_RANGES = {  # family: {attribute: (lo, hi)}
 }
 
 
+# the strategies are drawn inside the tests (st.data), so that a mutation tool sees which test uses them
 @settings(max_examples=200, deadline=None)
-@given(step_size_schedules())
-def test_step_size_schedules_stay_in_their_ranges(s):
+@given(st.data())
+def test_step_size_schedules_stay_in_their_ranges(data):
+    s = data.draw(step_size_schedules())
     ranges = STEP_RANGES[type(s)]
     for attr, (lo, hi) in ranges.items():
         assert lo <= getattr(s, attr) <= hi, attr
@@ -394,9 +398,9 @@ def test_step_size_schedules_reach_both_ends(family, attr, end):
 
 
 @settings(max_examples=200, deadline=None)
-@given(alpha_m_params(max_window=7))
-def test_alpha_m_params_are_valid(p):
-    a0, psi, a_max, w = p
+@given(st.data())
+def test_alpha_m_params_are_valid(data):
+    a0, psi, a_max, w = data.draw(alpha_m_params(max_window=7))
     assert 1e-3 <= a0 <= 100.0 and 1e-6 <= psi <= 10.0 and 0.0 <= a_max - a0 <= 1000.0 + 1e-9 and 2 <= w <= 7
     AlphaMSchedule(a0, psi, a_max, w)
 
@@ -414,8 +418,9 @@ def test_alpha_m_params_default_window_reaches_30():
 
 
 @settings(max_examples=200, deadline=None)
-@given(duration_sets(max_size=3, unit=0.5, max_multiple=4))
-def test_duration_sets_are_sorted_distinct_multiples(d):
+@given(st.data())
+def test_duration_sets_are_sorted_distinct_multiples(data):
+    d = data.draw(duration_sets(max_size=3, unit=0.5, max_multiple=4))
     assert 1 <= len(d) <= 3 and np.all(np.diff(d) > 0) and d.dtype == np.float64
     k = d / 0.5
     assert np.all(k == np.round(k)) and k.min() >= 1 and k.max() <= 4
@@ -429,8 +434,9 @@ def test_duration_sets_reach_their_ends():
 
 
 @settings(max_examples=60, deadline=None)
-@given(finite_smdps(max_states=3, max_actions=2, max_durations=2, reward_bound=0.5))
-def test_finite_smdps_respect_their_sizes(m):
+@given(st.data())
+def test_finite_smdps_respect_their_sizes(data):
+    m = data.draw(finite_smdps(max_states=3, max_actions=2, max_durations=2, reward_bound=0.5))
     n_s, n_a, n_d = m.r_task.shape
     assert 1 <= n_s <= 3 and 1 <= n_a <= 2 and 1 <= n_d <= 2 and m.P.shape == (n_s, n_a, n_d, n_s)
     assert np.all(np.abs(m.r_task) <= 0.5) and np.all(m.P > 0)
@@ -446,8 +452,9 @@ def test_finite_smdps_reach_their_ends(pred):
 
 
 @settings(max_examples=200, deadline=None)
-@given(reward_streams(window=4, max_length=30))
-def test_reward_streams_are_bounded_blocks(s):
+@given(st.data())
+def test_reward_streams_are_bounded_blocks(data):
+    s = data.draw(reward_streams(window=4, max_length=30))
     assert len(s) <= 30 and all(-1e3 - 4 * 10.0 <= r <= 1e3 + 4 * 10.0 for r in s)
 
 
@@ -1078,3 +1085,68 @@ def test_falsify_local_search_respects_each_bound(shift):
     lb, ub = np.zeros(2), np.ones(2)
     r = falsify(f, lb, ub, n_samples=200, n_starts=4)
     assert r.min_margin == pytest.approx(1.0, abs=1e-6)
+
+
+class Counting:
+    """A factory of library schedules that counts the schedules made and the longest stream one saw."""
+
+    def __init__(self, make):
+        self.make, self.made, self.longest = make, 0, 0
+
+    def __call__(self):
+        self.made += 1
+        inner, box = self.make(), self
+
+        class Seen:
+            n = 0
+
+            def observe_episode(self, r):
+                Seen.n += 1
+                box.longest = max(box.longest, Seen.n)
+                return inner.observe_episode(r)
+
+        return Seen()
+
+
+def test_alpha_m_checker_counts_what_it_ran_and_respects_its_budget():
+    f = Counting(lambda: AlphaMSchedule(1.0, 0.5, 2.0, 2))
+    r = check_alpha_m_schedule(f, alpha_m0=1.0, psi=0.5, alpha_max=2.0, window=2, max_examples=20, probe_limit=8)
+    assert r.evidence["cap_probe"] is True and r.evidence["cap_probe_episodes"] == 8  # probe_len <= probe_limit
+    assert r.n_checked == f.made  # the probe plus every searched stream
+    assert 0 < r.runtime < 60
+    f = Counting(lambda: AlphaMSchedule(1.0, 0.5, 2.0, 2))
+    r = check_alpha_m_schedule(f, alpha_m0=1.0, psi=0.5, alpha_max=2.0, window=2, max_examples=50, max_length=5,
+                               probe_limit=1)
+    assert r.n_checked == f.made and f.longest <= 5
+    f = Counting(lambda: AlphaMSchedule(1.0, 0.5, 2.0, 2))
+    check_alpha_m_schedule(f, alpha_m0=1.0, psi=0.5, alpha_max=2.0, window=2, probe_limit=1)
+    assert f.made <= 300 and f.longest <= 200  # the default budget
+
+
+def test_alpha_m_checker_refutation_fields_and_seeding():
+    def run(seed):
+        f = Counting(lambda: Scripted([1.0, 1.0, 1.5]))
+        return check_alpha_m_schedule(f, alpha_m0=1.0, psi=0.5, alpha_max=2.0, window=3, probe_limit=1, seed=seed), f
+
+    r, f = run(0)
+    assert (r.claim_id, r.status, r.seed) == ("alpha_m:schedule", "refuted", 0)
+    assert r.statement == ("alpha_m in [alpha_m0, alpha_max], monotone, at most 2 increases of psi, only on a falling "
+                           "window (alpha_m0=1.0, psi=0.5, alpha_max=2.0, window=3)")
+    assert r.method == ("hypothesis-driven adversarial search over reward streams (shrunk counterexample, re-checked "
+                        "on a fresh schedule)")
+    assert r.n_checked == f.made - 1 and 0 < r.runtime < 60  # the re-check on a fresh schedule is not counted
+    assert run(0)[0].n_checked == r.n_checked and run(0)[0].counterexample == r.counterexample  # seeded
+    assert len({run(s)[0].n_checked for s in range(5)}) > 1  # and the seed matters
+    # an increase at episode 3 of a window of 3 that is not falling
+    assert r.counterexample["episode"] == 3 and r.counterexample["property"].startswith("an increase needs")
+
+
+def test_a_partial_window_has_no_slope():
+    rec = _v([1.0, 1.5], [1.0, 0.0], window=3)  # increase at episode 2, before the window of 3 is full
+    assert rec["window_rewards"] == [1.0, 0.0] and math.isnan(rec["slope"])
+
+
+def test_psd_margin_in_float64():
+    m = np.array([[1.0, 1e-4], [1e-4, 1e-8 + 1e-12]], np.float32)
+    want = np.linalg.eigvalsh(m.astype(np.float64)).min()
+    assert M.psd_margin(m) == pytest.approx(want, rel=1e-9, abs=1e-18)
