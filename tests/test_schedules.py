@@ -119,25 +119,26 @@ from lyap_rl.schedules import (Constant, Cosine, Exponential, LinearDecay, Piece
 
 
 @pytest.mark.parametrize("schedule, ks, expected", [
-    (Constant(0.3), [0, 7], [0.3, 0.3]),
-    (PowerDecay(2.0, 0.5, 3.0), [0, 1, 6], [2 / math.sqrt(3), 1.0, 2 / 3]),
-    (PowerDecay(2.0, 1.0), [0, 3], [2.0, 0.5]),  # k0 defaults to 1
-    (Exponential(2.0, 0.5), [0, 1, 3], [2.0, 1.0, 0.25]),
-    (Exponential(2.0, 1.0), [0, 50], [2.0, 2.0]),
-    (StepDecay(1.0, 0.5, 3), [0, 2, 3, 5, 6], [1.0, 1.0, 0.5, 0.5, 0.25]),
+    (lambda: Constant(0.3), [0, 7], [0.3, 0.3]),
+    (lambda: PowerDecay(2.0, 0.5, 3.0), [0, 1, 6], [2 / math.sqrt(3), 1.0, 2 / 3]),
+    (lambda: PowerDecay(2.0, 1.0), [0, 3], [2.0, 0.5]),  # k0 defaults to 1
+    (lambda: Exponential(2.0, 0.5), [0, 1, 3], [2.0, 1.0, 0.25]),
+    (lambda: Exponential(2.0, 1.0), [0, 50], [2.0, 2.0]),
+    (lambda: StepDecay(1.0, 0.5, 3), [0, 2, 3, 5, 6], [1.0, 1.0, 0.5, 0.5, 0.25]),
     # a_min + (a0 - a_min) (1 + cos(pi k / T)) / 2 with a0 = 1, a_min = 0.2, T = 4
-    (Cosine(1.0, 4, 0.2), [0, 1, 2, 3, 4, 9], [1.0, 0.2 + 0.4 * (1 + math.sqrt(0.5)), 0.6,
+    (lambda: Cosine(1.0, 4, 0.2), [0, 1, 2, 3, 4, 9], [1.0, 0.2 + 0.4 * (1 + math.sqrt(0.5)), 0.6,
                                                 0.2 + 0.4 * (1 - math.sqrt(0.5)), 0.2, 0.2]),
-    (Cosine(1.0, 2), [1, 2], [0.5, 0.0]),  # a_min defaults to 0
-    (LinearDecay(1.0, 4, 0.2), [0, 1, 3, 4, 10], [1.0, 0.8, 0.4, 0.2, 0.2]),
-    (LinearDecay(1.0, 2), [1, 2], [0.5, 0.0]),
+    (lambda: Cosine(1.0, 2), [1, 2], [0.5, 0.0]),  # a_min defaults to 0
+    (lambda: LinearDecay(1.0, 4, 0.2), [0, 1, 3, 4, 10], [1.0, 0.8, 0.4, 0.2, 0.2]),
+    (lambda: LinearDecay(1.0, 2), [1, 2], [0.5, 0.0]),
     # pieces restart their index at each boundary
-    (Piecewise([Constant(1.0), LinearDecay(1.0, 2), Constant(0.1)], [2, 4]), [0, 1, 2, 3, 4, 100],
+    (lambda: Piecewise([Constant(1.0), LinearDecay(1.0, 2), Constant(0.1)], [2, 4]), [0, 1, 2, 3, 4, 100],
      [1.0, 1.0, 1.0, 0.5, 0.1, 0.1]),
-    (Piecewise([StepDecay(1.0, 0.5, 1), Exponential(4.0, 0.5)], [3]), [2, 3, 4], [0.25, 4.0, 2.0]),
-    (Piecewise([Constant(0.7)], []), [0, 9], [0.7, 0.7]),
+    (lambda: Piecewise([StepDecay(1.0, 0.5, 1), Exponential(4.0, 0.5)], [3]), [2, 3, 4], [0.25, 4.0, 2.0]),
+    (lambda: Piecewise([Constant(0.7)], []), [0, 9], [0.7, 0.7]),
 ])
 def test_step_size_values_by_hand(schedule, ks, expected):
+    schedule = schedule()  # built inside the test, so that the constructor is exercised here
     assert [schedule(k) for k in ks] == pytest.approx(expected, rel=1e-12, abs=0)
 
 

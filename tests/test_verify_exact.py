@@ -158,34 +158,35 @@ PS = "p-series: sum (k+k0)^-p diverges iff p <= 1"
 
 
 @pytest.mark.parametrize("schedule, status, violated, cert, why", [
-    (Constant(0.1), "refuted", ["sum a_k^2 < inf"], {"sum_a2_exceeds": 1e6, "by_index": 100_000_000},
+    (lambda: Constant(0.1), "refuted", ["sum a_k^2 < inf"], {"sum_a2_exceeds": 1e6, "by_index": 100_000_000},
      "a_k = a > 0: both series diverge"),
-    (PowerDecay(1.0, 0.75), "holds", None, {"p": 0.75}, PS),
+    (lambda: PowerDecay(1.0, 0.75), "holds", None, {"p": 0.75}, PS),
     # sum_k 2/(k+2)^2 <= 2 (2^-2 + 2^-1 / 1) = 1.5 (the true sum is 2 (pi^2/6 - 1) = 1.29)
-    (PowerDecay(2.0, 2.0, 2.0), "refuted", ["sum a_k = inf"], {"p": 2.0, "sum_a_at_most": 1.5}, PS),
+    (lambda: PowerDecay(2.0, 2.0, 2.0), "refuted", ["sum a_k = inf"], {"p": 2.0, "sum_a_at_most": 1.5}, PS),
     # 2p = 1/2: the partial sum of (k+1)^-1/2 is >= 2 (sqrt(N+1) - 1) = 1e6 at N = 500001^2 - 1
-    (PowerDecay(1.0, 0.25), "refuted", ["sum a_k^2 < inf"],
+    (lambda: PowerDecay(1.0, 0.25), "refuted", ["sum a_k^2 < inf"],
      {"p": 0.25, "sum_a2_exceeds": 1e6, "by_index": 500_001**2 - 1}, PS),
-    (PowerDecay(1.0, 0.5), "refuted", ["sum a_k^2 < inf"], {"p": 0.5, "sum_a2_exceeds": 1e6, "by_index": -1}, PS),
-    (PowerDecay(1.0, 1.5), "refuted", ["sum a_k = inf"], {"p": 1.5, "sum_a_at_most": 3.0}, PS),
-    (PowerDecay(1.0, 0.0), "refuted", ["sum a_k^2 < inf"], {"p": 0.0, "sum_a2_exceeds": 1e6, "by_index": 1_000_000},
+    (lambda: PowerDecay(1.0, 0.5), "refuted", ["sum a_k^2 < inf"], {"p": 0.5, "sum_a2_exceeds": 1e6, "by_index": -1}, PS),
+    (lambda: PowerDecay(1.0, 1.5), "refuted", ["sum a_k = inf"], {"p": 1.5, "sum_a_at_most": 3.0}, PS),
+    (lambda: PowerDecay(1.0, 0.0), "refuted", ["sum a_k^2 < inf"], {"p": 0.0, "sum_a2_exceeds": 1e6, "by_index": 1_000_000},
      PS),
-    (Exponential(2.0, 0.5), "refuted", ["sum a_k = inf"], {"sum_a_equals": 4.0}, "geometric series"),
-    (Exponential(2.0, 1.0), "refuted", ["sum a_k^2 < inf"], {"sum_a2_exceeds": 1e6, "by_index": 250_000},
+    (lambda: Exponential(2.0, 0.5), "refuted", ["sum a_k = inf"], {"sum_a_equals": 4.0}, "geometric series"),
+    (lambda: Exponential(2.0, 1.0), "refuted", ["sum a_k^2 < inf"], {"sum_a2_exceeds": 1e6, "by_index": 250_000},
      "a_k = a > 0: both series diverge"),
-    (StepDecay(1.0, 0.5, 3), "refuted", ["sum a_k = inf"], {"sum_a_equals": 6.0}, "geometric blocks"),
-    (StepDecay(0.5, 1.0, 3), "refuted", ["sum a_k^2 < inf"], {"sum_a2_exceeds": 1e6, "by_index": 4_000_000},
+    (lambda: StepDecay(1.0, 0.5, 3), "refuted", ["sum a_k = inf"], {"sum_a_equals": 6.0}, "geometric blocks"),
+    (lambda: StepDecay(0.5, 1.0, 3), "refuted", ["sum a_k^2 < inf"], {"sum_a2_exceeds": 1e6, "by_index": 4_000_000},
      "a_k = a > 0: both series diverge"),
-    (Cosine(1.0, 4, 0.2), "refuted", ["sum a_k^2 < inf"],
+    (lambda: Cosine(1.0, 4, 0.2), "refuted", ["sum a_k^2 < inf"],
      {"tail_constant": 0.2, "sum_a2_exceeds": 1e6, "by_index": 4 + 25_000_000}, "constant tail after T"),
-    (Cosine(1.0, 4), "refuted", ["sum a_k = inf"], {"sum_a_equals": 2.5}, "zero after T steps: finite sum"),
-    (LinearDecay(1.0, 4), "refuted", ["sum a_k = inf"], {"sum_a_equals": 2.5}, "zero after T steps: finite sum"),
-    (LinearDecay(1.0, 4, 0.5), "refuted", ["sum a_k^2 < inf"],
+    (lambda: Cosine(1.0, 4), "refuted", ["sum a_k = inf"], {"sum_a_equals": 2.5}, "zero after T steps: finite sum"),
+    (lambda: LinearDecay(1.0, 4), "refuted", ["sum a_k = inf"], {"sum_a_equals": 2.5}, "zero after T steps: finite sum"),
+    (lambda: LinearDecay(1.0, 4, 0.5), "refuted", ["sum a_k^2 < inf"],
      {"tail_constant": 0.5, "sum_a2_exceeds": 1e6, "by_index": 4 + 4_000_000}, "constant tail after T"),
-    (Piecewise([Constant(1.0), PowerDecay(1.0, 0.75)], [10]), "holds", None, {"p": 0.75, "decided_by": "last piece"},
+    (lambda: Piecewise([Constant(1.0), PowerDecay(1.0, 0.75)], [10]), "holds", None, {"p": 0.75, "decided_by": "last piece"},
      "a finite prefix does not change convergence; " + PS),
 ])
 def test_robbins_monro_exact_verdicts(schedule, status, violated, cert, why):
+    schedule = schedule()  # built inside the test (see test_step_size_values_by_hand)
     r = check_robbins_monro(schedule, name="s")
     assert (r.claim_id, r.statement, r.status, r.n_checked) == ("robbins-monro:s", STATEMENT, status, 1)
     assert r.method == f"exact: closed form of {type(schedule).__name__} ({why})"
@@ -787,6 +788,9 @@ def test_monitor_record_fields_by_hand_away_from_alpha_m0():
     assert rec.V_frozen == pytest.approx(0.5 * 1.5**2 + ((q - q10) ** 2).sum(), rel=1e-6)
     assert rec.sq_error == pytest.approx(sq, rel=1e-6) and rec.sup_error == pytest.approx(np.abs(q - q15).max(), 1e-6)
     np.testing.assert_allclose(mon.q_theta(agent), q, rtol=1e-6)
+    assert mon.q_theta(agent).dtype == np.float64
+    first = mon.measure(agent)
+    assert (first.updates, first.decision) == (0, 0)  # the defaults
     # the reference is cached per (alpha_m, temperature)
     assert mon.q_star(agent, 1.5) is mon.q_star(agent, 1.5)
     # an explicit temperature replaces the agent's
@@ -873,7 +877,9 @@ def test_elastic_lq_defaults_and_checks():
     np.testing.assert_array_equal(lq.Q, np.eye(2))
     np.testing.assert_array_equal(lq.R, [[0.1]])
     assert lq.gamma == 0.99 and ElasticLQ(gamma=1.0).gamma == 1.0
-    assert ElasticLQ(Q=[[2, 0], [0, 1]]).Q.dtype == np.float64
+    custom = ElasticLQ(Q=[[2, 0], [0, 1]], R=[[1]])
+    np.testing.assert_array_equal(custom.Q, [[2.0, 0.0], [0.0, 1.0]])
+    assert custom.Q.dtype == np.float64 and custom.R.dtype == np.float64 and custom.R.tolist() == [[1.0]]
     for g in (0.0, 1.5):
         with pytest.raises(ValueError) as err:
             ElasticLQ(gamma=g)
