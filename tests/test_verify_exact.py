@@ -295,6 +295,8 @@ def test_two_timescale_exact():
 
 
 # -- falsify: the sampler, the multi-start and the clipping pinned against independent computations -------
+import casadi as ca  # noqa: E402
+
 from lyap_rl.verify.falsify import FalsifyResult, falsify  # noqa: E402
 
 
@@ -1052,8 +1054,8 @@ def test_exact_certificates_use_c_squared_and_the_last_of_several_pieces():
 
 
 def test_linear_decay_ends_exactly_at_a_end():
-    # 0.3 + (0.1 - 0.3) * 4 / 4 is 0.10000000000000003: from T on the value is a_end itself
-    assert LinearDecay(0.3, 4, 0.1)(4) == 0.1 and LinearDecay(0.3, 4, 0.1)(5) == 0.1
+    # 0.3 + (0.05 - 0.3) * 3 / 3 is 0.04999999999999999: from T on the value is a_end itself
+    assert LinearDecay(0.3, 3, 0.05)(3) == 0.05 and LinearDecay(0.3, 3, 0.05)(5) == 0.05
 
 
 def test_float32_inputs_are_computed_in_float64():
@@ -1156,3 +1158,15 @@ def test_psd_margin_in_float64():
     m = np.array([[1.0, 1e-4], [1e-4, 1e-8 + 1e-12]], np.float32)
     want = np.linalg.eigvalsh(m.astype(np.float64)).min()
     assert M.psd_margin(m) == pytest.approx(want, rel=1e-9, abs=1e-18)
+
+
+def test_falsify_starts_each_local_search_at_its_sample():
+    # sin(5x) - x/10 on [0.5, 4]: local minima near 0.94, 2.20 and 3.46 (the global one); a search started
+    # at the box's edge would end in the first; started at the best samples it ends in the global one
+    r = falsify(lambda x: ca.sin(5 * x[0]) - 0.1 * x[0], np.array([0.5]), np.array([4.0]), n_samples=200,
+                n_starts=3, seed=0)
+    from scipy.optimize import minimize_scalar
+
+    ref = minimize_scalar(lambda x: math.sin(5 * x) - 0.1 * x, bounds=(3.2, 3.7), method="bounded",
+                          options={"xatol": 1e-12})
+    assert r.argmin[0] == pytest.approx(ref.x, abs=1e-6) and r.min_margin == pytest.approx(ref.fun, abs=1e-10)

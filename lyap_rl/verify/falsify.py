@@ -56,10 +56,9 @@ def falsify(margin: Callable[[ca.SX], ca.SX], lb: np.ndarray, ub: np.ndarray, *,
                        {"ipopt.print_level": 0, "print_time": 0, "ipopt.max_iter": ipopt_iter, "ipopt.sb": "yes"})
     evaluated = n_samples
     for i in order[:n_starts]:
-        try:
-            sol = solver(x0=samples[i], lbx=lb, ubx=ub)
-        except RuntimeError:
-            continue
+        # IPOPT's failures (no convergence in ipopt_iter, invalid numbers) come back as a point, not an error:
+        # the point is re-evaluated and kept only if it is better
+        sol = solver(x0=samples[i], lbx=lb, ubx=ub)
         xs = np.clip(np.asarray(sol["x"]).reshape(-1), lb, ub)
         v = float(f(xs))  # re-evaluate at the clipped point
         evaluated += 1
