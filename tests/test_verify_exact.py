@@ -398,6 +398,13 @@ def test_step_size_schedules_reach_both_ends(family, attr, end):
     target = STEP_RANGES[family][attr][end]
     found = find(step_size_schedules(), lambda s: type(s) is family and getattr(s, attr) == target, settings=_FIND)
     assert getattr(found, attr) == target
+    # ... and never go beyond it
+    from hypothesis.errors import NoSuchExample
+
+    beyond = (lambda v: v < target) if end == 0 else (lambda v: v > target)
+    with pytest.raises(NoSuchExample):
+        find(step_size_schedules(), lambda s: type(s) is family and beyond(getattr(s, attr)),
+             settings=settings(_FIND, max_examples=1000))
 
 
 @settings(max_examples=200, deadline=None)
@@ -1157,7 +1164,7 @@ def test_a_partial_window_has_no_slope():
 def test_psd_margin_in_float64():
     m = np.array([[1.0, 1e-4], [1e-4, 1e-8 + 1e-12]], np.float32)
     want = np.linalg.eigvalsh(m.astype(np.float64)).min()
-    assert M.psd_margin(m) == pytest.approx(want, rel=1e-9, abs=1e-18)
+    assert M.psd_margin(m) == pytest.approx(want, rel=1e-9, abs=0)
 
 
 def test_falsify_starts_each_local_search_at_its_sample():
@@ -1170,3 +1177,25 @@ def test_falsify_starts_each_local_search_at_its_sample():
     ref = minimize_scalar(lambda x: math.sin(5 * x) - 0.1 * x, bounds=(3.2, 3.7), method="bounded",
                           options={"xatol": 1e-12})
     assert r.argmin[0] == pytest.approx(ref.x, abs=1e-6) and r.min_margin == pytest.approx(ref.fun, abs=1e-10)
+
+
+def test_monitor_unwraps_a_wrapped_env_and_uses_the_agents_penalty():
+    import gymnasium as gym
+
+    from lyap_rl.verify import LyapunovMonitor
+
+    env = make_env("finite_smdp", n_states=2, n_actions=2, n_durations=2, mdp_seed=1)
+    mon = LyapunovMonitor(gym.wrappers.RecordEpisodeStatistics(env))
+    assert mon.env is env.unwrapped
+    from lyap_rl import MOSEAC, MOSEACConfig
+
+    agent = MOSEAC(2, 1, (0.05, 0.1), MOSEACConfig(hidden=(8,), temperature=0.05, gamma=0.8, eps_coef=0.05), seed=0)
+    want = soft_q_star(env.unwrapped.mdp, alpha_m=1.0, temperature=float(agent.sac.temperature), gamma=0.8,
+                       eps_coef=0.05, tol=1e-12).q
+    np.testing.assert_allclose(mon.q_star(agent, 1.0), want, atol=1e-9)
+
+
+def test_alpha_m_checker_default_seed():
+    r = check_alpha_m_schedule(lambda: Scripted([1.5]), alpha_m0=1.0, psi=0.5, alpha_max=2.0, window=2, probe_limit=1,
+                               max_examples=5)
+    assert r.seed == 0 and r.claim_id == "alpha_m:schedule"
