@@ -1199,3 +1199,24 @@ def test_alpha_m_checker_default_seed():
     r = check_alpha_m_schedule(lambda: Scripted([1.5]), alpha_m0=1.0, psi=0.5, alpha_max=2.0, window=2, probe_limit=1,
                                max_examples=5)
     assert r.seed == 0 and r.claim_id == "alpha_m:schedule"
+
+
+def test_third_round_edges():
+    # margins computed in float64 from float32 input (float32 arithmetic would round 0.3 - 0.1 to 0.2)
+    v32 = np.array([0.3], np.float32)
+    assert M.interval_margin(v32, 0.1, 1.0) == pytest.approx(float(v32[0]) - 0.1, rel=1e-12)
+    w32 = np.array([1e-8, 1.0], np.float32)
+    assert M.monotone_margin(w32) == pytest.approx(1.0 - float(w32[0]), rel=1e-12)
+    # FiniteSMDP.random's defaults: seed 0, concentration 1, durations 1, 2, 3
+    a, b = FiniteSMDP.random(2, 2), FiniteSMDP.random(2, 2, (1, 2, 3), seed=0, concentration=1.0)
+    np.testing.assert_array_equal(a.P, b.P)
+    np.testing.assert_array_equal(a.r_task, b.r_task)
+    # the env's configuration errors name their section
+    with pytest.raises(ValueError) as err:
+        SMDPEnv(n_statez=3)
+    assert str(err.value).startswith("env: unknown SMDPEnvConfig parameters ['n_statez']")
+    import lyap_rl.verify as V
+
+    with pytest.raises(AttributeError) as err:
+        V.no_such_checker  # noqa: B018
+    assert str(err.value) == "module 'lyap_rl.verify' has no attribute 'no_such_checker'"
