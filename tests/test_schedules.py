@@ -206,13 +206,14 @@ def test_stored_parameters_are_floats_and_ints():
     assert (type(e.a0), type(e.r)) == (float, float)
 
 
-@pytest.mark.parametrize("power, k0, expected", [(0.0, 1000, [3e-4, 3e-4]), (0.5, 4, [3e-4, 3e-4 * math.sqrt(4 / 16)])])
+# k0 = 9, p = 1/2: k0^p = 3 differs from k0 p = 4.5 (k0 = 4 would not tell them apart)
+@pytest.mark.parametrize("power, k0, expected", [(0.0, 1000, [3e-4, 3e-4]), (0.5, 9, [3e-4, 3e-4 * math.sqrt(9 / 21)])])
 def test_trainer_step_sizes_by_hand(power, k0, expected):
     from lyap_rl import SACConfig
 
     cfg = SACConfig(actor_lr=3e-4, critic_lr=1e-3, lr_decay_power_actor=power, lr_decay_k0=k0)
     steps = trainer_step_sizes(cfg)
-    # lr_k = lr (k0 / (k + k0))^p: k = 0 gives lr, k = 12 with k0 = 4 gives lr (4 / 16)^p
+    # lr_k = lr (k0 / (k + k0))^p: k = 0 gives lr, k = 12 with k0 = 9 gives lr (9 / 21)^p
     assert [steps["actor"](0), steps["actor"](12)] == pytest.approx(expected, rel=1e-12)
     assert isinstance(steps["actor"], Constant if power == 0 else PowerDecay)
     assert steps["critic"](12) == pytest.approx(1e-3, rel=1e-12) and isinstance(steps["critic"], Constant)
