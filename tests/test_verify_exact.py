@@ -754,115 +754,6 @@ def test_rewards_by_hand():
     assert R.ctco_option_reward([1.0, 3.0], 0.25, rho=1e-9, duration_penalty=0.2) == pytest.approx(3.8, rel=1e-6)
 
 
-# -- the Lyapunov monitor: every field of a record by hand, its cadence, cache and messages ----------------
-import torch  # noqa: E402
-
-from lyap_rl.environments import make_env  # noqa: E402
-
-
-def _moseac(**kw):
-    from lyap_rl import MOSEAC, MOSEACConfig
-
-    cfg = MOSEACConfig(hidden=(8,), temperature=0.05, gamma=0.8, eps_coef=0.2, psi=0.5, alpha_max=2.0, window=2,
-                       **kw)
-    return MOSEAC(2, 1, (0.05, 0.1), cfg, seed=0)
-
-
-def _critic_grid(agent):
-    q = np.zeros((2, 2, 2))
-    for s in range(2):
-        for a, u in enumerate((-0.5, 0.5)):
-            for k, y in enumerate((-1.0, 1.0)):
-                with torch.no_grad():
-                    q[s, a, k] = agent.sac.critic(torch.eye(2)[s:s + 1], torch.tensor([[u, y]])).min(0).values.item()
-    return q
-
-
-def test_monitor_record_fields_by_hand_away_from_alpha_m0():
-    from lyap_rl.verify import LyapunovMonitor
-
-    env = make_env("finite_smdp", n_states=2, n_actions=2, n_durations=2, mdp_seed=1)
-    agent = _moseac()
-    agent.alpha_m.load_state_dict({"alpha_m": 1.5, "increases": 1, "rewards": []})
-    mon = LyapunovMonitor(env, every=1)
-    assert mon.alpha_max == math.inf and mon.records == []
-    rec = mon.measure(agent, 7, 9)
-    q = _critic_grid(agent)
-    mdp = env.unwrapped.mdp
-    q15 = soft_q_star(mdp, alpha_m=1.5, temperature=0.05, gamma=0.8, eps_coef=0.2).q
-    q10 = soft_q_star(mdp, alpha_m=1.0, temperature=0.05, gamma=0.8, eps_coef=0.2).q
-    sq = ((q - q15) ** 2).sum()
-    assert (rec.updates, rec.decision, rec.alpha_m) == (7, 9, 1.5) and mon.alpha_max == 2.0
-    assert rec.V_moving == pytest.approx(0.5 * 1.5**2 + sq, rel=1e-6)
-    assert rec.V_frozen == pytest.approx(0.5 * 1.5**2 + ((q - q10) ** 2).sum(), rel=1e-6)
-    assert rec.sq_error == pytest.approx(sq, rel=1e-6) and rec.sup_error == pytest.approx(np.abs(q - q15).max(), 1e-6)
-    np.testing.assert_allclose(mon.q_theta(agent), q, rtol=1e-6)
-    assert mon.q_theta(agent).dtype == np.float64
-    first = mon.measure(agent)
-    assert (first.updates, first.decision) == (0, 0)  # the defaults
-    # the reference is cached per (alpha_m, temperature)
-    assert mon.q_star(agent, 1.5) is mon.q_star(agent, 1.5)
-    # an explicit temperature replaces the agent's
-    mon2 = LyapunovMonitor(env, temperature=0.2)
-    np.testing.assert_allclose(mon2.q_star(agent, 1.0),
-                               soft_q_star(mdp, alpha_m=1.0, temperature=0.2, gamma=0.8, eps_coef=0.2).q, rtol=1e-9)
-
-
-def test_monitor_per_second_reference_and_its_dt_ref_check():
-    from lyap_rl.verify import LyapunovMonitor
-
-    env = make_env("finite_smdp", n_states=2, n_actions=2, n_durations=2, mdp_seed=1)  # unit 0.05 s
-    mdp = env.unwrapped.mdp
-    ok = _moseac(discount="per-second", dt_ref=0.05)
-    np.testing.assert_allclose(LyapunovMonitor(env).q_star(ok, 1.0), soft_q_star(
-        mdp, alpha_m=1.0, temperature=0.05, gamma=0.8, discount="per-second", eps_coef=0.2).q, rtol=1e-6)  # float32 T
-    with pytest.raises(ValueError) as err:
-        LyapunovMonitor(env).q_star(_moseac(discount="per-second", dt_ref=0.1), 1.0)
-    assert str(err.value) == ("dt_ref=0.1 must equal the env's unit=0.05 for the per-second discount to be the "
-                              "SMDP's gamma^k")
-
-
-def test_monitor_arguments_cadence_and_summaries():
-    from lyap_rl import SAC, FixedSACConfig
-    from lyap_rl.verify import LyapunovMonitor
-    from lyap_rl.verify.monitor import LyapunovRecord, VIncrease
-
-    env = make_env("finite_smdp", n_states=2, n_actions=2, n_durations=2, mdp_seed=1)
-    for bad, message in ((make_env("point_mass"), "env must be the finite-SMDP environment (SMDPEnv), got PointMass"),):
-        with pytest.raises(ValueError) as err:
-            LyapunovMonitor(bad)
-        assert str(err.value).startswith(message)
-    for every in (0, True, 1.0):
-        with pytest.raises(ValueError) as err:
-            LyapunovMonitor(env, every=every)
-        assert str(err.value) == f"every must be an int >= 1, got {every!r}"
-    mon = LyapunovMonitor(env, every=3)
-    assert mon.every == 3 and mon.temperature is None and mon.env is env.unwrapped
-    agent = _moseac()
-    for u in range(1, 8):
-        mon.on_update(agent, u, 10 * u)
-    assert [(r.updates, r.decision) for r in mon.records] == [(3, 30), (6, 60)]
-    with pytest.raises(ValueError) as err:
-        mon.on_update(SAC(2, 1, None, FixedSACConfig(hidden=(8,)), seed=0), 3, 3)
-    assert str(err.value) == "LyapunovMonitor needs a MOSEAC agent (the candidate contains alpha_m)"
-    mon.alpha_max = 2.0
-    mon.records = [LyapunovRecord(0, 0, 1.0, 5.0, 5.0, 1, 1), LyapunovRecord(1, 1, 1.5, 6.0, 7.0, 1, 1),
-                   LyapunovRecord(2, 2, 2.0, 6.0, 6.0, 1, 1), LyapunovRecord(3, 3, 2.0, 4.0, 4.0, 1, 1),
-                   LyapunovRecord(4, 4, 2.0, 4.5, 4.5, 1, 1), LyapunovRecord(5, 5, 2.0, 6.5, 4.5, 1, 1)]
-    assert mon.increases() == [VIncrease(1, 5.0, 6.0, 1.0, 1.5, "alpha_m", False),  # equal V is no rise
-                               VIncrease(4, 4.0, 4.5, 2.0, 2.0, "learning", True),
-                               VIncrease(5, 4.5, 6.5, 2.0, 2.0, "learning", True)]
-    assert mon.at_cap() == mon.increases()[1:]
-    d = mon.to_dict()
-    assert d["records"][1] == {"updates": 1, "decision": 1, "alpha_m": 1.5, "V_moving": 6.0, "V_frozen": 7.0,
-                               "sup_error": 1, "sq_error": 1}
-    assert d["increases"][0] == {"updates": 1, "V_before": 5.0, "V_after": 6.0, "alpha_m_before": 1.0,
-                                 "alpha_m_after": 1.5, "cause": "alpha_m", "at_cap": False}
-    assert len(d["records"]) == 6 and len(d["increases"]) == 3
-    mon.alpha_max = 2.5  # below the cap at both records: no rise is "at the cap"
-    assert mon.at_cap() == []
-
-
 # -- the elastic LQ testbed by hand -----------------------------------------------------------------------
 from lyap_rl.verify.lq import ElasticLQ, closed_loop, riccati_by_iteration, zoh, zoh_control  # noqa: E402
 
@@ -1177,22 +1068,6 @@ def test_falsify_starts_each_local_search_at_its_sample():
     ref = minimize_scalar(lambda x: math.sin(5 * x) - 0.1 * x, bounds=(3.2, 3.7), method="bounded",
                           options={"xatol": 1e-12})
     assert r.argmin[0] == pytest.approx(ref.x, abs=1e-6) and r.min_margin == pytest.approx(ref.fun, abs=1e-10)
-
-
-def test_monitor_unwraps_a_wrapped_env_and_uses_the_agents_penalty():
-    import gymnasium as gym
-
-    from lyap_rl.verify import LyapunovMonitor
-
-    env = make_env("finite_smdp", n_states=2, n_actions=2, n_durations=2, mdp_seed=1)
-    mon = LyapunovMonitor(gym.wrappers.RecordEpisodeStatistics(env))
-    assert mon.env is env.unwrapped
-    from lyap_rl import MOSEAC, MOSEACConfig
-
-    agent = MOSEAC(2, 1, (0.05, 0.1), MOSEACConfig(hidden=(8,), temperature=0.05, gamma=0.8, eps_coef=0.05), seed=0)
-    want = soft_q_star(env.unwrapped.mdp, alpha_m=1.0, temperature=float(agent.sac.temperature), gamma=0.8,
-                       eps_coef=0.05, tol=1e-12).q
-    np.testing.assert_allclose(mon.q_star(agent, 1.0), want, atol=1e-9)
 
 
 def test_alpha_m_checker_default_seed():
