@@ -64,6 +64,24 @@ def window_mean(metrics: list[dict[str, str]], key: str, lo: float, hi: float) -
     return float(np.mean(v)) if v else math.nan
 
 
+def value_ratio(metrics: list[dict[str, str]], last: float = 10_000.0) -> float:
+    """How well the critic knows the value of the start: ``mean Q(s0, a0) / mean G`` over the training
+    episodes that ended in the run's last ``last`` decisions.
+
+    ``G = sum_t (prod_{i<t} gamma_i) R_t`` is the realised discounted return of the same episode under the
+    algorithm's own discount (``discounted_return``), so an accurate critic of the behaviour policy gives
+    about 1 (a little less from the clipped double-Q minimum, a little more from the entropy bonus); a
+    critic still climbing towards its targets gives much less. NaN without the columns, or if
+    ``mean G <= 0`` (a ratio to a non-positive return says nothing about the scale).
+    """
+    if not metrics or "q_start" not in metrics[0]:
+        return math.nan
+    end = max(_f(r["decision"]) for r in metrics)
+    q = window_mean(metrics, "q_start", end - last, end)
+    g = window_mean(metrics, "discounted_return", end - last, end)
+    return q / g if math.isfinite(q) and math.isfinite(g) and g > 0 else math.nan
+
+
 def precursors(metrics: list[dict[str, str]], evals: list[dict[str, str]], window: int = 5000) -> list[dict]:
     """Per collapse: each diagnostic's mean over the ``window`` decisions before it (``before``), over the
     ``window`` decisions before that (``earlier``), and over the training episodes from its first

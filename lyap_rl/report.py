@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from .diagnostics import collapses, plot_diagnostics
+from .diagnostics import collapses, plot_diagnostics, value_ratio
 from .io import atomic_write, atomic_write_text, read_json, write_json
 from .runlog import EVALS, METRICS, read_rows
 from .stats import describe, paired_test
@@ -151,8 +151,10 @@ def stays_lapped(rows: list[dict[str, str]]) -> float:
 
 
 def stability(runs: list[RunRecord], threshold: float = 0.9) -> dict[str, Any]:
-    """Two stability figures of a method over seeds: how many seeds' final policies succeed in at least
-    ``threshold`` of their evaluation episodes, and the mean over seeds of :func:`stays_lapped`."""
+    """Stability figures of a method over seeds: how many seeds' final policies succeed in at least
+    ``threshold`` of their evaluation episodes, the mean over seeds of :func:`stays_lapped`, the median
+    final-over-best lap time, and the median over seeds of the critic's
+    :func:`~lyap_rl.diagnostics.value_ratio` (start value over realised return, last 10k decisions)."""
     finals = [r.final["summary"]["success_rate"] for r in runs if r.final is not None]
     stay = [x for x in (stays_lapped(r.evals) for r in runs) if math.isfinite(x)]
     ratios = []  # final policy's time per success over the best checkpoint's, per seed where both succeed
@@ -161,7 +163,9 @@ def stability(runs: list[RunRecord], threshold: float = 0.9) -> dict[str, Any]:
             f, b = r.final["summary"]["time_per_success"], r.best["summary"]["time_per_success"]
             if f is not None and b is not None and math.isfinite(f) and math.isfinite(b):
                 ratios.append(f / b)
+    values = [x for x in (value_ratio(r.metrics) for r in runs) if math.isfinite(x)]
     return {"final_success_seeds": int(sum(f >= threshold - 1e-12 for f in finals)), "seeds": len(finals),
+            "value_ratio": float(np.median(values)) if values else None, "value_ratio_per_seed": values,
             "threshold": threshold, "stays_lapped": float(np.mean(stay)) if stay else None,
             "stays_lapped_per_seed": stay, "final_over_best_time": float(np.median(ratios)) if ratios else None,
             "final_over_best_time_per_seed": ratios}
@@ -439,8 +443,8 @@ def stability_table(summary: dict, env: str = "racing") -> str:
     budgets = sorted({int(n) for m in e["methods"].values() for n in m.get("snapshots", {})})
     head = ("| method | seeds | final lap rate | final lap time (s) | final laps >= 90% | "
             + "".join(f"at {n:,}: laps >= 90% | " for n in budgets)
-            + "stays lapped | collapses | final / best lap time |")
-    lines = [head, "|" + "---|" * (8 + len(budgets))]
+            + "stays lapped | collapses | final / best lap time | Q(s0) / G |")
+    lines = [head, "|" + "---|" * (9 + len(budgets))]
     for algo, m in e["methods"].items():
         st_ = m["stability"]
         snaps = "".join((f"{t['final_success_seeds']} of {t['seeds']} | " if (t := m.get("snapshots", {}).get(str(n)))
@@ -448,7 +452,7 @@ def stability_table(summary: dict, env: str = "racing") -> str:
         lines.append(f"| {algo} | {len(m['seeds'])} | {_cell(m['final']['success_rate'], 2)} | "
                      f"{_cell(m['final']['time_per_success'], 2)} | {st_['final_success_seeds']} of {st_['seeds']} | "
                      f"{snaps}{_fmt(st_['stays_lapped'])} | {sum(m.get('collapses', []))} | "
-                     f"{_fmt(st_.get('final_over_best_time'), 3)} |")
+                     f"{_fmt(st_.get('final_over_best_time'), 3)} | {_fmt(st_.get('value_ratio'))} |")
     return "\n".join(lines)
 
 
@@ -521,7 +525,10 @@ def write_report(report: Report, out: str | Path | None = None, figures: bool = 
         lines += ["Training stability: seeds whose final policy lapped in >= 90% of its evaluation episodes, the "
                   "fraction of periodic evaluations after the first lap in which every episode lapped (mean over "
                   "seeds), collapses (stretches of evaluations without a lap after the first all-lap one, summed over "
-                  "seeds; `lyap_rl.diagnostics`) and the final policy's lap time over the best checkpoint's:", "",
+                  "seeds; `lyap_rl.diagnostics`), the final policy's lap time over the best checkpoint's, and Q(s0) / G: "
+                  "the critic's value of the start over the realised discounted return of the same training "
+                  "episodes, last 10k decisions, median over seeds (about 1 for a critic that knows its returns):",
+                  "",
                   stability_table(s, env), ""]
         budgets = sorted({int(n) for m in e["methods"].values() for n in m.get("snapshots", {})})
         if budgets:

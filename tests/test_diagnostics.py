@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from lyap_rl.diagnostics import Collapse, collapses, plot_diagnostics, precursors, window_mean
+from lyap_rl.diagnostics import Collapse, collapses, plot_diagnostics, precursors, value_ratio, window_mean
 
 
 def _evals(*rates, step=100):
@@ -41,3 +41,15 @@ def test_plot_diagnostics_writes_a_png(tmp_path):
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # logs written before the diagnostics existed have nothing to plot
     assert plot_diagnostics([("old", [{"decision": "1", "return": "0"}], [])], tmp_path / "e.png") is None
+
+
+def test_value_ratio_is_the_mean_start_value_over_the_mean_return_of_the_last_window():
+    rows = [{"decision": str(d), "q_start": str(q), "discounted_return": str(g)}
+            for d, q, g in [(1000, 9.0, 1.0), (15000, 1.0, 4.0), (20000, 2.0, 6.0), (25000, "nan", 2.0)]]
+    # last 10k decisions: episodes ending in (15000, 25000]; q mean 2 (NaN skipped), G mean (6 + 2) / 2 = 4
+    assert value_ratio(rows) == pytest.approx(0.5)
+    # a window reaching back to the second row: q (1 + 2) / 2, G (4 + 6 + 2) / 3
+    assert value_ratio(rows, last=10_001) == pytest.approx(1.5 / 4.0)
+    assert math.isnan(value_ratio([{"decision": "5", "q_start": "1", "discounted_return": "-1"}]))  # G <= 0
+    assert math.isnan(value_ratio([{"decision": "5", "return": "1"}]))  # logs without the columns
+    assert math.isnan(value_ratio([]))

@@ -198,7 +198,8 @@ def test_readme_block_is_filled_from_the_summary(tmp_path):
     assert "1.00 [0.50, 1.50] (n=2) = 0.05 T*" in table
     # the stability table into a second block, with a snapshot budget column
     m = summary["envs"]["racing"]["methods"]["moseac"]
-    m["stability"] = {"final_success_seeds": 1, "seeds": 2, "stays_lapped": 0.75, "final_over_best_time": 1.04}
+    m["stability"] = {"final_success_seeds": 1, "seeds": 2, "stays_lapped": 0.75, "final_over_best_time": 1.04,
+                      "value_ratio": 0.25}
     m["collapses"] = [2, 1]
     m["snapshots"] = {"40000": {"final_success_seeds": 2, "seeds": 2}}
     (tmp_path / "summary.json").write_text(json.dumps(summary))
@@ -206,7 +207,8 @@ def test_readme_block_is_filled_from_the_summary(tmp_path):
     update_readme(tmp_path / "summary.json", readme, block="stab", table="stability")
     text = readme.read_text()
     assert "at 40,000: laps >= 90%" in text
-    assert "| moseac | 2 | 1.00 [0.50, 1.50] (n=2) | 1.00 [0.50, 1.50] (n=2) | 1 of 2 | 2 of 2 | 0.75 | 3 | 1.040 |" in text
+    assert "| moseac | 2 | 1.00 [0.50, 1.50] (n=2) | 1.00 [0.50, 1.50] (n=2) | 1 of 2 | 2 of 2 | 0.75 | 3 | 1.040 | 0.25 |" \
+        in text
     with pytest.raises(ValueError, match="no <!-- other:begin -->"):
         update_readme(tmp_path / "summary.json", readme, block="other")
 
@@ -221,6 +223,13 @@ def test_stability_figures_by_hand():
             for i, (fin, ev) in enumerate([(1.0, (0, 1, 1)), (0.9, (1, 0)), (0.0, (0, 0))])]
     st_ = stability(runs)
     assert st_["final_success_seeds"] == 2 and st_["seeds"] == 3 and st_["stays_lapped"] == pytest.approx(0.5)
+    assert st_["value_ratio"] is None  # logs without the critic columns
+    # value ratios 0.5, 2.0 and NaN (G <= 0): the median of the two that exist
+    logs = [[{"decision": "10", "q_start": str(q), "discounted_return": str(g)}] for q, g in [(1, 2), (4, 2), (1, 0)]]
+    for r, m in zip(runs, logs):
+        r.metrics = m
+    st_ = stability(runs)
+    assert st_["value_ratio"] == pytest.approx(1.25) and st_["value_ratio_per_seed"] == pytest.approx([0.5, 2.0])
 
 
 def test_variants_of_one_algorithm_are_methods_of_their_own(tmp_path):
