@@ -173,11 +173,11 @@ def cmd_report(args: argparse.Namespace) -> int:
     from .io import read_json
 
     d = Path(args.dir)
-    if not (d / "runs").is_dir() and (d / "summary.json").is_file():
+    if not (d / "runs").is_dir() and (d / "summary.json").is_file() and not args.include:
         summary = read_json(d / "summary.json", "sweep summary")  # a copied report: its summary is the source
         message = f"summary {d / 'summary.json'}"
     else:
-        report = build_report(d, reference=args.reference)
+        report = build_report(d, reference=args.reference, include=args.include, seeds=args.seeds)
         path = write_report(report, figures=not args.no_figures)
         summary, message = report.summary, f"{len(report.runs)} runs ({len(report.missing)} missing) -> {path}"
     if args.readme:
@@ -255,6 +255,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--block", default="sweep-table", help="README block to fill: <!-- BLOCK:begin --> ... end")
     r.add_argument("--table", choices=["headline", "stability"], default="headline", help="what --readme writes")
     r.add_argument("--no-figures", action="store_true")
+    r.add_argument("--include", nargs="+", default=(), metavar="SWEEP_DIR",
+                   help="further sweep folders whose runs join DIR's (DIR may then hold no runs; the report goes there)")
+    r.add_argument("--seeds", nargs="+", type=int, default=None, help="report only these training seeds")
     r.add_argument("--reference", default="moseac",
                    help="method the others are compared with (paired tests, probability of improvement)")
     r.set_defaults(func=cmd_report)

@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 import re
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -198,15 +199,44 @@ def _episodes(runs: list[RunRecord]) -> dict[tuple[int, int], dict]:
     return {(r.seed, j): e for r in runs if r.best is not None for j, e in enumerate(r.best["episodes"])}
 
 
-def build_report(out: str | Path, seed: int = 0, limit: bool = True, reference: str = REFERENCE) -> Report:
+def gather_runs(folders: Sequence[str | Path], seeds: Sequence[int] | None = None) -> tuple[list[RunRecord], list[str]]:
+    """The runs of several sweep folders (:func:`load_runs` of each), optionally only those of ``seeds``.
+
+    This compares a sweep of variants with the default runs of an earlier sweep without training them again.
+    A (method, env, seed) found in two folders is an error: which of the two to report is not ours to guess.
+    """
+    if not folders:
+        raise ValueError("folders must name at least one sweep folder")
+    runs, missing, where = [], [], {}
+    for folder in folders:
+        rs, miss = load_runs(folder)
+        keep = set(seeds) if seeds is not None else None
+        for r in rs:
+            if keep is not None and r.seed not in keep:
+                continue
+            key = (r.method, r.env, r.seed)
+            if key in where:
+                raise ValueError(f"run {r.name} is in both {where[key]} and {folder}; include it once")
+            where[key] = folder
+            runs.append(r)
+        missing += [m for m in miss if keep is None or any(m.endswith(f"-s{k}") for k in keep)]
+    return runs, missing
+
+
+def build_report(out: str | Path, seed: int = 0, limit: bool = True, reference: str = REFERENCE,
+                 include: Sequence[str | Path] = (), seeds: Sequence[int] | None = None) -> Report:
     """Aggregate a sweep folder into a :class:`Report` (``report.summary`` is what summary.json holds).
 
     ``limit``: for the racing task, also solve the minimum-time lap (a few seconds) for the lap-time-limit row.
     ``reference``: the method the others are compared with (probability of improvement, paired tests).
+    ``include``: further sweep folders whose runs join this one's (``out`` itself need not hold runs then;
+    the report is written to ``out``). ``seeds``: report only these training seeds.
     """
     out = Path(out)
-    runs, missing = load_runs(out)
-    summary: dict[str, Any] = {"missing": missing, "reference": reference, "envs": {}}
+    folders = ([out] if (out / "runs").is_dir() or not include else []) + [Path(p) for p in include]
+    runs, missing = gather_runs(folders, seeds)
+    summary: dict[str, Any] = {"missing": missing, "reference": reference, "envs": {},
+                               "sources": [str(p) for p in folders], "seeds": sorted({r.seed for r in runs})}
     for env in sorted({r.env for r in runs}):
         by_algo: dict[str, list[RunRecord]] = {}
         for r in runs:
@@ -484,6 +514,7 @@ def episodes_table(summary: dict, env: str = "racing") -> str:
 def write_report(report: Report, out: str | Path | None = None, figures: bool = True) -> Path:
     """Write report.md, summary.json and the figures; returns the report.md path."""
     out = Path(out or report.out)
+    out.mkdir(parents=True, exist_ok=True)
     s = report.summary
     figs: dict[str, list[str]] = {}
     if figures:
@@ -506,6 +537,9 @@ def write_report(report: Report, out: str | Path | None = None, figures: bool = 
     lines = ["# Sweep report", "",
              "IQM [95% stratified-bootstrap CI] over training seeds (rliable); energy = control decisions per "
              "lap (CTCO: option starts); energy and lap time only over seeds whose policy lapped (n).", ""]
+    if len(s.get("sources", [])) > 1:
+        lines += ["Runs from the sweep folders " + ", ".join(f"`{p}`" for p in s["sources"]) + "; training seeds "
+                  + ", ".join(map(str, s["seeds"])) + ".", ""]
     if report.missing:
         lines += [f"**Missing runs** (no evaluation): {', '.join(report.missing)}", ""]
     for env, e in s["envs"].items():

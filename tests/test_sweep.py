@@ -258,9 +258,27 @@ def test_variants_of_one_algorithm_are_methods_of_their_own(tmp_path):
     # without sweep.json the method is read back from the folder name
     (tmp_path / "sweep.json").unlink()
     assert {r.method for r in build_report(tmp_path, limit=False).runs} == {"seac", "seac@lr"}
+    # a variant's runs in a second sweep folder join the first's defaults in one report written elsewhere
+    import shutil
+
+    (tmp_path / "b/runs").mkdir(parents=True)
+    shutil.move(tmp_path / "runs/seac@lr-point_mass-s0", tmp_path / "b/runs/seac@lr-point_mass-s0")
+    both = build_report(tmp_path / "c", reference="seac", include=[tmp_path, tmp_path / "b"])
+    assert {r.method for r in both.runs} == {"seac", "seac@lr"} and both.summary["seeds"] == [0]
+    assert both.summary["sources"] == [str(tmp_path), str(tmp_path / "b")]
+    write_report(both, figures=False)
+    assert "Runs from the sweep folders" in (tmp_path / "c/report.md").read_text()
+    assert build_report(tmp_path / "c", include=[tmp_path], seeds=[1]).runs == []  # no run of seed 1
+    with pytest.raises(ValueError, match="seac@lr-point_mass-s0 is in both"):
+        build_report(tmp_path / "c", include=[tmp_path / "b", tmp_path / "b"])
+    assert main(["report", str(tmp_path / "d"), "--include", str(tmp_path), str(tmp_path / "b"), "--seeds", "0",
+                 "--reference", "seac", "--no-figures"]) == 0
+    assert set(json.loads((tmp_path / "d/summary.json").read_text())["envs"]["point_mass"]["methods"]) == \
+        {"seac", "seac@lr"}
 
 
-@pytest.mark.parametrize("name", ["paper.json", "tried_changes.json"])
+@pytest.mark.parametrize("name", ["paper.json", "tried_changes.json", "critic_loss.json", "baseline_changes.json",
+                                  "step_size_decay.json"])
 def test_the_committed_sweep_configs_validate(name):
     cfg = SweepConfig.load(Path(__file__).resolve().parents[1] / "examples" / "sweeps" / name)
     assert len(cfg.runs()) == len(cfg.algos) * len(cfg.envs) * len(cfg.seeds)
