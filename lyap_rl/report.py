@@ -172,6 +172,20 @@ def stability(runs: list[RunRecord], threshold: float = 0.9) -> dict[str, Any]:
             "final_over_best_time_per_seed": ratios}
 
 
+def failure_points(runs: list[RunRecord], width: float = 0.05) -> dict[str, int]:
+    """Where the final policies' failed evaluation episodes ended: lap progress rounded down to a multiple of
+    ``width``, counted over the runs (keys ``"0.35"`` etc., ascending). Failures piling up at one progress
+    are one place on the track (a corner the policy cannot take from some starts), not a policy that
+    fails anywhere."""
+    counts: dict[float, int] = {}
+    for r in runs:
+        for ep in (r.final or {}).get("episodes", []):
+            if not ep.get("success") and ep.get("progress") is not None and math.isfinite(ep["progress"]):
+                key = round(math.floor(ep["progress"] / width + 1e-9) * width, 6)
+                counts[key] = counts.get(key, 0) + 1
+    return {f"{k:.2f}": counts[k] for k in sorted(counts)}
+
+
 def snapshot_table(runs: list[RunRecord], seed: int = 0, threshold: float = 0.9) -> dict[int, dict[str, Any]]:
     """Per snapshot decision N: the methods' final policies of the N-decision budget (IQM [CI] over seeds
     of the lap rate, energy and time per success) and how many seeds lap in >= ``threshold`` of episodes."""
@@ -252,6 +266,7 @@ def build_report(out: str | Path, seed: int = 0, limit: bool = True, reference: 
             m["stability"] = stability(rs)
             m["snapshots"] = {str(n): v for n, v in snapshot_table(rs, seed).items()}
             m["collapses"] = [len(collapses(r.evals)) for r in rs]
+            m["final_failures_at"] = failure_points(rs)
             env_out["methods"][algo] = m
         for which in ("final", "best"):
             for metric in METRICS_REPORTED:
@@ -577,6 +592,13 @@ def write_report(report: Report, out: str | Path | None = None, figures: bool = 
                         lines.append(f"| {n:,} | {algo} | {_cell(t['success_rate'], 2)} | "
                                      f"{_cell(t['energy_per_success'], 1)} | {_cell(t['time_per_success'], 2)} | "
                                      f"{t['final_success_seeds']} of {t['seeds']} |")
+            lines.append("")
+        fails = {a: m["final_failures_at"] for a, m in e["methods"].items() if m.get("final_failures_at")}
+        if fails:
+            lines += ["Where the final policies' failed evaluation episodes ended (lap progress, bins of 0.05: "
+                      "count over seeds):", "", "| method | failed episodes | ended at progress |", "|---|---|---|"]
+            lines += [f"| {a} | {sum(f.values())} | " + ", ".join(f"{k}: {n}" for k, n in f.items()) + " |"
+                      for a, f in fails.items()]
             lines.append("")
         lines += ["Best policies on the shared evaluation episodes, pooled over seeds (the paper's statistics; "
                   "paired on episodes both methods lapped):", "", episodes_table(s, env), ""]

@@ -213,6 +213,21 @@ def test_readme_block_is_filled_from_the_summary(tmp_path):
         update_readme(tmp_path / "summary.json", readme, block="other")
 
 
+def test_failure_points_count_where_failed_final_episodes_ended():
+    from lyap_rl.report import RunRecord, failure_points
+
+    def run(seed, *episodes):
+        final = {"episodes": [{"success": ok, "progress": p} for ok, p in episodes]}
+        return RunRecord(f"r{seed}", "sac", "sac", "racing", seed, [], [], final, None)
+
+    runs = [run(0, (False, 0.389), (True, 1.0), (False, 0.35)),  # 0.35 / 0.05 is 6.999...: still the 0.35 bin
+            run(1, (False, 0.384), (False, float("nan")), (False, 0.61)),
+            RunRecord("r2", "sac", "sac", "racing", 2, [], [], None, None)]  # a run without its evaluation
+    assert failure_points(runs) == {"0.35": 3, "0.60": 1}
+    assert list(failure_points(runs, width=0.1)) == ["0.30", "0.60"]
+    assert failure_points([run(3, (True, 1.0))]) == {}
+
+
 def test_stability_figures_by_hand():
     from lyap_rl.report import RunRecord, stability, stays_lapped
 
