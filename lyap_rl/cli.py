@@ -256,7 +256,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--table", choices=["headline", "stability"], default="headline", help="what --readme writes")
     r.add_argument("--no-figures", action="store_true")
     r.add_argument("--include", nargs="+", default=(), metavar="SWEEP_DIR",
-                   help="further sweep folders whose runs join DIR's (DIR may then hold no runs; the report goes there)")
+                   help="further sweep folders whose runs join DIR's (DIR may then hold no runs; "
+                   "the report goes there)")
     r.add_argument("--seeds", nargs="+", type=int, default=None, help="report only these training seeds")
     r.add_argument("--reference", default="moseac",
                    help="method the others are compared with (paired tests, probability of improvement)")

@@ -574,8 +574,8 @@ def write_report(report: Report, out: str | Path | None = None, figures: bool = 
         lines += ["Training stability: seeds whose final policy lapped in >= 90% of its evaluation episodes, the "
                   "fraction of periodic evaluations after the first lap in which every episode lapped (mean over "
                   "seeds), collapses (stretches of evaluations without a lap after the first all-lap one, summed over "
-                  "seeds; `lyap_rl.diagnostics`), the final policy's lap time over the best checkpoint's, and Q(s0) / G: "
-                  "the critic's value of the start over the realised discounted return of the same training "
+                  "seeds; `lyap_rl.diagnostics`), the final policy's lap time over the best checkpoint's, and "
+                  "Q(s0) / G: the critic's value of the start over the realised discounted return of the same training "
                   "episodes, last 10k decisions, median over seeds (about 1 for a critic that knows its returns):",
                   "",
                   stability_table(s, env), ""]

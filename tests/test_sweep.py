@@ -207,8 +207,8 @@ def test_readme_block_is_filled_from_the_summary(tmp_path):
     update_readme(tmp_path / "summary.json", readme, block="stab", table="stability")
     text = readme.read_text()
     assert "at 40,000: laps >= 90%" in text
-    assert "| moseac | 2 | 1.00 [0.50, 1.50] (n=2) | 1.00 [0.50, 1.50] (n=2) | 1 of 2 | 2 of 2 | 0.75 | 3 | 1.040 | 0.25 |" \
-        in text
+    assert ("| moseac | 2 | 1.00 [0.50, 1.50] (n=2) | 1.00 [0.50, 1.50] (n=2) | 1 of 2 | 2 of 2 | 0.75 | 3 | 1.040 "
+            "| 0.25 |") in text
     with pytest.raises(ValueError, match="no <!-- other:begin -->"):
         update_readme(tmp_path / "summary.json", readme, block="other")
 
@@ -293,7 +293,7 @@ def test_variants_of_one_algorithm_are_methods_of_their_own(tmp_path):
 
 
 @pytest.mark.parametrize("name", ["paper.json", "tried_changes.json", "critic_loss.json", "baseline_changes.json",
-                                  "step_size_decay.json"])
+                                  "step_size_decay.json", "layernorm_seeds_3_4.json", "moseac_layernorm.json"])
 def test_the_committed_sweep_configs_validate(name):
     cfg = SweepConfig.load(Path(__file__).resolve().parents[1] / "examples" / "sweeps" / name)
     assert len(cfg.runs()) == len(cfg.algos) * len(cfg.envs) * len(cfg.seeds)
