@@ -177,7 +177,8 @@ def cmd_report(args: argparse.Namespace) -> int:
         summary = read_json(d / "summary.json", "sweep summary")  # a copied report: its summary is the source
         message = f"summary {d / 'summary.json'}"
     else:
-        report = build_report(d, reference=args.reference, include=args.include, seeds=args.seeds)
+        report = build_report(d, reference=args.reference, include=args.include, seeds=args.seeds,
+                              methods=args.methods)
         path = write_report(report, figures=not args.no_figures)
         summary, message = report.summary, f"{len(report.runs)} runs ({len(report.missing)} missing) -> {path}"
     if args.readme:
@@ -259,6 +260,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="further sweep folders whose runs join DIR's (DIR may then hold no runs; "
                    "the report goes there)")
     r.add_argument("--seeds", nargs="+", type=int, default=None, help="report only these training seeds")
+    r.add_argument("--methods", nargs="+", default=None, help="report only these methods (ALGO or ALGO@LABEL)")
     r.add_argument("--reference", default="moseac",
                    help="method the others are compared with (paired tests, probability of improvement)")
     r.set_defaults(func=cmd_report)

@@ -213,8 +213,10 @@ def _episodes(runs: list[RunRecord]) -> dict[tuple[int, int], dict]:
     return {(r.seed, j): e for r in runs if r.best is not None for j, e in enumerate(r.best["episodes"])}
 
 
-def gather_runs(folders: Sequence[str | Path], seeds: Sequence[int] | None = None) -> tuple[list[RunRecord], list[str]]:
-    """The runs of several sweep folders (:func:`load_runs` of each), optionally only those of ``seeds``.
+def gather_runs(folders: Sequence[str | Path], seeds: Sequence[int] | None = None,
+                methods: Sequence[str] | None = None) -> tuple[list[RunRecord], list[str]]:
+    """The runs of several sweep folders (:func:`load_runs` of each), optionally only those of ``seeds``
+    and of ``methods`` (sweep method names, e.g. ``"seac"`` or ``"seac@layernorm"``).
 
     This compares a sweep of variants with the default runs of an earlier sweep without training them again.
     A (method, env, seed) found in two folders is an error: which of the two to report is not ours to guess.
@@ -226,29 +228,31 @@ def gather_runs(folders: Sequence[str | Path], seeds: Sequence[int] | None = Non
         rs, miss = load_runs(folder)
         keep = set(seeds) if seeds is not None else None
         for r in rs:
-            if keep is not None and r.seed not in keep:
+            if (keep is not None and r.seed not in keep) or (methods is not None and r.method not in methods):
                 continue
             key = (r.method, r.env, r.seed)
             if key in where:
                 raise ValueError(f"run {r.name} is in both {where[key]} and {folder}; include it once")
             where[key] = folder
             runs.append(r)
-        missing += [m for m in miss if keep is None or any(m.endswith(f"-s{k}") for k in keep)]
+        missing += [m for m in miss if (keep is None or any(m.endswith(f"-s{k}") for k in keep))
+                    and (methods is None or any(m.startswith(f"{a}-") for a in methods))]
     return runs, missing
 
 
 def build_report(out: str | Path, seed: int = 0, limit: bool = True, reference: str = REFERENCE,
-                 include: Sequence[str | Path] = (), seeds: Sequence[int] | None = None) -> Report:
+                 include: Sequence[str | Path] = (), seeds: Sequence[int] | None = None,
+                 methods: Sequence[str] | None = None) -> Report:
     """Aggregate a sweep folder into a :class:`Report` (``report.summary`` is what summary.json holds).
 
     ``limit``: for the racing task, also solve the minimum-time lap (a few seconds) for the lap-time-limit row.
     ``reference``: the method the others are compared with (probability of improvement, paired tests).
     ``include``: further sweep folders whose runs join this one's (``out`` itself need not hold runs then;
-    the report is written to ``out``). ``seeds``: report only these training seeds.
+    the report is written to ``out``). ``seeds``, ``methods``: report only these training seeds, these methods.
     """
     out = Path(out)
     folders = ([out] if (out / "runs").is_dir() or not include else []) + [Path(p) for p in include]
-    runs, missing = gather_runs(folders, seeds)
+    runs, missing = gather_runs(folders, seeds, methods)
     summary: dict[str, Any] = {"missing": missing, "reference": reference, "envs": {},
                                "sources": [str(p) for p in folders], "seeds": sorted({r.seed for r in runs})}
     for env in sorted({r.env for r in runs}):

@@ -284,6 +284,8 @@ def test_variants_of_one_algorithm_are_methods_of_their_own(tmp_path):
     write_report(both, figures=False)
     assert "Runs from the sweep folders" in (tmp_path / "c/report.md").read_text()
     assert build_report(tmp_path / "c", include=[tmp_path], seeds=[1]).runs == []  # no run of seed 1
+    assert [r.method for r in build_report(tmp_path / "c", include=[tmp_path, tmp_path / "b"],
+                                           methods=["seac@lr"]).runs] == ["seac@lr"]
     with pytest.raises(ValueError, match="seac@lr-point_mass-s0 is in both"):
         build_report(tmp_path / "c", include=[tmp_path / "b", tmp_path / "b"])
     assert main(["report", str(tmp_path / "d"), "--include", str(tmp_path), str(tmp_path / "b"), "--seeds", "0",
