@@ -51,6 +51,7 @@ class RunRecord:
     final: dict | None  # EvalResult.to_dict() of the final policy, None if missing
     best: dict | None
     snapshots: dict[int, dict] = field(default_factory=dict)  # decision -> EvalResult.to_dict() of its snapshot
+    folder: Path | None = None  # the run folder (checkpoints), where it was loaded from
 
 
 @dataclass
@@ -90,7 +91,7 @@ def load_runs(out: str | Path) -> tuple[list[RunRecord], list[str]]:
         runs.append(RunRecord(name, method, cfg["algo_name"], env, seed,
                               read_rows(d / METRICS), read_rows(d / EVALS),
                               ev["final"] if ev else None, ev["best"] if ev else None,
-                              {int(k): v for k, v in ev.get("snapshots", {}).items()} if ev else {}))
+                              {int(k): v for k, v in ev.get("snapshots", {}).items()} if ev else {}, d))
     return runs, missing
 
 
@@ -414,7 +415,7 @@ def plot_duration_maps(report: Report, path: Path) -> Path | None:
     for ax, algo in zip(axes[0], algos):
         # the seed whose best policy has the highest evaluation return
         best = max((r for r in rs if r.method == algo), key=lambda r: r.best["summary"]["mean_return"])
-        agent, env, _ = load_agent(report.out / "runs" / best.name, best=True)
+        agent, env, _ = load_agent(best.folder or report.out / "runs" / best.name, best=True)
         try:
             inner = env.unwrapped.env
             track = inner.track

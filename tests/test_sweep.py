@@ -281,6 +281,9 @@ def test_variants_of_one_algorithm_are_methods_of_their_own(tmp_path):
     both = build_report(tmp_path / "c", reference="seac", include=[tmp_path, tmp_path / "b"])
     assert {r.method for r in both.runs} == {"seac", "seac@lr"} and both.summary["seeds"] == [0]
     assert both.summary["sources"] == [str(tmp_path), str(tmp_path / "b")]
+    # each run remembers its own folder (the duration maps load its best checkpoint from there)
+    assert {r.method: r.folder for r in both.runs} == {"seac": tmp_path / "runs/seac-point_mass-s0",
+                                                       "seac@lr": tmp_path / "b/runs/seac@lr-point_mass-s0"}
     write_report(both, figures=False)
     assert "Runs from the sweep folders" in (tmp_path / "c/report.md").read_text()
     assert build_report(tmp_path / "c", include=[tmp_path], seeds=[1]).runs == []  # no run of seed 1
