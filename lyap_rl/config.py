@@ -434,7 +434,11 @@ ENV_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     # CTCO: our laps take 30-45 s, not the original's 10 s episodes; rho = 0.1/s is the per-second
     # discount that gamma = 0.99 per decision implies at ~0.1 s decisions (the other methods'), and
     # c_D = 0.01 is MOSEAC's per-decision penalty here (alpha_eps at alpha_m = 1).
-    "racing": {"moseac": {"eps_coef": 0.01}, "ctco": {"rho": 0.1, "duration_penalty": 0.01}},
+    # SEAC and SAC-20Hz: their final policies crashed at corner exits from some starts; critic LayerNorm
+    # made them lap (final policy >= 9 of 10 laps on 4 of 5 seeds at 40k and 60k, against 2-4 of 5; chosen on
+    # seeds 0-2, confirmed on 3-4; README, "Training stability"). For CTCO it made the critic diverge.
+    "racing": {"moseac": {"eps_coef": 0.01}, "ctco": {"rho": 0.1, "duration_penalty": 0.01},
+               "seac": {"critic_layer_norm": True}, "sac": {"critic_layer_norm": True}},
     # the point mass's time quantum is 0.05 s: re-evaluate the option's control every quantum
     "point_mass": {"ctco": {"option_substep": 1}},
 }
@@ -446,7 +450,7 @@ ENV_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
 # batch 100). The paper's squared-error critic loss and per-decision discount are kept too.
 _PAPER_SAC = {"hidden": (256, 256), "actor_lr": 2e-4, "critic_lr": 3e-4, "batch_size": 256, "buffer_size": 100_000,
               "gamma": 0.95, "discount": "per-decision", "tau": 0.005, "temperature": 0.01, "k_init": 5000,
-              "critic_loss": "mse"}
+              "critic_loss": "mse", "critic_layer_norm": False}
 NAMED_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "paper": {"moseac": {**_PAPER_SAC, "psi": 1e-4, "alpha_max": 10.0, "window": 20, "eps_coef": 0.02},
               "seac": {**_PAPER_SAC, "w_task": 3.0, "w_energy": 0.001, "w_time": 0.01},

@@ -52,6 +52,10 @@ def test_paper_preset_is_the_reference_codes_settings():
     c = default_algo_config("ctco", "racing", "paper")
     assert (c.rho, c.duration_penalty, c.tau, c.batch_size) == (0.4, 0.02, 0.01, 100)  # over the racing env preset
     assert default_algo_config("sac", "racing", "paper").fixed_rate_hz == 20.0
+    # the racing defaults' critic LayerNorm for SEAC and SAC-20Hz is not the reference code's
+    assert default_algo_config("sac", "racing").critic_layer_norm and default_algo_config("seac", "racing").critic_layer_norm
+    assert not any(default_algo_config(a, "racing", "paper").critic_layer_norm for a in ("moseac", "seac", "sac", "ctco"))
+    assert not default_algo_config("sac", "point_mass").critic_layer_norm
     # explicit settings go on top of the preset; an unknown preset is one line naming it
     assert RunConfig.build("moseac", "racing", {"algo": {"gamma": 0.9}}, preset="paper").algo.gamma == 0.9
     with pytest.raises(ValueError, match="preset must be one of"):
