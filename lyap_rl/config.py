@@ -436,7 +436,8 @@ ENV_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     # c_D = 0.01 is MOSEAC's per-decision penalty here (alpha_eps at alpha_m = 1).
     # SEAC and SAC-20Hz: their final policies crashed at corner exits from some starts; critic LayerNorm
     # made them lap (final policy >= 9 of 10 laps on 4 of 5 seeds at 40k and 60k, against 2-4 of 5; chosen on
-    # seeds 0-2, confirmed on 3-4; README, "Training stability"). For CTCO it made the critic diverge.
+    # seeds 0-2, confirmed on 3-4; README, "Training stability"). For CTCO it made the critic diverge, and
+    # MOSEAC (c = 0.01) collapsed more with it (10 collapses against 3 on seeds 0-2).
     "racing": {"moseac": {"eps_coef": 0.01}, "ctco": {"rho": 0.1, "duration_penalty": 0.01},
                "seac": {"critic_layer_norm": True}, "sac": {"critic_layer_norm": True}},
     # the point mass's time quantum is 0.05 s: re-evaluate the option's control every quantum
