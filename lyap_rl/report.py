@@ -225,9 +225,9 @@ def gather_runs(folders: Sequence[str | Path], seeds: Sequence[int] | None = Non
     if not folders:
         raise ValueError("folders must name at least one sweep folder")
     runs, missing, where = [], [], {}
+    keep = set(seeds) if seeds is not None else None
     for folder in folders:
         rs, miss = load_runs(folder)
-        keep = set(seeds) if seeds is not None else None
         for r in rs:
             if (keep is not None and r.seed not in keep) or (methods is not None and r.method not in methods):
                 continue
