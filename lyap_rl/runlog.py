@@ -36,7 +36,9 @@ class LogMismatchError(ValueError):
     """The logs of a run folder do not match its checkpoint."""
 
 
-def read_rows(path: Path) -> list[dict[str, str]]:
+def read_rows(path: str | Path) -> list[dict[str, str]]:
+    """The rows of a run log (``metrics.csv``, ``eval_metrics.csv``) as dicts of strings; [] if it is absent."""
+    path = Path(path)
     if not path.exists():
         return []
     with path.open(newline="") as f:

@@ -53,3 +53,13 @@ def test_value_ratio_is_the_mean_start_value_over_the_mean_return_of_the_last_wi
     assert math.isnan(value_ratio([{"decision": "5", "q_start": "1", "discounted_return": "-1"}]))  # G <= 0
     assert math.isnan(value_ratio([{"decision": "5", "return": "1"}]))  # logs without the columns
     assert math.isnan(value_ratio([]))
+
+
+def test_read_rows_takes_a_path_or_a_string_and_an_absent_log_is_empty(tmp_path):
+    from lyap_rl.runlog import read_rows
+
+    log = tmp_path / "eval_metrics.csv"
+    log.write_text("decision,success_rate\n2500,0.0\n5000,1.0\n")
+    assert read_rows(log) == read_rows(str(log)) == [{"decision": "2500", "success_rate": "0.0"},
+                                                     {"decision": "5000", "success_rate": "1.0"}]
+    assert read_rows(str(tmp_path / "missing.csv")) == []
