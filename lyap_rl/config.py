@@ -424,6 +424,8 @@ ALGO_CONFIGS: dict[str, type[SACConfig]] = {"moseac": MOSEACConfig, "seac": SEAC
 
 # Per-environment recommended overrides, applied on top of the dataclass
 # defaults when no configuration is given (documented in the README).
+# lr (k0 / (k + k0))^p over updates k: the actor's rate falls to about 0.15x and the critic's to 0.32x by 60k decisions
+_DECAY = {"lr_decay_power_actor": 1.0, "lr_decay_power_critic": 0.6, "lr_decay_k0": 10_000}
 ENV_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     # TMRL's progress reward makes a MOSEAC decision worth alpha_m v D_min / 10 - alpha_eps whatever D, so a
     # decision pays only above v = 10 alpha_eps / (alpha_m D_min): 30 m/s with the paper's c = 0.2 (every
@@ -438,8 +440,11 @@ ENV_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     # made them lap (final policy >= 9 of 10 laps on 4 of 5 seeds at 40k and 60k, against 2-4 of 5; chosen on
     # seeds 0-2, confirmed on 3-4; README, "Training stability"). For CTCO it made the critic diverge, and
     # MOSEAC (c = 0.01) collapsed more with it (10 collapses against 3 on seeds 0-2).
-    "racing": {"moseac": {"eps_coef": 0.01}, "ctco": {"rho": 0.1, "duration_penalty": 0.01},
-               "seac": {"critic_layer_norm": True}, "sac": {"critic_layer_norm": True}},
+    # Step-size decay (_DECAY, the verification suite's Robbins-Monro schedules) made SEAC's training stay
+    # lapped (0.94 of the evaluations after the first lap, against 0.79, no collapse) and CTCO's final policy
+    # lap on 4 of 5 seeds, against 1 (SEAC chosen on seeds 0-2, confirmed on 3-4; CTCO measured on 0-4).
+    "racing": {"moseac": {"eps_coef": 0.01}, "ctco": {"rho": 0.1, "duration_penalty": 0.01, **_DECAY},
+               "seac": {"critic_layer_norm": True, **_DECAY}, "sac": {"critic_layer_norm": True}},
     # the point mass's time quantum is 0.05 s: re-evaluate the option's control every quantum
     "point_mass": {"ctco": {"option_substep": 1}},
 }
@@ -451,7 +456,8 @@ ENV_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
 # batch 100). The paper's squared-error critic loss and per-decision discount are kept too.
 _PAPER_SAC = {"hidden": (256, 256), "actor_lr": 2e-4, "critic_lr": 3e-4, "batch_size": 256, "buffer_size": 100_000,
               "gamma": 0.95, "discount": "per-decision", "tau": 0.005, "temperature": 0.01, "k_init": 5000,
-              "critic_loss": "mse", "critic_layer_norm": False}
+              "critic_loss": "mse", "critic_layer_norm": False,
+              "lr_decay_power_actor": 0.0, "lr_decay_power_critic": 0.0, "lr_decay_k0": 1000.0}
 NAMED_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "paper": {"moseac": {**_PAPER_SAC, "psi": 1e-4, "alpha_max": 10.0, "window": 20, "eps_coef": 0.02},
               "seac": {**_PAPER_SAC, "w_task": 3.0, "w_energy": 0.001, "w_time": 0.01},

@@ -297,8 +297,10 @@ def test_variants_of_one_algorithm_are_methods_of_their_own(tmp_path):
         {"seac", "seac@lr"}
 
 
-@pytest.mark.parametrize("name", ["paper.json", "tried_changes.json", "critic_loss.json", "baseline_changes.json",
-                                  "step_size_decay.json", "layernorm_seeds_3_4.json", "moseac_layernorm.json"])
+SWEEPS = Path(__file__).resolve().parents[1] / "examples" / "sweeps"
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in SWEEPS.glob("*.json")))
 def test_the_committed_sweep_configs_validate(name):
-    cfg = SweepConfig.load(Path(__file__).resolve().parents[1] / "examples" / "sweeps" / name)
+    cfg = SweepConfig.load(SWEEPS / name)
     assert len(cfg.runs()) == len(cfg.algos) * len(cfg.envs) * len(cfg.seeds)
