@@ -373,7 +373,8 @@ from hypothesis import strategies as st  # noqa: E402
 from lyap_rl.verify.strategies import (alpha_m_params, duration_sets, finite_smdps, reward_streams,  # noqa: E402
                                        step_size_schedules)
 
-_FIND = settings(max_examples=3000, database=None, suppress_health_check=list(HealthCheck))
+# derandomized: the same search every run (an unseeded one missed Constant.a = 1.0 once in a full suite run)
+_FIND = settings(max_examples=3000, database=None, derandomize=True, suppress_health_check=list(HealthCheck))
 
 STEP_RANGES = {  # family: {attribute: (lo, hi)}
     Constant: {"a": (1e-6, 1.0)},
