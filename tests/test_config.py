@@ -52,10 +52,19 @@ def test_paper_preset_is_the_reference_codes_settings():
     c = default_algo_config("ctco", "racing", "paper")
     assert (c.rho, c.duration_penalty, c.tau, c.batch_size) == (0.4, 0.02, 0.01, 100)  # over the racing env preset
     assert default_algo_config("sac", "racing", "paper").fixed_rate_hz == 20.0
-    # the racing defaults' critic LayerNorm for SEAC and SAC-20Hz is not the reference code's
-    assert default_algo_config("sac", "racing").critic_layer_norm and default_algo_config("seac", "racing").critic_layer_norm
-    assert not any(default_algo_config(a, "racing", "paper").critic_layer_norm for a in ("moseac", "seac", "sac", "ctco"))
+    # the racing defaults' critic LayerNorm (SEAC, SAC-20Hz) and step-size decay (SEAC, CTCO) are not the
+    # reference code's: the paper preset pins a plain critic and constant rates over them
+    algos = ("moseac", "seac", "sac", "ctco")
+    racing = {a: default_algo_config(a, "racing") for a in algos}
+    paper = {a: default_algo_config(a, "racing", "paper") for a in algos}
+    decay = lambda c: (c.lr_decay_power_actor, c.lr_decay_power_critic, c.lr_decay_k0)  # noqa: E731
+    assert {a: c.critic_layer_norm for a, c in racing.items()} == {"moseac": False, "seac": True, "sac": True,
+                                                                    "ctco": False}
+    assert {a: decay(c) for a, c in racing.items()} == {"moseac": (0.0, 0.0, 1000.0), "seac": (1.0, 0.6, 10000.0),
+                                                        "sac": (0.0, 0.0, 1000.0), "ctco": (1.0, 0.6, 10000.0)}
+    assert all(not c.critic_layer_norm and decay(c) == (0.0, 0.0, 1000.0) for c in paper.values())
     assert not default_algo_config("sac", "point_mass").critic_layer_norm
+    assert decay(default_algo_config("seac", "point_mass")) == (0.0, 0.0, 1000.0)
     # explicit settings go on top of the preset; an unknown preset is one line naming it
     assert RunConfig.build("moseac", "racing", {"algo": {"gamma": 0.9}}, preset="paper").algo.gamma == 0.9
     with pytest.raises(ValueError, match="preset must be one of"):
