@@ -120,6 +120,7 @@ class ConfigBase:
 
 
 DEVICES = ("cpu", "cuda", "auto")
+PRECISIONS = ("float32", "bfloat16")
 
 
 @dataclass
@@ -176,6 +177,12 @@ class SACConfig(ConfigBase):
     device : str
         ``"cpu"`` (default), ``"cuda"`` or ``"auto"`` (CUDA when available): where networks,
         batches and updates live. The environment and the replay buffer stay on the CPU.
+    precision : str
+        ``"float32"`` (default) or ``"bfloat16"``: the hidden layers' matrix products of actor
+        and critics under ``torch.autocast`` in bfloat16 (Intel AMX on a CPU that has it, tensor
+        cores on a GPU). Parameters, gradients, optimiser state, output layers, losses and
+        targets stay float32. Pays only for wide networks: measured on this project's CPU
+        (README, Throughput), an update at 256x256 is faster and one at 64x64 slower.
     lr_decay_power_actor, lr_decay_power_critic, lr_decay_k0 : float
         Step sizes ``lr_k = lr (k0 / (k + k0))^p`` over updates k; ``p = 0``
         (default, as all public SAC code) is a constant rate, which violates
@@ -205,6 +212,7 @@ class SACConfig(ConfigBase):
     lr_decay_power_critic: float = 0.0
     lr_decay_k0: float = 1000.0
     device: str = "cpu"
+    precision: str = "float32"
 
     def __post_init__(self) -> None:
         self._coerce_fields()
@@ -223,6 +231,8 @@ class SACConfig(ConfigBase):
         check_range("lr_decay_k0", self.lr_decay_k0, gt=0)
         if self.device not in DEVICES:
             raise ValueError(f"device must be one of {DEVICES}, got {self.device!r}")
+        if self.precision not in PRECISIONS:
+            raise ValueError(f"precision must be one of {PRECISIONS}, got {self.precision!r}")
         if self.critic_loss not in ("mse", "huber"):
             raise ValueError(f"critic_loss must be 'mse' or 'huber', got {self.critic_loss!r}")
         if self.discount not in DISCOUNT_MODES:

@@ -68,6 +68,20 @@ def rbf_features(tau, n: int) -> np.ndarray:
     return w / w.sum(axis=1, keepdims=True)
 
 
+def float32_layer(layer: nn.Module, x: torch.Tensor) -> torch.Tensor:
+    """``layer(x)`` in float32, also inside a bfloat16 ``torch.autocast`` region.
+
+    Output layers (Q-values, Gaussian means and log-deviations) run in float32: bfloat16 keeps 8
+    significant bits (relative step 2^-8 = 0.4%), coarser than the 1% a discount of 0.99 puts
+    between a Q-value and its target, so a bfloat16 output would drown the TD error in rounding.
+    Hidden layers under autocast keep the speed (their inputs are cast back here).
+    """
+    if torch.is_autocast_enabled(x.device.type):
+        with torch.autocast(x.device.type, enabled=False):
+            return layer(x.float())
+    return layer(x)
+
+
 def tanh_log_det(u: torch.Tensor) -> torch.Tensor:
     """``log(1 - tanh(u)^2)`` computed stably."""
     return 2.0 * (math.log(2.0) - u - F.softplus(-2.0 * u))
@@ -104,9 +118,9 @@ class Actor(nn.Module):
 
     def _gaussian(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         h = self.trunk(obs)
-        mu, log_std = self.action_head(h).chunk(2, dim=-1)
+        mu, log_std = float32_layer(self.action_head, h).chunk(2, dim=-1)
         if self.duration_head is not None:
-            d = self.duration_head(h)
+            d = float32_layer(self.duration_head, h)
             mu = torch.cat([mu, d[..., :1]], dim=-1)
             log_std = torch.cat([log_std, d[..., 1:]], dim=-1)
         return mu, log_std.clamp(LOG_STD_MIN, LOG_STD_MAX)
@@ -200,10 +214,9 @@ class TwinCritic(nn.Module):
     def forward(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
         """Return Q-values of shape ``(n, batch)``."""
         x = torch.cat([obs, act], dim=-1).unsqueeze(0).expand(self.n, -1, -1)
-        for i, layer in enumerate(self.layers):
+        for i, layer in enumerate(self.layers[:-1]):
             x = layer(x)
-            if i < len(self.layers) - 1:
-                if self.norms is not None:
-                    x = self.norms[i](x)
-                x = F.relu(x)
-        return x.squeeze(-1)
+            if self.norms is not None:
+                x = self.norms[i](x)
+            x = F.relu(x)
+        return float32_layer(self.layers[-1], x).squeeze(-1)

@@ -111,3 +111,37 @@ def test_layer_norm_critic_matches_a_hand_written_forward():
                     + c.norms[i].bias[j].double().detach().numpy()
                 x = np.maximum(x, 0.0)
         np.testing.assert_allclose(q[j], x[:, 0], rtol=1e-5, atol=1e-6)
+
+
+def test_bfloat16_autocast_runs_hidden_layers_in_bfloat16_and_outputs_in_float32():
+    """Under the library's bfloat16 context the critic's hidden layer is a bfloat16 product and its output
+    layer a float32 one: equal bit for bit to that computation written out by hand, float32 in type,
+    and within bfloat16 rounding of the float64 forward."""
+    from lyap_rl.algos.sac_core import mixed_precision
+
+    torch.manual_seed(0)
+    c = TwinCritic(6, 2, (32,))
+    obs, act = torch.randn(8, 6), torch.randn(8, 2)
+    with mixed_precision(torch.device("cpu"), "bfloat16"):
+        q = c(obs, act)
+    assert q.dtype == torch.float32
+    x = torch.cat([obs, act], -1).unsqueeze(0).expand(2, -1, -1)
+    w0, b0, w1, b1 = (p.detach() for p in (c.layers[0].weight, c.layers[0].bias, c.layers[1].weight,
+                                           c.layers[1].bias))
+    h = torch.relu(torch.baddbmm(b0.bfloat16(), x.bfloat16(), w0.bfloat16()))
+    by_hand = torch.baddbmm(b1, h.float(), w1).squeeze(-1)
+    assert torch.equal(q.detach(), by_hand)
+    exact = (torch.relu(x.double() @ w0.double() + b0.double()) @ w1.double() + b1.double()).squeeze(-1)
+    torch.testing.assert_close(q.double().detach(), exact, rtol=0.02, atol=0.02)
+    assert not torch.equal(q.detach(), c(obs, act).detach())  # the float32 forward differs: autocast acted
+    with mixed_precision(torch.device("cpu"), "float32"):
+        assert torch.equal(c(obs, act), c(obs, act))
+
+
+def test_bfloat16_actor_heads_are_float32(actor):
+    from lyap_rl.algos.sac_core import mixed_precision
+
+    with mixed_precision(torch.device("cpu"), "bfloat16"):
+        mu, log_std = actor._gaussian(torch.randn(4, 5))
+        a, logp = actor(torch.randn(4, 5))
+    assert mu.dtype == log_std.dtype == a.dtype == logp.dtype == torch.float32

@@ -187,3 +187,53 @@ def test_clipping_binds_on_the_racing_scale_of_gradients():
             sac.update(*batch)
         out.append(torch.cat([p.detach().flatten() for p in sac.critic.parameters()]))
     assert not torch.allclose(out[0], out[1])
+
+
+def _batch(n=64, obs_dim=4, act_dim=2, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    return (torch.randn(n, obs_dim, generator=g), torch.rand(n, act_dim, generator=g) * 2 - 1,
+            torch.randn(n, generator=g), torch.full((n,), 0.9), (torch.rand(n, generator=g) < 0.1).float(),
+            torch.randn(n, obs_dim, generator=g))
+
+
+def test_bfloat16_critic_gradient_points_where_the_float32_one_does():
+    """The critic gradient of one bfloat16 update against the same update in float32, from the same
+    weights, batch and noise: cosine > 0.99 for every parameter tensor (bfloat16 keeps 8 bits)."""
+    from lyap_rl.algos.sac_core import SoftActorCritic
+
+    batch = _batch()
+    grads = {}
+    for prec in ("float32", "bfloat16"):
+        sac = SoftActorCritic(4, 2, None, FixedSACConfig(hidden=(64, 64), batch_size=64, precision=prec), seed=5)
+        captured = []
+        sac.critic_opt.step = lambda: captured.append([p.grad.clone() for p in sac._critic_params])
+        sac.actor_opt.step = lambda: None
+        sac.update(*batch)
+        grads[prec] = captured[0]
+    cosines = [float(torch.nn.functional.cosine_similarity(g.flatten(), ref.flatten(), dim=0))
+               for g, ref in zip(grads["bfloat16"], grads["float32"])]
+    assert min(cosines) > 0.99, cosines
+    assert not all(torch.equal(g, ref) for g, ref in zip(grads["bfloat16"], grads["float32"]))
+
+
+def test_bfloat16_updates_are_deterministic_and_finite():
+    for cls, cfg in ((SAC, FixedSACConfig(hidden=(16, 16), batch_size=16, buffer_size=32, k_init=0,
+                                          precision="bfloat16")),
+                     (MOSEAC, MOSEACConfig(hidden=(16, 16), batch_size=16, buffer_size=32, k_init=0,
+                                           precision="bfloat16"))):
+        runs = []
+        for _ in range(2):
+            bounds = None if cls is SAC else (0.05, 0.25)
+            ag = cls(3, 1, bounds, cfg, seed=1)
+            for i in range(32):
+                act = np.zeros(ag.act_dim)
+                ag.store(np.full(3, i / 32), act, 0.05, 0.1 * i, False, False, np.full(3, (i + 1) / 32))
+            losses = torch.stack([ag.update() for _ in range(4)])
+            assert torch.isfinite(losses).all()
+            runs.append(torch.cat([p.detach().flatten() for p in ag.sac.critic.parameters()]))
+        assert torch.equal(runs[0], runs[1])
+
+
+def test_precision_option_is_validated():
+    with pytest.raises(ValueError, match="precision must be one of"):
+        FixedSACConfig(precision="float16")

@@ -11,6 +11,7 @@ It also prints the matmul bound: the measured single-thread float32 matmul peak
 on the real update, the update time they imply, the measured update time and the
 fraction of the bound reached. Needs ``pip install -e ".[bench]"``. Nothing is asserted.
 
+With ``--bfloat16`` it also times ``SACConfig(precision="bfloat16")`` and prints the bfloat16 matmul peak.
 With ``--async-env`` it also times ``TrainConfig(async_env=True)`` (the env steps in a worker process on
 a second core while the learner updates), interleaved with the others and reported separately.
 
@@ -31,8 +32,10 @@ import lyap_rl.envs  # noqa: F401  (registers the Gymnasium ids)
 from lyap_rl import FixedSACConfig, Trainer, TrainConfig
 
 
-def ours(decisions: int, warmup: int, hidden: list[int], batch: int, async_env: bool = False) -> float:
-    cfg = FixedSACConfig(hidden=tuple(hidden), batch_size=batch, k_init=warmup, buffer_size=100_000, utd=1.0)
+def ours(decisions: int, warmup: int, hidden: list[int], batch: int, async_env: bool = False,
+         precision: str = "float32") -> float:
+    cfg = FixedSACConfig(hidden=tuple(hidden), batch_size=batch, k_init=warmup, buffer_size=100_000, utd=1.0,
+                         precision=precision)
     with tempfile.TemporaryDirectory() as tmp:
         # time the warm-up alone, then the whole run; the difference is the learning phase
         t0 = time.perf_counter()
@@ -63,9 +66,9 @@ def sb3(decisions: int, warmup: int, hidden: list[int], batch: int) -> float:
     return decisions / (t_all - t_warm)
 
 
-def matmul_peak(n: int = 1024, reps: int = 20) -> float:
-    """Single-thread float32 GFLOP/s of an n x n x n product (best of three timings)."""
-    a, b = torch.randn(n, n), torch.randn(n, n)
+def matmul_peak(n: int = 1024, reps: int = 20, dtype: torch.dtype = torch.float32) -> float:
+    """Single-thread GFLOP/s of an n x n x n product in ``dtype`` (best of three timings)."""
+    a, b = torch.randn(n, n, dtype=dtype), torch.randn(n, n, dtype=dtype)
     for _ in range(3):
         a @ b
     best = float("inf")
@@ -77,7 +80,8 @@ def matmul_peak(n: int = 1024, reps: int = 20) -> float:
     return 2 * n**3 / best / 1e9
 
 
-def update_flops_and_time(hidden: list[int], batch: int, reps: int = 200) -> tuple[float, float]:
+def update_flops_and_time(hidden: list[int], batch: int, reps: int = 200,
+                          precision: str = "float32") -> tuple[float, float]:
     """FLOPs of one real update (torch's FlopCounterMode) and its measured time (s), on racing-sized inputs."""
     from torch.utils.flop_counter import FlopCounterMode
 
@@ -85,7 +89,7 @@ def update_flops_and_time(hidden: list[int], batch: int, reps: int = 200) -> tup
     from lyap_rl.train import build_agent
 
     env = make_env("racing", fixed_rate_hz=20.0)
-    cfg = FixedSACConfig(hidden=tuple(hidden), batch_size=batch, buffer_size=10_000)
+    cfg = FixedSACConfig(hidden=tuple(hidden), batch_size=batch, buffer_size=10_000, precision=precision)
     agent = build_agent("sac", env, cfg, 0)
     obs, _ = env.reset(seed=0)
     for i in range(2 * batch):
@@ -113,14 +117,18 @@ def main() -> None:
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--async-env", action="store_true",
                    help="also time lyap_rl with TrainConfig(async_env=True): the env on a second core")
+    p.add_argument("--bfloat16", action="store_true",
+                   help="also time lyap_rl with SACConfig(precision='bfloat16') (autocast hidden layers)")
     a = p.parse_args()
     torch.set_num_threads(1)
-    r_ours, r_sb3, r_async = [], [], []
+    r_ours, r_sb3, r_async, r_bf16 = [], [], [], []
     for _ in range(a.repeats):
         r_ours.append(ours(a.decisions, a.warmup, a.hidden, a.batch))
         r_sb3.append(sb3(a.decisions, a.warmup, a.hidden, a.batch))
         if a.async_env:
             r_async.append(ours(a.decisions, a.warmup, a.hidden, a.batch, async_env=True))
+        if a.bfloat16:
+            r_bf16.append(ours(a.decisions, a.warmup, a.hidden, a.batch, precision="bfloat16"))
     mo, ms = statistics.median(r_ours), statistics.median(r_sb3)
     print(f"learning-phase decisions/s (hidden {a.hidden}, batch {a.batch}, 1 update/decision, 1 thread), "
           f"median of {a.repeats} interleaved runs")
@@ -132,13 +140,23 @@ def main() -> None:
         ma = statistics.median(r_async)
         print(f"  lyap_rl SAC, async_env (env in a worker process, 2 cores): {ma:8.1f}   "
               f"({ma / mo:.2f}x the synchronous run, {ma / ms:.2f}x SB3; runs: {', '.join(f'{x:.1f}' for x in r_async)})")
+    if r_bf16:
+        mb = statistics.median(r_bf16)
+        print(f"  lyap_rl SAC, precision='bfloat16': {mb:8.1f}   ({mb / mo:.2f}x float32, {mb / ms:.2f}x SB3; runs: "
+              f"{', '.join(f'{x:.1f}' for x in r_bf16)})")
     peak = matmul_peak()
     flops, t_update = update_flops_and_time(a.hidden, a.batch)
     bound = flops / (peak * 1e9)
-    print(f"matmul peak {peak:.1f} GFLOP/s; one update {flops / 1e9:.3f} GFLOP -> bound {bound * 1e3:.2f} ms "
+    print(f"matmul peak {peak:.1f} GFLOP/s (float32); one update {flops / 1e9:.3f} GFLOP -> bound {bound * 1e3:.2f} ms "
           f"({1 / bound:.0f} updates/s); measured {t_update * 1e3:.2f} ms per update: {bound / t_update:.0%} of the "
           f"bound")
     print(f"decisions/s against the update-only bound: {mo * bound:.0%}")
+    if r_bf16:
+        peak16 = matmul_peak(dtype=torch.bfloat16)
+        _, t16 = update_flops_and_time(a.hidden, a.batch, precision="bfloat16")
+        print(f"bfloat16: matmul peak {peak16:.1f} GFLOP/s; measured {t16 * 1e3:.2f} ms per update "
+              f"({t_update / t16:.2f}x float32): {bound / t16:.0%} of the float32 bound, "
+              f"{flops / (peak16 * 1e9) / t16:.0%} of the bfloat16 one")
 
 
 if __name__ == "__main__":

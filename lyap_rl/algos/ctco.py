@@ -40,7 +40,7 @@ from torch import nn
 from torch.nn import functional as F
 
 from ..config import CTCOConfig
-from ..nets import LOG_STD_MIN, LOG_STD_MAX, TwinCritic, mlp, squashed_log_density
+from ..nets import LOG_STD_MIN, LOG_STD_MAX, TwinCritic, float32_layer, mlp, squashed_log_density
 from ..options import OptionSpec
 from ..rewards import ctco_option_reward
 from .agent import Agent
@@ -70,8 +70,8 @@ class CTCOActor(nn.Module):
 
     def _gaussians(self, obs: torch.Tensor):
         h = self.trunk(obs)
-        mu_z, ls_z = self.z_head(h).chunk(2, dim=-1)
-        mu_d, ls_d = self.d_head(h).chunk(2, dim=-1)
+        mu_z, ls_z = float32_layer(self.z_head, h).chunk(2, dim=-1)
+        mu_d, ls_d = float32_layer(self.d_head, h).chunk(2, dim=-1)
         return mu_z, ls_z.clamp(LOG_STD_MIN, LOG_STD_MAX), mu_d, ls_d.clamp(LOG_STD_MIN, LOG_STD_MAX)
 
     def forward(self, obs: torch.Tensor, deterministic: bool = False, generator: torch.Generator | None = None):
@@ -147,12 +147,14 @@ class CTCOLearner:
         a = self.log_alphas.detach().exp()
         return float(a[0]), float(a[1])
 
+    mixed = SoftActorCritic.mixed
     q_value = SoftActorCritic.q_value
 
     @torch.inference_mode()
     def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
-        y = self.actor.sample(torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0),
-                              deterministic, self.generator)
+        with self.mixed():
+            y = self.actor.sample(torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0),
+                                  deterministic, self.generator)
         return y[0].cpu().numpy().astype(np.float64)
 
     def update(self, obs: torch.Tensor, action: torch.Tensor, reward: torch.Tensor, discount: torch.Tensor,
@@ -162,12 +164,13 @@ class CTCOLearner:
         Returns the shared learner's :data:`~lyap_rl.algos.sac_core.LOSS_NAMES` (detached, CPU).
         """
         alphas = self.log_alphas.detach().exp()
-        with torch.no_grad():
-            next_y, next_lz, next_ly = self.actor_target(next_obs, False, self.generator)
-            q_next = self.critic_target(next_obs, next_y).min(0).values
-            soft_v = q_next - alphas[0] * next_lz - alphas[1] * next_ly
-            target = reward + discount * (1.0 - terminated) * soft_v
-        q = self.critic(obs, action)
+        with self.mixed():
+            with torch.no_grad():
+                next_y, next_lz, next_ly = self.actor_target(next_obs, False, self.generator)
+                q_next = self.critic_target(next_obs, next_y).min(0).values
+                soft_v = q_next - alphas[0] * next_lz - alphas[1] * next_ly
+                target = reward + discount * (1.0 - terminated) * soft_v
+            q = self.critic(obs, action)
         critic_loss = critic_loss_fn(q, target, self.cfg.critic_loss)
         diag = _diagnostics(q, target)
         self.critic_opt.zero_grad(set_to_none=True)
@@ -177,10 +180,11 @@ class CTCOLearner:
 
         for p in self._critic_params:
             p.requires_grad_(False)
-        y_new, lz, ly = self.actor(obs, False, self.generator)
         z_dim = self.z_dim
-        q_z = self.critic(obs, torch.cat([y_new[:, :z_dim], action[:, z_dim:]], dim=-1)).min(0).values
-        q_d = self.critic(obs, torch.cat([action[:, :z_dim], y_new[:, z_dim:]], dim=-1)).min(0).values
+        with self.mixed():
+            y_new, lz, ly = self.actor(obs, False, self.generator)
+            q_z = self.critic(obs, torch.cat([y_new[:, :z_dim], action[:, z_dim:]], dim=-1)).min(0).values
+            q_d = self.critic(obs, torch.cat([action[:, :z_dim], y_new[:, z_dim:]], dim=-1)).min(0).values
         actor_loss = (alphas[0] * lz - q_z).mean() + (alphas[1] * ly - q_d).mean()
         logps = torch.stack([lz.detach(), ly.detach()], dim=-1)  # (batch, 2)
         temp_loss = (-(self.log_alphas * (logps + self.target_entropies)).mean(0).sum()

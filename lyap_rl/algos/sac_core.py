@@ -15,6 +15,7 @@ equals it for |TD error| <= 1); actor
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import math
 
@@ -102,6 +103,15 @@ def resolve_device(device: str) -> torch.device:
     return torch.device(device)
 
 
+def mixed_precision(device: torch.device, precision: str) -> contextlib.AbstractContextManager:
+    """The forward passes' context: ``torch.autocast`` to bfloat16 for ``precision="bfloat16"``, else none.
+
+    Backward passes run outside it (autocast's rule; they follow the forward's dtypes)."""
+    if precision == "bfloat16":
+        return torch.autocast(device.type, dtype=torch.bfloat16)
+    return contextlib.nullcontext()
+
+
 class SoftActorCritic:
     """Networks, optimisers and the update of soft actor-critic.
 
@@ -156,17 +166,23 @@ class SoftActorCritic:
     def temperature(self) -> float:
         return float(self.log_temperature.detach().exp())
 
+    def mixed(self) -> contextlib.AbstractContextManager:
+        """Context of every forward pass: :func:`mixed_precision` for ``cfg.precision``."""
+        return mixed_precision(self.device, self.cfg.precision)
+
     @torch.inference_mode()
     def q_value(self, obs: np.ndarray, action: np.ndarray) -> float:
         """``min_j Q_j(s, a)`` for one observation and normalised action."""
         t = lambda x: torch.as_tensor(x, dtype=torch.float32, device=self.device).unsqueeze(0)  # noqa: E731
-        return float(self.critic(t(obs), t(action)).min(0).values[0])
+        with self.mixed():
+            return float(self.critic(t(obs), t(action)).min(0).values[0])
 
     @torch.inference_mode()
     def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
-        """Normalised action in [-1, 1]^act_dim for one observation."""
-        a = self.actor.sample(torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0),
-                              deterministic, self.generator)
+        """Normalised action in [-1, 1]^act_dim for one observation (same precision as in training)."""
+        with self.mixed():
+            a = self.actor.sample(torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0),
+                                  deterministic, self.generator)
         return a[0].cpu().numpy().astype(np.float64)
 
     def update(self, obs: torch.Tensor, action: torch.Tensor, reward: torch.Tensor, gamma: torch.Tensor,
@@ -180,11 +196,12 @@ class SoftActorCritic:
             see :data:`LOSS_NAMES`.
         """
         temp = self.log_temperature.detach().exp()
-        with torch.no_grad():
-            next_a, next_logp = self.actor(next_obs, False, self.generator)
-            q_next = self.critic_target(next_obs, next_a).min(0).values
-            y = soft_target(reward, gamma, terminated, q_next, next_logp, temp)
-        q = self.critic(obs, action)
+        with self.mixed():
+            with torch.no_grad():
+                next_a, next_logp = self.actor(next_obs, False, self.generator)
+                q_next = self.critic_target(next_obs, next_a).min(0).values
+                y = soft_target(reward, gamma, terminated, q_next, next_logp, temp)
+            q = self.critic(obs, action)
         critic_loss = critic_loss_fn(q, y, self.cfg.critic_loss)
         diag = _diagnostics(q, y)
         self.critic_opt.zero_grad(set_to_none=True)
@@ -194,8 +211,10 @@ class SoftActorCritic:
 
         for p in self._critic_params:
             p.requires_grad_(False)
-        a, logp = self.actor(obs, False, self.generator)
-        actor_loss = (temp * logp - self.critic(obs, a).min(0).values).mean()
+        with self.mixed():
+            a, logp = self.actor(obs, False, self.generator)
+            q_pi = self.critic(obs, a).min(0).values
+        actor_loss = (temp * logp - q_pi).mean()
         logp_d = logp.detach()
         temp_loss = -(self.log_temperature * (logp_d + self.target_entropy)).mean() if self.auto_temperature else None
         step_actor(self.actor_opt, actor_loss, temp_loss, self._critic_params, self.cfg.max_grad_norm)
