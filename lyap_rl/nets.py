@@ -93,6 +93,17 @@ def squashed_log_density(u: torch.Tensor, mu: torch.Tensor, log_std: torch.Tenso
     return (gauss - tanh_log_det(u)).sum(-1)
 
 
+def reparameterised_log_density(u: torch.Tensor, noise: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
+    """:func:`squashed_log_density` of a reparameterised sample ``u = mu + sigma * noise``.
+
+    ``(u - mu) / sigma`` is ``noise`` exactly, so the Gaussian term is ``-noise^2 / 2 - log sigma - log(2 pi) / 2``:
+    the same density and gradient, three fewer operations, and no cancellation in ``u - mu`` when
+    ``|mu| >> sigma``.
+    """
+    gauss = -0.5 * noise**2 - log_std - 0.5 * math.log(2 * math.pi)
+    return (gauss - tanh_log_det(u)).sum(-1)
+
+
 class Actor(nn.Module):
     """Policy over (control, duration).
 
@@ -133,13 +144,12 @@ class Actor(nn.Module):
         mapped to seconds by :meth:`to_seconds`.
         """
         mu, log_std = self._gaussian(obs)
-        std = log_std.exp()
         if deterministic:
-            u = mu
+            u, noise = mu, torch.zeros_like(mu)
         else:
             noise = torch.randn(mu.shape, generator=generator, dtype=mu.dtype, device=mu.device)
-            u = mu + std * noise
-        return torch.tanh(u), squashed_log_density(u, mu, log_std)
+            u = mu + log_std.exp() * noise
+        return torch.tanh(u), reparameterised_log_density(u, noise, log_std)
 
     def sample(self, obs: torch.Tensor, deterministic: bool = False,
                generator: torch.Generator | None = None) -> torch.Tensor:

@@ -145,3 +145,22 @@ def test_bfloat16_actor_heads_are_float32(actor):
         mu, log_std = actor._gaussian(torch.randn(4, 5))
         a, logp = actor(torch.randn(4, 5))
     assert mu.dtype == log_std.dtype == a.dtype == logp.dtype == torch.float32
+
+
+def test_reparameterised_density_has_the_generic_formulas_value_and_gradient():
+    """``forward``'s log-density (noise in the Gaussian term) against :func:`squashed_log_density` on the same
+    sample ``u = mu + sigma * noise``, in float64: equal values and equal parameter gradients."""
+    from lyap_rl.nets import squashed_log_density
+
+    torch.manual_seed(0)
+    a = Actor(4, 2, (8,), (D_MIN, D_MAX)).double()
+    obs = torch.randn(9, 4, dtype=torch.float64)
+    _, logp = a(obs, generator=torch.Generator().manual_seed(3))
+    mu, log_std = a._gaussian(obs)
+    noise = torch.randn(mu.shape, generator=torch.Generator().manual_seed(3), dtype=torch.float64)
+    ref = squashed_log_density(mu + log_std.exp() * noise, mu, log_std)
+    torch.testing.assert_close(logp, ref, rtol=1e-12, atol=1e-12)
+    g1 = torch.autograd.grad(logp.sum(), list(a.parameters()))
+    g2 = torch.autograd.grad(ref.sum(), list(a.parameters()))
+    for x, y in zip(g1, g2):
+        torch.testing.assert_close(x, y, rtol=1e-10, atol=1e-12)

@@ -40,7 +40,7 @@ from torch import nn
 from torch.nn import functional as F
 
 from ..config import CTCOConfig
-from ..nets import LOG_STD_MIN, LOG_STD_MAX, TwinCritic, float32_layer, mlp, squashed_log_density
+from ..nets import LOG_STD_MIN, LOG_STD_MAX, TwinCritic, float32_layer, mlp, reparameterised_log_density
 from ..options import OptionSpec
 from ..rewards import ctco_option_reward
 from .agent import Agent
@@ -78,13 +78,15 @@ class CTCOActor(nn.Module):
         mu_z, ls_z, mu_d, ls_d = self._gaussians(obs)
         if deterministic:
             u, d = mu_z, mu_d
+            noise = torch.zeros((*mu_z.shape[:-1], self.act_dim), dtype=mu_z.dtype, device=mu_z.device)
         else:
             noise = torch.randn((*mu_z.shape[:-1], self.act_dim), generator=generator, dtype=mu_z.dtype,
                                 device=mu_z.device)
             u = mu_z + ls_z.exp() * noise[..., : self.z_dim]
             d = mu_d + ls_d.exp() * noise[..., self.z_dim:]
-        logp_z = squashed_log_density(u, mu_z, ls_z)
-        gauss_d = -0.5 * ((d - mu_d) / ls_d.exp()) ** 2 - ls_d - 0.5 * math.log(2 * math.pi)
+        logp_z = reparameterised_log_density(u, noise[..., : self.z_dim], ls_z)
+        # (d - mu_d) / sigma_d is the duration's noise exactly (see reparameterised_log_density)
+        gauss_d = -0.5 * noise[..., self.z_dim:] ** 2 - ls_d - 0.5 * math.log(2 * math.pi)
         logp_y = (gauss_d - math.log(2.0) - sigmoid_log_det(d)).sum(-1)
         y = 2.0 * torch.sigmoid(d) - 1.0
         return torch.cat([torch.tanh(u), y], dim=-1), logp_z, logp_y
