@@ -143,13 +143,18 @@ def first_success(rows: list[dict[str, str]], key: str) -> float:
     return math.nan
 
 
-def stays_lapped(rows: list[dict[str, str]]) -> float:
+def stays_lapped(rows: list[dict[str, str]], start: int = 0) -> float:
     """Fraction of the periodic evaluations after the first one with any success in which every episode
-    succeeded (NaN if no evaluation succeeded, or none came after it)."""
+    succeeded (NaN if no evaluation succeeded, or none came after it).
+
+    ``start`` > 0 counts only the later evaluations at ``decision >= start`` (the rows' ``decision``
+    column): how steady training is in its late phase, apart from the learning phase."""
     rates = [float(r["success_rate"]) for r in rows]
     first = next((i for i, x in enumerate(rates) if x > 0), None)
-    later = rates[first + 1:] if first is not None else []
-    return float(np.mean([x == 1.0 for x in later])) if later else math.nan
+    later = list(range(first + 1, len(rates))) if first is not None else []
+    if start > 0:
+        later = [i for i in later if float(rows[i]["decision"]) >= start]
+    return float(np.mean([rates[i] == 1.0 for i in later])) if later else math.nan
 
 
 def stability(runs: list[RunRecord], threshold: float = 0.9) -> dict[str, Any]:
@@ -189,7 +194,8 @@ def failure_points(runs: list[RunRecord], width: float = 0.05) -> dict[str, int]
 
 def snapshot_table(runs: list[RunRecord], seed: int = 0, threshold: float = 0.9) -> dict[int, dict[str, Any]]:
     """Per snapshot decision N: the methods' final policies of the N-decision budget (IQM [CI] over seeds
-    of the lap rate, energy and time per success) and how many seeds lap in >= ``threshold`` of episodes."""
+    of the lap rate, energy and time per success), how many seeds lap in >= ``threshold`` of episodes,
+    and the mean over seeds of :func:`stays_lapped` from N on (``stays_lapped_from``)."""
     out: dict[int, dict[str, Any]] = {}
     for n in sorted({n for r in runs for n in r.snapshots}):
         rs = [r for r in runs if n in r.snapshots]
@@ -200,6 +206,9 @@ def snapshot_table(runs: list[RunRecord], seed: int = 0, threshold: float = 0.9)
             entry[metric] = {**interval_estimates({"x": arr}, seed)["x"], "per_seed": arr.tolist()}
         rates = [r.snapshots[n]["summary"]["success_rate"] for r in rs]
         entry["final_success_seeds"], entry["seeds"] = int(sum(x >= threshold - 1e-12 for x in rates)), len(rs)
+        late = [x for x in (stays_lapped(r.evals, start=n) for r in rs) if math.isfinite(x)]
+        entry["stays_lapped_from"] = float(np.mean(late)) if late else None
+        entry["stays_lapped_from_per_seed"] = late
         out[n] = entry
     return out
 
@@ -493,15 +502,19 @@ def stability_table(summary: dict, env: str = "racing") -> str:
     budgets = sorted({int(n) for m in e["methods"].values() for n in m.get("snapshots", {})})
     head = ("| method | seeds | final lap rate | final lap time (s) | final laps >= 90% | "
             + "".join(f"at {n:,}: laps >= 90% | " for n in budgets)
-            + "stays lapped | collapses | final / best lap time | Q(s0) / G |")
-    lines = [head, "|" + "---|" * (9 + len(budgets))]
+            + "stays lapped | "
+            + "".join(f"stays lapped from {n:,} | " for n in budgets)
+            + "collapses | final / best lap time | Q(s0) / G |")
+    lines = [head, "|" + "---|" * (9 + 2 * len(budgets))]
     for algo, m in e["methods"].items():
         st_ = m["stability"]
         snaps = "".join((f"{t['final_success_seeds']} of {t['seeds']} | " if (t := m.get("snapshots", {}).get(str(n)))
                          else "- | ") for n in budgets)
+        late = "".join(f"{_fmt(t.get('stays_lapped_from'))} | " if (t := m.get("snapshots", {}).get(str(n)))
+                       else "- | " for n in budgets)
         lines.append(f"| {algo} | {len(m['seeds'])} | {_cell(m['final']['success_rate'], 2)} | "
                      f"{_cell(m['final']['time_per_success'], 2)} | {st_['final_success_seeds']} of {st_['seeds']} | "
-                     f"{snaps}{_fmt(st_['stays_lapped'])} | {sum(m.get('collapses', []))} | "
+                     f"{snaps}{_fmt(st_['stays_lapped'])} | {late}{sum(m.get('collapses', []))} | "
                      f"{_fmt(st_.get('final_over_best_time'), 3)} | {_fmt(st_.get('value_ratio'))} |")
     return "\n".join(lines)
 

@@ -201,14 +201,14 @@ def test_readme_block_is_filled_from_the_summary(tmp_path):
     m["stability"] = {"final_success_seeds": 1, "seeds": 2, "stays_lapped": 0.75, "final_over_best_time": 1.04,
                       "value_ratio": 0.25}
     m["collapses"] = [2, 1]
-    m["snapshots"] = {"40000": {"final_success_seeds": 2, "seeds": 2}}
+    m["snapshots"] = {"40000": {"final_success_seeds": 2, "seeds": 2, "stays_lapped_from": 0.9}}
     (tmp_path / "summary.json").write_text(json.dumps(summary))
     readme.write_text("<!-- stab:begin -->\n<!-- stab:end -->\n")
     update_readme(tmp_path / "summary.json", readme, block="stab", table="stability")
     text = readme.read_text()
-    assert "at 40,000: laps >= 90%" in text
-    assert ("| moseac | 2 | 1.00 [0.50, 1.50] (n=2) | 1.00 [0.50, 1.50] (n=2) | 1 of 2 | 2 of 2 | 0.75 | 3 | 1.040 "
-            "| 0.25 |") in text
+    assert "at 40,000: laps >= 90%" in text and "stays lapped from 40,000" in text
+    assert ("| moseac | 2 | 1.00 [0.50, 1.50] (n=2) | 1.00 [0.50, 1.50] (n=2) | 1 of 2 | 2 of 2 | 0.75 | 0.90 | 3 "
+            "| 1.040 | 0.25 |") in text
     with pytest.raises(ValueError, match="no <!-- other:begin -->"):
         update_readme(tmp_path / "summary.json", readme, block="other")
 
@@ -234,6 +234,10 @@ def test_stability_figures_by_hand():
     rows = lambda *rates: [{"success_rate": str(x)} for x in rates]  # noqa: E731
     assert stays_lapped(rows(0, 0, 0.33, 1, 1, 0.67, 1)) == pytest.approx(3 / 4)  # after the first lap: 1,1,.67,1
     assert math.isnan(stays_lapped(rows(0, 0))) and math.isnan(stays_lapped(rows(0, 1)))
+    timed = [{"decision": str(2500 * (i + 1)), "success_rate": str(x)} for i, x in enumerate((0, 1, 0, 1, 0.67, 1))]
+    assert stays_lapped(timed, start=10_000) == pytest.approx(2 / 3)  # decisions 10k, 12.5k, 15k: 1, .67, 1
+    assert stays_lapped(timed, start=5_000) == pytest.approx(2 / 4)  # the first lap (5k) itself is not counted
+    assert math.isnan(stays_lapped(timed, start=20_000))
     runs = [RunRecord(f"r{i}", "moseac", "moseac", "racing", i, [], rows(*ev), {"summary": {"success_rate": fin}}, None)
             for i, (fin, ev) in enumerate([(1.0, (0, 1, 1)), (0.9, (1, 0)), (0.0, (0, 0))])]
     st_ = stability(runs)
@@ -304,3 +308,24 @@ SWEEPS = Path(__file__).resolve().parents[1] / "examples" / "sweeps"
 def test_the_committed_sweep_configs_validate(name):
     cfg = SweepConfig.load(SWEEPS / name)
     assert len(cfg.runs()) == len(cfg.algos) * len(cfg.envs) * len(cfg.seeds)
+
+
+def test_snapshot_table_by_hand():
+    """Per budget: seeds whose snapshot laps >= 90%, the IQM of the snapshot lap rates, and stays lapped from
+    that budget on (mean over seeds)."""
+    from lyap_rl.report import RunRecord, snapshot_table
+
+    def ev(*rates):
+        return [{"decision": str(10_000 * (i + 1)), "success_rate": str(x)} for i, x in enumerate(rates)]
+
+    def snap(rate):
+        return {"summary": {"success_rate": rate, "energy_per_success": 100.0, "time_per_success": 30.0}}
+
+    runs = [RunRecord("a", "m", "moseac", "racing", 0, [], ev(0, 1, 0.67, 1, 1, 1), None, None, {40_000: snap(1.0)}),
+            RunRecord("b", "m", "moseac", "racing", 1, [], ev(1, 1, 1, 0.33, 0, 1), None, None, {40_000: snap(0.8)}),
+            RunRecord("c", "m", "moseac", "racing", 2, [], ev(0, 0, 0, 0, 0, 0), None, None, {40_000: snap(0.0)})]
+    t = snapshot_table(runs)[40_000]
+    assert t["final_success_seeds"] == 1 and t["seeds"] == 3
+    # from 40k: seed 0 laps at 40k, 50k, 60k (1.0); seed 1 at 60k only of 40k-60k (1/3); seed 2 never lapped
+    assert t["stays_lapped_from"] == pytest.approx((1.0 + 1 / 3) / 2)
+    assert t["stays_lapped_from_per_seed"] == pytest.approx([1.0, 1 / 3])
