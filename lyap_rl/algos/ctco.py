@@ -154,9 +154,9 @@ class CTCOLearner:
 
     @torch.inference_mode()
     def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
-        with self.mixed():
-            y = self.actor.sample(torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0),
-                                  deterministic, self.generator)
+        """Normalised ``[z, y]`` for one observation, in float32 (as :meth:`SoftActorCritic.act`)."""
+        y = self.actor.sample(torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0),
+                              deterministic, self.generator)
         return y[0].cpu().numpy().astype(np.float64)
 
     def update(self, obs: torch.Tensor, action: torch.Tensor, reward: torch.Tensor, discount: torch.Tensor,

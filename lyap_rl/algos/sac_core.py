@@ -172,17 +172,19 @@ class SoftActorCritic:
 
     @torch.inference_mode()
     def q_value(self, obs: np.ndarray, action: np.ndarray) -> float:
-        """``min_j Q_j(s, a)`` for one observation and normalised action."""
+        """``min_j Q_j(s, a)`` for one observation and normalised action (float32)."""
         t = lambda x: torch.as_tensor(x, dtype=torch.float32, device=self.device).unsqueeze(0)  # noqa: E731
-        with self.mixed():
-            return float(self.critic(t(obs), t(action)).min(0).values[0])
+        return float(self.critic(t(obs), t(action)).min(0).values[0])
 
     @torch.inference_mode()
     def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
-        """Normalised action in [-1, 1]^act_dim for one observation (same precision as in training)."""
-        with self.mixed():
-            a = self.actor.sample(torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0),
-                                  deterministic, self.generator)
+        """Normalised action in [-1, 1]^act_dim for one observation.
+
+        Always float32, whatever ``cfg.precision``: the policy is its float32 weights, bfloat16 only
+        speeds up the batched training passes (for one row it is slower: measured 0.19 against 0.10 ms
+        at 256x256)."""
+        a = self.actor.sample(torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0),
+                              deterministic, self.generator)
         return a[0].cpu().numpy().astype(np.float64)
 
     def update(self, obs: torch.Tensor, action: torch.Tensor, reward: torch.Tensor, gamma: torch.Tensor,
