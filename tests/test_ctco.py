@@ -230,3 +230,22 @@ def test_suite_and_point_mass_options():
     _, r, _, _, info = pm.step(np.array([-1.0, 0.15]))  # constant u = -1 for 3 quanta: x = 1 - 0.15^2 / 2
     assert pm.state[0] == pytest.approx(1 - 0.15**2 / 2) and r == pytest.approx(0.15**2 / 2)
     np.testing.assert_allclose(info["substep_durations"], [0.05] * 3)
+
+
+def test_bfloat16_update_is_deterministic_close_to_float32_and_acts_in_float32():
+    """CTCO with ``precision="bfloat16"``: two runs of one seed agree bit for bit, the first critic loss is
+    within bfloat16 rounding (2%) of the float32 one from the same weights and batch, and acting is float32."""
+    info = {"substep_rewards": np.array([0.1]), "substep_durations": np.array([0.1])}
+    losses, params = [], []
+    for prec in ("bfloat16", "bfloat16", "float32"):
+        ag = _agent(precision=prec)
+        for i in range(8):
+            ag.store(np.full(3, i / 8), np.zeros(3), 0.1, 0.1 * i, False, False, np.full(3, (i + 1) / 8), info)
+        losses.append(float(ag.update()[0]))
+        params.append(torch.cat([p.detach().flatten() for p in ag.sac.critic.parameters()]))
+        obs = np.array([0.3, -1.2, 0.5])
+        with torch.no_grad():  # the float32 forward outside any autocast region
+            expected = ag.sac.actor(torch.as_tensor(obs, dtype=torch.float32).unsqueeze(0), True)[0][0].numpy()
+        np.testing.assert_array_equal(ag.sac.act(obs, deterministic=True), expected.astype(np.float64))
+    assert torch.equal(params[0], params[1])
+    assert losses[0] == pytest.approx(losses[2], rel=0.02) and losses[0] != losses[2]
