@@ -87,10 +87,15 @@ def tanh_log_det(u: torch.Tensor) -> torch.Tensor:
     return 2.0 * (math.log(2.0) - u - F.softplus(-2.0 * u))
 
 
+def gaussian_log_density(z: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
+    """``log N(x; mu, sigma) = -z^2 / 2 - log sigma - log(2 pi) / 2`` per element, from the standardised
+    value ``z = (x - mu) / sigma``."""
+    return -0.5 * z**2 - log_std - 0.5 * math.log(2 * math.pi)
+
+
 def squashed_log_density(u: torch.Tensor, mu: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
     """``log N(u; mu, sigma) - log(1 - tanh(u)^2)`` summed over the last axis: the density of tanh(u)."""
-    gauss = -0.5 * ((u - mu) / log_std.exp()) ** 2 - log_std - 0.5 * math.log(2 * math.pi)
-    return (gauss - tanh_log_det(u)).sum(-1)
+    return reparameterised_log_density(u, (u - mu) / log_std.exp(), log_std)
 
 
 def reparameterised_log_density(u: torch.Tensor, noise: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
@@ -100,8 +105,7 @@ def reparameterised_log_density(u: torch.Tensor, noise: torch.Tensor, log_std: t
     the same density and gradient, three fewer operations, and no cancellation in ``u - mu`` when
     ``|mu| >> sigma``.
     """
-    gauss = -0.5 * noise**2 - log_std - 0.5 * math.log(2 * math.pi)
-    return (gauss - tanh_log_det(u)).sum(-1)
+    return (gaussian_log_density(noise, log_std) - tanh_log_det(u)).sum(-1)
 
 
 class Actor(nn.Module):

@@ -40,7 +40,8 @@ from torch import nn
 from torch.nn import functional as F
 
 from ..config import CTCOConfig
-from ..nets import LOG_STD_MIN, LOG_STD_MAX, TwinCritic, float32_layer, mlp, reparameterised_log_density
+from ..nets import LOG_STD_MIN, LOG_STD_MAX, TwinCritic, float32_layer, gaussian_log_density, mlp, \
+    reparameterised_log_density
 from ..options import OptionSpec
 from ..rewards import ctco_option_reward
 from .agent import Agent
@@ -86,7 +87,7 @@ class CTCOActor(nn.Module):
             d = mu_d + ls_d.exp() * noise[..., self.z_dim:]
         logp_z = reparameterised_log_density(u, noise[..., : self.z_dim], ls_z)
         # (d - mu_d) / sigma_d is the duration's noise exactly (see reparameterised_log_density)
-        gauss_d = -0.5 * noise[..., self.z_dim:] ** 2 - ls_d - 0.5 * math.log(2 * math.pi)
+        gauss_d = gaussian_log_density(noise[..., self.z_dim:], ls_d)
         logp_y = (gauss_d - math.log(2.0) - sigmoid_log_det(d)).sum(-1)
         y = 2.0 * torch.sigmoid(d) - 1.0
         return torch.cat([torch.tanh(u), y], dim=-1), logp_z, logp_y
@@ -99,7 +100,7 @@ class CTCOActor(nn.Module):
         _, _, mu_d, ls_d = self._gaussians(obs)
         p = ((duration - d_min) / (d_max - d_min)).clamp(1e-12, 1 - 1e-12).unsqueeze(-1)
         d = torch.log(p) - torch.log1p(-p)  # logit
-        gauss = -0.5 * ((d - mu_d) / ls_d.exp()) ** 2 - ls_d - 0.5 * math.log(2 * math.pi)
+        gauss = gaussian_log_density((d - mu_d) / ls_d.exp(), ls_d)
         return (gauss - sigmoid_log_det(d)).sum(-1) - math.log(d_max - d_min)
 
 
