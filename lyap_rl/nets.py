@@ -17,6 +17,7 @@ unit-free; :meth:`Actor.log_prob_physical` gives the density in seconds.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 import torch
@@ -28,7 +29,14 @@ from . import durations
 LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0
 
 
-def mlp(sizes: list[int], activation: type[nn.Module] = nn.ReLU) -> nn.Sequential:
+def relu() -> nn.Module:
+    """An in-place ReLU. Each hidden layer's output is fresh and its backward does not need it, so
+    overwriting it is exact and saves one activation-sized buffer per layer: measured, these
+    element-wise passes cost more in memory traffic than in arithmetic (README, Throughput)."""
+    return nn.ReLU(inplace=True)
+
+
+def mlp(sizes: list[int], activation: Callable[[], nn.Module] = relu) -> nn.Sequential:
     layers: list[nn.Module] = []
     for i in range(len(sizes) - 1):
         layers.append(nn.Linear(sizes[i], sizes[i + 1]))
@@ -124,7 +132,7 @@ class Actor(nn.Module):
     def __init__(self, obs_dim: int, ctrl_dim: int, hidden: tuple[int, ...],
                  duration_bounds: tuple[float, float] | None = None) -> None:
         super().__init__()
-        self.trunk = nn.Sequential(mlp([obs_dim, *hidden]), nn.ReLU())
+        self.trunk = nn.Sequential(mlp([obs_dim, *hidden]), relu())
         self.action_head = nn.Linear(hidden[-1], 2 * ctrl_dim)
         self.duration_head = nn.Linear(hidden[-1], 2) if duration_bounds is not None else None
         self.ctrl_dim = ctrl_dim
@@ -232,5 +240,5 @@ class TwinCritic(nn.Module):
             x = layer(x)
             if self.norms is not None:
                 x = self.norms[i](x)
-            x = F.relu(x)
+            x = F.relu(x, inplace=True)  # x is a fresh layer output (see relu())
         return float32_layer(self.layers[-1], x).squeeze(-1)

@@ -164,3 +164,40 @@ def test_reparameterised_density_has_the_generic_formulas_value_and_gradient():
     g2 = torch.autograd.grad(ref.sum(), list(a.parameters()))
     for x, y in zip(g1, g2):
         torch.testing.assert_close(x, y, rtol=1e-10, atol=1e-12)
+
+
+@pytest.mark.parametrize("layer_norm", [False, True])
+def test_in_place_relu_gives_the_out_of_place_values_and_gradients_bit_for_bit(layer_norm):
+    """The networks' ReLUs overwrite their inputs (to save memory traffic). Against the same networks with
+    out-of-place ReLUs: equal Q-values, actions, log-densities and parameter gradients, bit for bit (and
+    autograd raises if an overwritten tensor were needed by a backward)."""
+    import copy
+
+    torch.manual_seed(0)
+    actor = Actor(5, 2, (16, 16), (D_MIN, D_MAX))
+    critic = TwinCritic(5, actor.act_dim, (16, 16), layer_norm=layer_norm)
+    ref_actor, ref_critic = copy.deepcopy(actor), copy.deepcopy(critic)
+    for m in ref_actor.modules():
+        if isinstance(m, torch.nn.ReLU):
+            m.inplace = False
+    assert any(isinstance(m, torch.nn.ReLU) and m.inplace for m in actor.modules())
+
+    def out_of_place_critic(obs, act):  # TwinCritic.forward with F.relu(x), the textbook form
+        x = torch.cat([obs, act], dim=-1).unsqueeze(0).expand(ref_critic.n, -1, -1)
+        for i, layer in enumerate(ref_critic.layers[:-1]):
+            x = layer(x)
+            if ref_critic.norms is not None:
+                x = ref_critic.norms[i](x)
+            x = torch.relu(x)
+        return ref_critic.layers[-1](x).squeeze(-1)
+
+    obs = torch.randn(7, 5)
+    results = []
+    for a_net, q_net, params in ((actor, critic, [*actor.parameters(), *critic.parameters()]),
+                                 (ref_actor, out_of_place_critic, [*ref_actor.parameters(), *ref_critic.parameters()])):
+        a, logp = a_net(obs, generator=torch.Generator().manual_seed(1))
+        q = q_net(obs, a)
+        loss = (0.1 * logp - q.min(0).values).mean() + (q**2).mean()
+        results.append([a, logp, q, *torch.autograd.grad(loss, params)])
+    for x, y in zip(*results):
+        assert torch.equal(x, y)

@@ -40,7 +40,7 @@ from torch import nn
 from torch.nn import functional as F
 
 from ..config import CTCOConfig
-from ..nets import LOG_STD_MIN, LOG_STD_MAX, TwinCritic, float32_layer, gaussian_log_density, mlp, \
+from ..nets import LOG_STD_MIN, LOG_STD_MAX, TwinCritic, float32_layer, gaussian_log_density, mlp, relu, \
     reparameterised_log_density
 from ..options import OptionSpec
 from ..rewards import ctco_option_reward
@@ -63,7 +63,7 @@ class CTCOActor(nn.Module):
 
     def __init__(self, obs_dim: int, z_dim: int, hidden: tuple[int, ...]) -> None:
         super().__init__()
-        self.trunk = nn.Sequential(mlp([obs_dim, *hidden]), nn.ReLU())
+        self.trunk = nn.Sequential(mlp([obs_dim, *hidden]), relu())
         self.z_head = nn.Linear(hidden[-1], 2 * z_dim)
         self.d_head = nn.Linear(hidden[-1], 2)
         self.z_dim = z_dim
