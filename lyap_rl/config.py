@@ -166,6 +166,11 @@ class SACConfig(ConfigBase):
         error for |TD error| <= 1, linear beyond) or ``"mse"`` (the SAC paper). Measured on
         the racing task: with MSE the +100 lap bonus made the critic loss grow from 2e-4 to ~1
         and SAC's policy collapse after its first laps; with Huber it stayed ~1e-3 and kept lapping.
+    huber_delta : float
+        Threshold of the Huber critic loss (> 0; default 1): squared below it, linear beyond. Only for
+        ``critic_loss="huber"``. With rewards scaled by ``s`` the same fit needs ``huber_delta`` scaled by
+        ``s``: the option is reward scaling as seen by the critic loss, the remaining knob between
+        Huber-1 and MSE (``huber_delta -> inf``).
     critic_layer_norm : bool
         LayerNorm (with a per-critic affine) after every hidden layer of the critics, before
         the ReLU, as in DroQ and later SAC variants: bounds the features' scale, a proposed
@@ -206,6 +211,7 @@ class SACConfig(ConfigBase):
     utd: float = 1.0
     k_init: int = 2000
     critic_loss: str = "huber"
+    huber_delta: float = 1.0
     critic_layer_norm: bool = False
     max_grad_norm: float | None = None
     lr_decay_power_actor: float = 0.0
@@ -233,6 +239,7 @@ class SACConfig(ConfigBase):
             raise ValueError(f"device must be one of {DEVICES}, got {self.device!r}")
         if self.precision not in PRECISIONS:
             raise ValueError(f"precision must be one of {PRECISIONS}, got {self.precision!r}")
+        check_range("huber_delta", self.huber_delta, gt=0)
         if self.critic_loss not in ("mse", "huber"):
             raise ValueError(f"critic_loss must be 'mse' or 'huber', got {self.critic_loss!r}")
         if self.discount not in DISCOUNT_MODES:

@@ -17,6 +17,7 @@ from lyap_rl.envs import DurationSpec, RacingConfig
         (SACConfig, {"gamma": 1.0}, "gamma"),
         (SACConfig, {"discount": "weird"}, "discount"),
         (SACConfig, {"tau": 0.0}, "tau"),
+        (SACConfig, {"huber_delta": 0.0}, "huber_delta"),
         (SEACConfig, {"w_time": -1.0}, "w_time"),
         (FixedSACConfig, {"fixed_rate_hz": 0.0}, "fixed_rate_hz"),
         (TrainConfig, {"steps": 0}, "steps"),

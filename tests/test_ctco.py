@@ -104,7 +104,7 @@ def test_option_controls_by_hand():
 # -- the learner ------------------------------------------------------------------------------------
 
 def _agent(**kw):
-    cfg = CTCOConfig(hidden=(8,), batch_size=4, buffer_size=8, critic_loss="mse", **kw)
+    cfg = CTCOConfig(**{"hidden": (8,), "batch_size": 4, "buffer_size": 8, "critic_loss": "mse", **kw})
     return CTCO(3, 2, (D_MIN, D_MAX), cfg, seed=0)
 
 
@@ -249,3 +249,18 @@ def test_bfloat16_update_is_deterministic_close_to_float32_and_acts_in_float32()
         np.testing.assert_array_equal(ag.sac.act(obs, deterministic=True), expected.astype(np.float64))
     assert torch.equal(params[0], params[1])
     assert losses[0] == pytest.approx(losses[2], rel=0.02) and losses[0] != losses[2]
+
+
+def test_huber_delta_reaches_the_critic_loss():
+    """The same first update under MSE and under Huber with a threshold beyond every TD error reports the
+    same critic loss; a threshold below them reports a smaller one (the option is wired into CTCO)."""
+    info = {"substep_rewards": np.array([3.0]), "substep_durations": np.array([0.1])}
+    losses = []
+    for kw in ({"critic_loss": "mse"}, {"critic_loss": "huber", "huber_delta": 1e6},
+               {"critic_loss": "huber", "huber_delta": 0.01}):
+        ag = _agent(**kw)
+        for i in range(8):
+            ag.store(np.full(3, i / 8), np.zeros(3), 0.1, 0.1, False, False, np.full(3, (i + 1) / 8), info)
+        losses.append(float(ag.update()[0]))
+    assert losses[1] == pytest.approx(losses[0], rel=1e-6)
+    assert losses[2] < 0.1 * losses[0]

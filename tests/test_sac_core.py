@@ -1,6 +1,9 @@
 import numpy as np
 import pytest
 import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from torch.nn import functional as F
 
 from lyap_rl import MOSEAC, SAC, SEAC, FixedSACConfig, MOSEACConfig, SEACConfig
 from lyap_rl.algos.sac_core import soft_target
@@ -89,6 +92,21 @@ def test_critic_losses_by_hand():
     assert float(critic_loss_fn(q, y, "mse")) == pytest.approx((0.25 + 9) / 2 + 4 / 2)
     # huber: e^2 inside |e| <= 1, 2|e| - 1 outside
     assert float(critic_loss_fn(q, y, "huber")) == pytest.approx((0.25 + 5) / 2 + (0 + 3) / 2)
+    # threshold 2: 3 -> 2 * 2 * 3 - 4 = 8; |-2| <= 2 stays squared
+    assert float(critic_loss_fn(q, y, "huber", delta=2.0)) == pytest.approx((0.25 + 8) / 2 + (0 + 4) / 2)
+
+
+@settings(max_examples=60, deadline=None)
+@given(delta=st.floats(0.01, 100.0), scale=st.floats(0.01, 100.0))
+def test_huber_critic_loss_is_twice_torchs_huber_loss(delta, scale):
+    """Against ``torch.nn.functional.huber_loss`` (an independent formula: ``0.5 e^2`` inside, ``delta (|e| -
+    delta / 2)`` outside), over thresholds and error scales on both sides of the threshold."""
+    from lyap_rl.algos.sac_core import critic_loss_fn
+
+    q = torch.linspace(-3.0, 3.0, 14, dtype=torch.float64).reshape(2, 7) * scale
+    y = torch.linspace(-1.0, 0.5, 7, dtype=torch.float64)
+    ref = sum(2.0 * F.huber_loss(q[j], y, delta=delta) for j in range(2))
+    torch.testing.assert_close(critic_loss_fn(q, y, "huber", delta), ref, rtol=1e-12, atol=1e-12)
 
 
 def _clip_by_hand(params, max_norm):
@@ -187,6 +205,23 @@ def test_clipping_binds_on_the_racing_scale_of_gradients():
             sac.update(*batch)
         out.append(torch.cat([p.detach().flatten() for p in sac.critic.parameters()]))
     assert not torch.allclose(out[0], out[1])
+
+
+def test_huber_delta_reaches_the_critic_loss():
+    """One update under MSE and under Huber with a threshold beyond every TD error report the same critic
+    loss; a threshold below them a smaller one (the option is wired into the shared update)."""
+    from lyap_rl.algos.sac_core import SoftActorCritic
+
+    g = torch.Generator().manual_seed(0)
+    batch = (torch.randn(16, 4, generator=g), torch.rand(16, 2, generator=g) * 2 - 1, 10 * torch.randn(16, generator=g),
+             torch.full((16,), 0.9), torch.zeros(16), torch.randn(16, 4, generator=g))
+    losses = []
+    for kw in ({"critic_loss": "mse"}, {"critic_loss": "huber", "huber_delta": 1e6},
+               {"critic_loss": "huber", "huber_delta": 0.01}):
+        sac = SoftActorCritic(4, 2, None, FixedSACConfig(hidden=(8, 8), batch_size=16, **kw), seed=3)
+        losses.append(float(sac.update(*batch)[0]))
+    assert losses[1] == pytest.approx(losses[0], rel=1e-6)
+    assert losses[2] < 0.1 * losses[0]
 
 
 def _batch(n=64, obs_dim=4, act_dim=2, seed=0):

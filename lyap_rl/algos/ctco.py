@@ -174,7 +174,7 @@ class CTCOLearner:
                 soft_v = q_next - alphas[0] * next_lz - alphas[1] * next_ly
                 target = reward + discount * (1.0 - terminated) * soft_v
             q = self.critic(obs, action)
-        critic_loss = critic_loss_fn(q, target, self.cfg.critic_loss)
+        critic_loss = critic_loss_fn(q, target, self.cfg.critic_loss, self.cfg.huber_delta)
         diag = _diagnostics(q, target)
         self.critic_opt.zero_grad(set_to_none=True)
         critic_loss.backward()

@@ -7,7 +7,7 @@ Critic target for a sampled transition (s, a, r, gamma_i, terminated, s')::
 ``gamma_i`` is chosen by the algorithm (per decision, or ``gamma ** (D/dt_ref)``);
 only ``terminated`` stops bootstrapping: a time-limit truncation bootstraps.
 Losses: critic ``sum_j mean (Q_j(s,a) - y)^2`` (or twice the Huber loss, which
-equals it for |TD error| <= 1); actor
+equals it for |TD error| <= delta, 1 by default); actor
 ``mean(alpha log pi(a|s) - min_j Q_j(s, a))``; temperature (automatic)
 ``-mean(log alpha (log pi + H_target))``. Targets follow by Polyak averaging
 ``theta' <- (1 - tau) theta' + tau theta``.
@@ -37,12 +37,14 @@ def soft_target(reward: torch.Tensor, gamma: torch.Tensor, terminated: torch.Ten
     return reward + gamma * (1.0 - terminated) * (q_next_min - temperature * next_logp)
 
 
-def critic_loss_fn(q: torch.Tensor, y: torch.Tensor, kind: str = "mse") -> torch.Tensor:
-    """``sum_j mean_i l(Q_j(s_i, a_i) - y_i)`` with ``l(e) = e^2`` (mse) or ``2 huber_1(e)``:
-    ``e^2`` for ``|e| <= 1`` and ``2 |e| - 1`` beyond."""
+def critic_loss_fn(q: torch.Tensor, y: torch.Tensor, kind: str = "mse", delta: float = 1.0) -> torch.Tensor:
+    """``sum_j mean_i l(Q_j(s_i, a_i) - y_i)`` with ``l(e) = e^2`` (mse) or twice the Huber loss of threshold
+    ``delta``: ``e^2`` for ``|e| <= delta`` and ``2 delta |e| - delta^2`` beyond (continuous with a continuous
+    slope; the gradient is bounded by ``2 delta``, so a TD error beyond ``delta`` moves the critic at a bounded rate)."""
     err = q - y.unsqueeze(0)
     if kind == "huber":
-        return (2.0 * F.smooth_l1_loss(err, torch.zeros_like(err), reduction="none")).mean(1).sum()
+        # 2 delta smooth_l1_beta=delta(e) = e^2 inside, 2 delta |e| - delta^2 outside
+        return (2.0 * delta * F.smooth_l1_loss(err, torch.zeros_like(err), reduction="none", beta=delta)).mean(1).sum()
     return (err**2).mean(1).sum()
 
 
@@ -204,7 +206,7 @@ class SoftActorCritic:
                 q_next = self.critic_target(next_obs, next_a).min(0).values
                 y = soft_target(reward, gamma, terminated, q_next, next_logp, temp)
             q = self.critic(obs, action)
-        critic_loss = critic_loss_fn(q, y, self.cfg.critic_loss)
+        critic_loss = critic_loss_fn(q, y, self.cfg.critic_loss, self.cfg.huber_delta)
         diag = _diagnostics(q, y)
         self.critic_opt.zero_grad(set_to_none=True)
         critic_loss.backward()
