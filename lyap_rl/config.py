@@ -162,8 +162,8 @@ class SACConfig(ConfigBase):
     k_init : int
         Uniformly random warm-up decisions before learning [5000].
     critic_loss : str
-        ``"huber"`` (default: twice the smooth L1 loss with threshold 1, equal to the squared
-        error for |TD error| <= 1, linear beyond) or ``"mse"`` (the SAC paper). Measured on
+        ``"huber"`` (default: twice the smooth L1 loss with threshold ``huber_delta``, equal to the
+        squared error for |TD error| <= huber_delta, linear beyond) or ``"mse"`` (the SAC paper). Measured on
         the racing task: with MSE the +100 lap bonus made the critic loss grow from 2e-4 to ~1
         and SAC's policy collapse after its first laps; with Huber it stayed ~1e-3 and kept lapping.
     huber_delta : float
