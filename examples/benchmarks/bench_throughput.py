@@ -80,11 +80,8 @@ def matmul_peak(n: int = 1024, reps: int = 20, dtype: torch.dtype = torch.float3
     return 2 * n**3 / best / 1e9
 
 
-def update_flops_and_time(hidden: list[int], batch: int, reps: int = 200,
-                          precision: str = "float32") -> tuple[float, float]:
-    """FLOPs of one real update (torch's FlopCounterMode) and its measured time (s), on racing-sized inputs."""
-    from torch.utils.flop_counter import FlopCounterMode
-
+def filled_agent(hidden: tuple[int, ...], batch: int, precision: str = "float32"):
+    """A SAC agent on the 20 Hz racing task whose buffer holds ``2 * batch`` random-action transitions."""
     from lyap_rl.environments import make_env
     from lyap_rl.train import build_agent
 
@@ -98,6 +95,15 @@ def update_flops_and_time(hidden: list[int], batch: int, reps: int = 200,
         agent.store(obs, y, info["duration"], r, term, trunc, nxt)
         obs = env.reset(seed=i)[0] if term or trunc else nxt
     env.close()
+    return agent
+
+
+def update_flops_and_time(hidden: list[int], batch: int, reps: int = 200,
+                          precision: str = "float32") -> tuple[float, float]:
+    """FLOPs of one real update (torch's FlopCounterMode) and its measured time (s), on racing-sized inputs."""
+    from torch.utils.flop_counter import FlopCounterMode
+
+    agent = filled_agent(tuple(hidden), batch, precision)
     for _ in range(10):
         agent.update()
     with FlopCounterMode(display=False) as counter:
