@@ -117,9 +117,18 @@ def interval_estimates(scores: dict[str, np.ndarray], seed: int = 0, reps: int =
            for k in scores}
     if not usable:
         return out
-    with warnings.catch_warnings():  # arch deprecates the RandomState that rliable passes it
-        warnings.simplefilter("ignore", FutureWarning)
-        point, ci = rly.get_interval_estimates(usable, fn, reps=reps, random_state=np.random.RandomState(seed))
+    # rliable 1.2's StratifiedBootstrap draws its resamples from numpy's global generator (update_indices calls
+    # np.random.choice), not from the random_state it is given: without seeding that one the CIs change from
+    # call to call (measured: 18 of 60 calls on the same five values gave other bounds). It is seeded here and
+    # restored after, so the CIs follow ``seed`` alone and the caller's global stream is left as it was.
+    state = np.random.get_state()
+    np.random.seed(seed)
+    try:
+        with warnings.catch_warnings():  # arch deprecates the RandomState that rliable passes it
+            warnings.simplefilter("ignore", FutureWarning)
+            point, ci = rly.get_interval_estimates(usable, fn, reps=reps, random_state=np.random.RandomState(seed))
+    finally:
+        np.random.set_state(state)
     for k in usable:
         out[k].update(iqm=float(point[k][0]), median=float(point[k][1]),
                       iqm_ci=[float(ci[k][0, 0]), float(ci[k][1, 0])],

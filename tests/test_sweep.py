@@ -169,6 +169,23 @@ def test_bootstrap_interval_against_numpy():
     assert est["median"] == pytest.approx(np.median(x))
 
 
+def test_bootstrap_interval_follows_its_seed_alone():
+    # rliable's stratified bootstrap resamples with numpy's global generator; the interval must not depend on
+    # that generator's state, and computing it must leave that state as it found it
+    x = {"a": np.array([29.9, 30.8, 28.9, 30.5, 29.2]), "b": np.array([27.0, 28.4, 28.1, 26.8])}
+    seen = set()
+    for outer in range(5):
+        np.random.seed(outer)
+        before = np.random.get_state()[1].copy()
+        est = interval_estimates(x, seed=3, reps=500)
+        assert np.array_equal(np.random.get_state()[1], before)
+        seen.add(tuple(est["a"]["iqm_ci"] + est["b"]["iqm_ci"] + est["a"]["median_ci"]))
+    assert len(seen) == 1
+    # and another seed gives another resampling (500 resamples of 5 values: the bounds move)
+    other = interval_estimates(x, seed=4, reps=500)
+    assert tuple(other["a"]["iqm_ci"] + other["b"]["iqm_ci"] + other["a"]["median_ci"]) not in seen
+
+
 def test_probability_of_improvement_by_hand():
     x, y = np.array([1.0, 2.0, 3.0]), np.array([2.0, 2.0, 0.0])
     # wins x_i > y_j: 1 > 0; 2 > 0; 3 > 2, 2, 0 -> 5; ties: 2 = 2 twice -> (5 + 2 / 2) / 9
