@@ -8,7 +8,8 @@ fed the outputs of the calls it used), without autograd, modules or the update's
 update (median of ``--blocks`` interleaved blocks):
 
 - ``update``: the real update;
-- ``replay``: all recorded kernels in a chain (their time, plus ATen dispatch and this loop's Python);
+- ``replay``: all recorded kernels in a chain (their time and ATen's dispatch; the replay loop's own cost is
+  measured with the same loop doing no call and taken off);
 - ``matmuls``: the matmul kernels alone (``mm``, ``addmm``, ``bmm``, ``baddbmm``), on the replay's inputs;
 - ``bound``: the update's FLOPs (``torch.utils.flop_counter``) at the measured single-thread matmul peak.
 
@@ -215,14 +216,15 @@ def measure(hidden: tuple[int, ...] = (64, 64), batch: int = 256, reps: int = 50
     params = [*sac.actor.parameters(), *sac.critic.parameters(), *sac.critic_target.parameters()]
     error = max(float((replay.values[rec.external_of[id(q)]] - q.detach()).abs().max()) for q in params)
     timers = {"update": lambda: sac.update(*data), "replay": replay.run,
-              "matmuls": lambda: replay.run(only=MATMULS), "loop": lambda: replay.run(empty=True)}
+              "matmuls": lambda: replay.run(only=MATMULS), "loop": lambda: replay.run(empty=True),
+              "loop_matmuls": lambda: replay.run(only=MATMULS, empty=True)}
     times: dict[str, list[float]] = {k: [] for k in timers}
     for _ in range(blocks):  # interleaved: this machine's speed drifts
         for k, fn in timers.items():
             times[k].append(per_call(fn, reps))
-    # the replay loop's own cost (argument look-ups) is not the kernels': take it off, block by block
-    loop = times.pop("loop")
-    for k in ("replay", "matmuls"):
+    # the replay loop's own cost (argument look-ups) is not the kernels': take it off, block by block, each
+    # pass its own (the matmul pass looks up the arguments of 28 calls, not of all)
+    for k, loop in (("replay", times.pop("loop")), ("matmuls", times.pop("loop_matmuls"))):
         times[k] = [t - e for t, e in zip(times[k], loop)]
     med = {k: statistics.median(v) for k, v in times.items()}
     floor = Floor(hidden, batch, len(rec.calls), sum(n in MATMULS for n in replay.names),
