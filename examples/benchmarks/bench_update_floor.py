@@ -99,24 +99,18 @@ class Replay:
     no-op in place of each kernel, to subtract the loop's own cost."""
 
     def __init__(self, rec: Recorder) -> None:
-        vals: list[Any] = [t.clone() for t in rec.externals]
-        first: list[int] = []  # each call's first slot in the value table
-        n_out: list[int] = []
-        # one pass in recording order gives each call's tensor outputs (and applies the update once)
-        for func, flat, spec in rec.calls:
-            resolved = [(vals[x.i] if x.node is None else vals[first[x.node] + x.i]) if isinstance(x, _Ref) else x
-                        for x in flat]
-            args, kwargs = tree_unflatten(resolved, spec)
-            outs = [t for t in tree_flatten(func(*args, **kwargs))[0] if isinstance(t, torch.Tensor)]
-            first.append(len(vals))
-            n_out.append(len(outs))
-            vals.extend(outs)
-        self.values = vals
+        self.values: list[Any] = [t.clone() for t in rec.externals]
         self.plan = []
-        for k, (func, flat, spec) in enumerate(rec.calls):
-            idx = [(x.i if x.node is None else first[x.node] + x.i) if isinstance(x, _Ref) else None for x in flat]
+        # one pass in recording order places each call's tensor outputs in the table (and applies the update
+        # once); a call's inputs are outputs of earlier calls, whose slots are known by then
+        for func, flat, spec in rec.calls:
+            idx = [(x.i if x.node is None else self.plan[x.node][5] + x.i) if isinstance(x, _Ref) else None
+                   for x in flat]
             simple = tree_unflatten(list(range(len(flat))), spec) == (tuple(range(len(flat))), {})
-            self.plan.append((func, flat, idx, spec, simple, first[k], n_out[k]))
+            args, kwargs = self._args(flat, idx, spec, simple)
+            outs = [t for t in tree_flatten(func(*args, **kwargs))[0] if isinstance(t, torch.Tensor)]
+            self.plan.append((func, flat, idx, spec, simple, len(self.values), len(outs)))
+            self.values.extend(outs)
         self.names = [str(func.overloadpacket) for func, *_ in self.plan]
 
     def _args(self, flat, idx, spec, simple):
