@@ -179,6 +179,14 @@ class SACConfig(ConfigBase):
         Clip the global gradient norm of the critic and of the actor to this value before
         each Adam step (``torch.nn.utils.clip_grad_norm_``); None (default, as the
         reference code) does not clip.
+    policy_average_rate : float
+        Rate ``beta`` in [0, 1] of a running average of the actor's parameters,
+        ``theta_bar <- (1 - beta) theta_bar + beta theta`` after every actor step (an exponential moving
+        average, time constant ``1 / beta`` updates; policy weight averaging as in Nikishin et al., 2018,
+        "Improving stability in deep reinforcement learning with weight averaging"). The deterministic
+        policy (evaluations, the best checkpoint, snapshots, ``lyap-rl evaluate``) is ``theta_bar``'s;
+        exploration, targets and every loss use ``theta``, so training is the same as without it.
+        0 (default) deploys ``theta`` itself.
     device : str
         ``"cpu"`` (default), ``"cuda"`` or ``"auto"`` (CUDA when available): where networks,
         batches and updates live. The environment and the replay buffer stay on the CPU.
@@ -214,6 +222,7 @@ class SACConfig(ConfigBase):
     huber_delta: float = 1.0
     critic_layer_norm: bool = False
     max_grad_norm: float | None = None
+    policy_average_rate: float = 0.0
     lr_decay_power_actor: float = 0.0
     lr_decay_power_critic: float = 0.0
     lr_decay_k0: float = 1000.0
@@ -230,6 +239,7 @@ class SACConfig(ConfigBase):
         check_range("buffer_size", self.buffer_size, ge=self.batch_size, bound_of="batch_size")
         check_range("gamma", self.gamma, gt=0, lt=1)
         check_range("tau", self.tau, gt=0, le=1)
+        check_range("policy_average_rate", self.policy_average_rate, ge=0, le=1)
         check_range("utd", self.utd, gt=0)
         check_range("k_init", self.k_init, ge=0)
         check_range("lr_decay_power_actor", self.lr_decay_power_actor, ge=0, le=2)
@@ -406,6 +416,11 @@ class TrainConfig(ConfigBase):
         all pending updates are done before evaluations, snapshots and episode ends (so
         checkpoints fall at the same states). Deterministic for a seed, but a different run from
         the synchronous one of the same seed.
+    eval_actor : bool
+        With a policy average (``policy_average_rate > 0``): also evaluate the trained actor's own
+        deterministic policy at every evaluation, on the same episodes, into ``eval_actor_metrics.csv``,
+        and keep the actor in every snapshot. Training is the same either way, so the two logs are a
+        paired measure of what the average changes.
     """
 
     steps: int = 50_000
@@ -418,6 +433,7 @@ class TrainConfig(ConfigBase):
     progress: bool = True
     snapshots: tuple[int, ...] = ()
     async_env: bool = False
+    eval_actor: bool = False
 
     def __post_init__(self) -> None:
         self._coerce_fields()

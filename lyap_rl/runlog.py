@@ -27,6 +27,7 @@ METRIC_FIELDS = ["decision", "episode", "return", "shaped_return", "energy", "si
 EVAL_FIELDS = ["decision", "episode", "mean_return", "success_rate", "energy_per_success", "time_per_success",
                "mean_energy", "mean_sim_time"]
 METRICS, EVALS = "metrics.csv", "eval_metrics.csv"
+EVALS_ACTOR = "eval_actor_metrics.csv"  # TrainConfig.eval_actor: the trained actor's evaluations beside the average's
 _TB_TRAIN = ("return", "shaped_return", "energy", "sim_time", "success", "alpha_m", "alpha_eps", "critic_loss",
              "actor_loss", "temperature", "entropy", "q_mean", "td_abs", "q_start", "discounted_return",
              "act_saturation", "dur_saturation", "mean_duration", "decisions_per_s")
@@ -54,7 +55,8 @@ def _rewrite(path: Path, fields: list[str], rows: list[dict[str, str]]) -> None:
 
 
 def truncate_to_checkpoint(out: Path, metric_rows: int, eval_rows: int, last_episode: int) -> None:
-    """Cut metrics.csv and eval_metrics.csv back to the rows a checkpoint recorded.
+    """Cut metrics.csv and eval_metrics.csv (and eval_actor_metrics.csv, row for row with it) back to the
+    rows a checkpoint recorded.
 
     Raises
     ------
@@ -62,7 +64,10 @@ def truncate_to_checkpoint(out: Path, metric_rows: int, eval_rows: int, last_epi
         A log has fewer rows than the checkpoint recorded, or its last kept episode is not
         ``last_episode`` (the logs were lost, truncated or belong to another run).
     """
-    for name, fields, n in ((METRICS, METRIC_FIELDS, metric_rows), (EVALS, EVAL_FIELDS, eval_rows)):
+    logs = [(METRICS, METRIC_FIELDS, metric_rows), (EVALS, EVAL_FIELDS, eval_rows)]
+    if (out / EVALS_ACTOR).exists():
+        logs.append((EVALS_ACTOR, EVAL_FIELDS, eval_rows))
+    for name, fields, n in logs:
         path = out / name
         rows = read_rows(path)
         if len(rows) < n:
@@ -91,15 +96,18 @@ class RunLog:
         Rows already in the logs (after :func:`truncate_to_checkpoint`).
     purge_tensorboard
         Resuming: discard TensorBoard events from ``initial`` on.
+    actor_evals
+        Also keep ``eval_actor_metrics.csv`` (:meth:`evaluation` with ``actor=True``).
     """
 
     def __init__(self, out: Path, total: int, initial: int, progress: bool, metric_rows: int = 0,
-                 eval_rows: int = 0, purge_tensorboard: bool = False) -> None:
+                 eval_rows: int = 0, purge_tensorboard: bool = False, actor_evals: bool = False) -> None:
         self.out = out
         self.metric_rows, self.eval_rows = metric_rows, eval_rows
         self._files = []
         self._metrics = self._open(METRICS, METRIC_FIELDS)
         self._evals = self._open(EVALS, EVAL_FIELDS)
+        self._actor_evals = self._open(EVALS_ACTOR, EVAL_FIELDS) if actor_evals else None
         # on resume, TensorBoard drops the events a crashed run wrote after the checkpoint
         self.tb = _tensorboard(out / "tb", purge_step=initial if purge_tensorboard else None)
         self.bar = _progress(total, initial) if progress else None
@@ -126,14 +134,19 @@ class RunLog:
             self.bar.set_postfix(ret=f"{row['return']:.2f}", alpha_m=f"{row['alpha_m']:.3f}", success=row["success"],
                                  refresh=False)
 
-    def evaluation(self, res: EvalResult, decision: int, episode: int) -> None:
+    def evaluation(self, res: EvalResult, decision: int, episode: int, actor: bool = False) -> None:
+        """One evaluation of the deployed policy, or (``actor``) of the trained actor beside it."""
         s = res.summary()
-        self._evals.writerow({"decision": decision, "episode": episode, **{k: s[k] for k in EVAL_FIELDS[2:]}})
-        self._files[1].flush()
-        self.eval_rows += 1
+        writer, f = (self._actor_evals, self._files[2]) if actor else (self._evals, self._files[1])
+        if writer is None:
+            raise ValueError("actor: this RunLog keeps no actor evaluations (actor_evals=False)")
+        writer.writerow({"decision": decision, "episode": episode, **{k: s[k] for k in EVAL_FIELDS[2:]}})
+        f.flush()
+        if not actor:
+            self.eval_rows += 1
         if self.tb is not None:
             for k in EVAL_FIELDS[2:]:
-                self.tb.add_scalar(f"eval/{k}", s[k], decision)
+                self.tb.add_scalar(f"{'eval_actor' if actor else 'eval'}/{k}", s[k], decision)
 
     def advance(self, n: int = 1) -> None:
         if self.bar is not None:

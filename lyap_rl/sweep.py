@@ -232,6 +232,7 @@ def run_one(run_dir: str, config: dict[str, Any], evaluation: dict[str, Any], lo
 
 
 def _run_one(run_dir: Path, rc: RunConfig, plan: EvalPlan) -> dict[str, Any]:
+    from .algos.agent import TrainedActor
     from .checkpoint import BEST, load
     from .evaluate import evaluate
     from .train import Trainer, load_agent, snapshot_path
@@ -243,10 +244,10 @@ def _run_one(run_dir: Path, rc: RunConfig, plan: EvalPlan) -> dict[str, Any]:
     if state in ("new", "partial"):
         trainer = Trainer(rc.algo_name, rc.env_name, run_dir, rc.algo, rc.train, rc.env)
         trainer.run(resume=state == "partial", overwrite=state == "new")
-    def evaluated(episodes: int, **which) -> dict:
+    def evaluated(episodes: int, actor: bool = False, **which) -> dict:
         agent, env, _ = load_agent(run_dir, **which)
         try:
-            return evaluate(agent, env, episodes, plan.seed).to_dict()
+            return evaluate(TrainedActor(agent) if actor else agent, env, episodes, plan.seed).to_dict()
         finally:
             env.close()
 
@@ -257,6 +258,12 @@ def _run_one(run_dir: Path, rc: RunConfig, plan: EvalPlan) -> dict[str, Any]:
              if snapshot_path(run_dir, n).is_file()}
     if snaps:
         out["snapshots"] = snaps
+    if rc.train.eval_actor:  # the trained actor beside the deployed average, on the same episodes (paired)
+        out["final_actor"] = evaluated(plan.final_episodes, actor=True)
+        snaps_actor = {str(n): evaluated(plan.final_episodes, actor=True, snapshot=n) for n in sorted(rc.train.snapshots)
+                       if snapshot_path(run_dir, n).is_file()}
+        if snaps_actor:
+            out["snapshots_actor"] = snaps_actor
     write_json(run_dir / EVAL_FILE, out)
     return {"status": "trained" if state != "trained" else "evaluated", "wall_time": time.perf_counter() - t0}
 

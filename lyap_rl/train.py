@@ -27,7 +27,7 @@ import torch
 
 from .algos import ALGORITHMS, NonFiniteLossError
 from .algos.sac_core import LOSS_NAMES
-from .algos.agent import Agent
+from .algos.agent import Agent, TrainedActor
 from .checkpoint import BEST, CHECKPOINT, CheckpointError, CheckpointManager, load, save_atomic
 from .config import ALGO_CONFIGS, RunConfig, SACConfig, TrainConfig, default_algo_config
 from .env_worker import EnvWorker
@@ -42,8 +42,8 @@ __all__ = ["BEST", "CHECKPOINT", "EVAL_FIELDS", "METRIC_FIELDS", "RunDirError", 
 
 CONFIG = "config.json"
 # what a run writes into its folder (--overwrite removes exactly these)
-RUN_FILES = (CONFIG, "metrics.csv", "eval_metrics.csv", CHECKPOINT, BEST, "curves.png", "eval.json", "eval_best.json",
-             "tb", "snapshots")
+RUN_FILES = (CONFIG, "metrics.csv", "eval_metrics.csv", "eval_actor_metrics.csv", CHECKPOINT, BEST, "curves.png",
+             "eval.json", "eval_best.json", "tb", "snapshots")
 
 
 class RunDirError(ValueError):
@@ -178,6 +178,9 @@ def load_agent(run_dir: str | Path, best: bool = False, snapshot: int | None = N
     """Rebuild the agent of a run folder from its final (or best) checkpoint, or with the policy of
     its snapshot at decision ``snapshot``.
 
+    A best checkpoint or a snapshot holds the deployed policy (the parameter average, if the run kept
+    one); a snapshot of a ``TrainConfig.eval_actor`` run holds the trained actor as well.
+
     Returns
     -------
     (agent, env, trainer)
@@ -193,7 +196,9 @@ def load_agent(run_dir: str | Path, best: bool = False, snapshot: int | None = N
     agent = build_agent(trainer.algo, env, trainer.algo_config, trainer.train_config.seed)
     try:
         if best or snapshot is not None:
-            agent.sac.actor.load_state_dict(state["agent_policy"])
+            agent.sac.policy.load_state_dict(state["agent_policy"])  # the deployed policy (the average, if any)
+            if "actor_policy" in state:  # a snapshot of an eval_actor run: its trained actor as well
+                agent.sac.actor.load_state_dict(state["actor_policy"])
         else:
             agent.load_state_dict(state["agent"])
     except (KeyError, RuntimeError, TypeError) as exc:
@@ -245,6 +250,9 @@ class Trainer:
             raise ValueError(f"algo_config must be a {ALGO_CONFIGS[algo].__name__} for {algo!r}, "
                              f"got {type(self.algo_config).__name__}")
         self.train_config = train_config or TrainConfig()
+        if self.train_config.eval_actor and self.algo_config.policy_average_rate == 0:
+            raise ValueError("eval_actor needs a policy average to compare with (policy_average_rate > 0), got "
+                             "policy_average_rate=0")
         self.out = Path(out_dir)
 
     # -- the run folder ----------------------------------------------------------
@@ -347,7 +355,7 @@ class Trainer:
                 s = LoopState(next_ckpt=ckpts.first_due(0))
                 self._save(ckpts, agent, s)  # from here on, --resume always has something to continue
             with RunLog(self.out, tc.steps, s.decision, tc.progress, s.metric_rows, s.eval_rows,
-                        purge_tensorboard=resume) as log:
+                        purge_tensorboard=resume, actor_evals=tc.eval_actor) as log:
                 wall0 = time.perf_counter() - s.wall_time
                 final_eval = self._loop(agent, env, eval_env, s, log, ckpts, wall0)
         finally:
@@ -391,8 +399,11 @@ class Trainer:
             if s.decision in tc.snapshots:
                 path = snapshot_path(self.out, s.decision)
                 path.parent.mkdir(exist_ok=True)
-                save_atomic({"agent_policy": agent.sac.actor.state_dict(), "decision": s.decision,
-                             "config": self.run_config.to_dict()}, path)
+                snap = {"agent_policy": agent.sac.policy.state_dict(), "decision": s.decision,
+                        "config": self.run_config.to_dict()}
+                if tc.eval_actor:
+                    snap["actor_policy"] = agent.sac.actor.state_dict()
+                save_atomic(snap, path)
             # evaluate
             if eval_due:
                 self._evaluate(agent, eval_env, s, log, ckpts)
@@ -456,10 +467,14 @@ class Trainer:
         """Evaluate the deterministic policy; keep it in best_checkpoint.pt if it is the best so far
         (:func:`is_better`)."""
         res = evaluate(agent, eval_env, self.train_config.eval_episodes, self.train_config.seed)
+        if self.train_config.eval_actor:  # the same episodes, driven by the trained actor (written first: a
+            # crash between the two rows leaves the actor log one row ahead, which a resume cuts back)
+            log.evaluation(evaluate(TrainedActor(agent), eval_env, self.train_config.eval_episodes,
+                                    self.train_config.seed), s.decision, s.episode, actor=True)
         log.evaluation(res, s.decision, s.episode)
         s.eval_rows = log.eval_rows
         if is_better(res.mean_return, res.mean_sim_time, s.best_return, s.best_time):
             s.best_return, s.best_time = res.mean_return, res.mean_sim_time
-            save_atomic({"agent_policy": agent.sac.actor.state_dict(), "decision": s.decision, "eval": res.to_dict(),
+            save_atomic({"agent_policy": agent.sac.policy.state_dict(), "decision": s.decision, "eval": res.to_dict(),
                          "config": self.run_config.to_dict()}, ckpts.best_path)
         return res

@@ -15,6 +15,19 @@ from ..config import SACConfig
 from .sac_core import SoftActorCritic
 
 
+class TrainedActor:
+    """An agent acting with its trained actor's deterministic action instead of the deployed policy
+    average (:attr:`~lyap_rl.config.SACConfig.policy_average_rate`), for :func:`lyap_rl.evaluate.evaluate`:
+    the paired evaluation of ``TrainConfig.eval_actor``."""
+
+    def __init__(self, agent: "Agent") -> None:
+        self.agent = agent
+
+    def act(self, obs: np.ndarray, deterministic: bool = True) -> np.ndarray:
+        sac = self.agent.sac
+        return self.agent.normalised_to_env(sac.act(obs, deterministic, sac.actor if deterministic else None))
+
+
 class Agent:
     """Soft actor-critic agent over (control, duration).
 

@@ -45,8 +45,8 @@ from ..nets import LOG_STD_MIN, LOG_STD_MAX, TwinCritic, float32_layer, gaussian
 from ..options import OptionSpec
 from ..rewards import ctco_option_reward
 from .agent import Agent
-from .sac_core import SoftActorCritic, _adam, _constant, _diagnostics, clip_gradients, critic_loss_fn, resolve_device, \
-    step_actor, step_schedulers
+from .sac_core import PolicyAverage, SoftActorCritic, _adam, _constant, _diagnostics, clip_gradients, critic_loss_fn, \
+    resolve_device, step_actor, step_schedulers
 
 
 def sigmoid_log_det(d: torch.Tensor) -> torch.Tensor:
@@ -139,6 +139,9 @@ class CTCOLearner:
         self._critic_params = list(self.critic.parameters())
         self._pairs = [(list(self.critic_target.parameters()), self._critic_params, cfg.tau),
                        (list(self.actor_target.parameters()), list(self.actor.parameters()), cfg.target_actor_tau)]
+        self.policy_average = PolicyAverage(self.actor, cfg.policy_average_rate)
+
+    policy = SoftActorCritic.policy
 
     @property
     def temperature(self) -> float:
@@ -154,10 +157,11 @@ class CTCOLearner:
     q_value = SoftActorCritic.q_value
 
     @torch.inference_mode()
-    def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
+    def act(self, obs: np.ndarray, deterministic: bool = False, network: torch.nn.Module | None = None) -> np.ndarray:
         """Normalised ``[z, y]`` for one observation, in float32 (as :meth:`SoftActorCritic.act`)."""
-        y = self.actor.sample(torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0),
-                              deterministic, self.generator)
+        net = network if network is not None else self.policy if deterministic else self.actor
+        y = net.sample(torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0),
+                       deterministic, self.generator)
         return y[0].cpu().numpy().astype(np.float64)
 
     def update(self, obs: torch.Tensor, action: torch.Tensor, reward: torch.Tensor, discount: torch.Tensor,
@@ -193,6 +197,7 @@ class CTCOLearner:
         temp_loss = (-(self.log_alphas * (logps + self.target_entropies)).mean(0).sum()
                      if self.auto_temperature else None)
         step_actor(self.actor_opt, actor_loss, temp_loss, self._critic_params, self.cfg.max_grad_norm)
+        self.policy_average.step()
         with torch.no_grad():
             for targets, sources, tau in self._pairs:
                 torch._foreach_lerp_(targets, sources, tau)
@@ -207,11 +212,12 @@ class CTCOLearner:
                 "critic": self.critic.state_dict(), "critic_target": self.critic_target.state_dict(),
                 "actor_opt": self.actor_opt.state_dict(), "critic_opt": self.critic_opt.state_dict(),
                 "log_alphas": self.log_alphas.detach().clone(), "generator": self.generator.get_state(),
-                "lr_schedulers": [s.state_dict() for s in self.lr_schedulers]}
+                "lr_schedulers": [s.state_dict() for s in self.lr_schedulers], **self.policy_average.state_dict()}
 
     def load_state_dict(self, state: dict) -> None:
         for name in ("actor", "actor_target", "critic", "critic_target", "actor_opt", "critic_opt"):
             getattr(self, name).load_state_dict(state[name])
+        self.policy_average.load_state_dict(state)
         with torch.no_grad():
             self.log_alphas.copy_(state["log_alphas"])
         self.generator.set_state(state["generator"])

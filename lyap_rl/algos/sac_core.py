@@ -87,6 +87,47 @@ def step_actor(opt: torch.optim.Optimizer, actor_loss: torch.Tensor, temperature
         p.requires_grad_(True)
 
 
+class PolicyAverage:
+    """The deployed policy: a running average of an actor's parameters (``cfg.policy_average_rate``).
+
+    After every actor step ``theta_bar <- (1 - beta) theta_bar + beta theta``, an exponential moving average
+    with weight ``beta (1 - beta)^j`` on the parameters of ``j`` steps ago (time constant ``1 / beta``
+    steps). With ``beta = 0`` there is no average: :attr:`module` is the actor itself.
+
+    Parameters
+    ----------
+    actor
+        The trained actor (``theta``); the average starts as its copy.
+    rate
+        ``beta`` in [0, 1].
+    """
+
+    def __init__(self, actor: torch.nn.Module, rate: float) -> None:
+        self.rate = float(rate)
+        self.module = copy.deepcopy(actor).requires_grad_(False) if self.rate > 0 else actor
+        self._pairs = (list(self.module.parameters()), list(actor.parameters())) if self.rate > 0 else None
+
+    @property
+    def averaging(self) -> bool:
+        return self._pairs is not None
+
+    @torch.no_grad()
+    def step(self) -> None:
+        """One averaging step (after the actor's optimiser step); a no-op without averaging."""
+        if self._pairs is not None:
+            torch._foreach_lerp_(self._pairs[0], self._pairs[1], self.rate)
+
+    def state_dict(self) -> dict:
+        """``{"policy_average": theta_bar}``, or ``{}`` without averaging (theta is the actor's)."""
+        return {"policy_average": self.module.state_dict()} if self.averaging else {}
+
+    def load_state_dict(self, state: dict) -> None:
+        if self.averaging:
+            if "policy_average" not in state:
+                raise KeyError("policy_average")  # a checkpoint of a run without averaging
+            self.module.load_state_dict(state["policy_average"])
+
+
 def step_schedulers(schedulers: list, decaying: bool) -> None:
     """Advance the LambdaLR schedulers; at constant rates only their step count (saved in checkpoints)."""
     for sched in schedulers:
@@ -163,6 +204,12 @@ class SoftActorCritic:
         self._decaying = cfg.lr_decay_power_actor > 0 or cfg.lr_decay_power_critic > 0
         self._critic_params = list(self.critic.parameters())
         self._target_params = list(self.critic_target.parameters())
+        self.policy_average = PolicyAverage(self.actor, cfg.policy_average_rate)
+
+    @property
+    def policy(self) -> torch.nn.Module:
+        """The deployed (deterministic) policy's network: the parameter average, or the actor itself."""
+        return self.policy_average.module
 
     @property
     def temperature(self) -> float:
@@ -179,14 +226,17 @@ class SoftActorCritic:
         return float(self.critic(t(obs), t(action)).min(0).values[0])
 
     @torch.inference_mode()
-    def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
-        """Normalised action in [-1, 1]^act_dim for one observation.
+    def act(self, obs: np.ndarray, deterministic: bool = False, network: torch.nn.Module | None = None) -> np.ndarray:
+        """Normalised action in [-1, 1]^act_dim for one observation: sampled from the actor, or the
+        deterministic action of :attr:`policy` (the deployed one); ``network`` acts instead of either
+        (e.g. the actor's own deterministic action under a policy average).
 
         Always float32, whatever ``cfg.precision``: the policy is its float32 weights, bfloat16 only
         speeds up the batched training passes (for one row it is slower: measured 0.19 against 0.10 ms
         at 256x256)."""
-        a = self.actor.sample(torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0),
-                              deterministic, self.generator)
+        net = network if network is not None else self.policy if deterministic else self.actor
+        a = net.sample(torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0),
+                       deterministic, self.generator)
         return a[0].cpu().numpy().astype(np.float64)
 
     def update(self, obs: torch.Tensor, action: torch.Tensor, reward: torch.Tensor, gamma: torch.Tensor,
@@ -222,6 +272,7 @@ class SoftActorCritic:
         logp_d = logp.detach()
         temp_loss = -(self.log_temperature * (logp_d + self.target_entropy)).mean() if self.auto_temperature else None
         step_actor(self.actor_opt, actor_loss, temp_loss, self._critic_params, self.cfg.max_grad_norm)
+        self.policy_average.step()
         with torch.no_grad():
             torch._foreach_lerp_(self._target_params, self._critic_params, self.cfg.tau)
         step_schedulers(self.lr_schedulers, self._decaying)
@@ -239,10 +290,12 @@ class SoftActorCritic:
             "log_temperature": self.log_temperature.detach().clone(),
             "generator": self.generator.get_state(),
             "lr_schedulers": [s.state_dict() for s in self.lr_schedulers],
+            **self.policy_average.state_dict(),
         }
 
     def load_state_dict(self, state: dict) -> None:
         self.actor.load_state_dict(state["actor"])
+        self.policy_average.load_state_dict(state)
         self.critic.load_state_dict(state["critic"])
         self.critic_target.load_state_dict(state["critic_target"])
         self.actor_opt.load_state_dict(state["actor_opt"])
