@@ -28,7 +28,7 @@ import numpy as np
 
 from .diagnostics import collapses, plot_diagnostics, value_ratio
 from .io import atomic_write, atomic_write_text, read_json, write_json
-from .runlog import EVALS, METRICS, read_rows
+from .runlog import EVALS, EVALS_ACTOR, METRICS, read_rows
 from .stats import describe, paired_test
 
 METRICS_REPORTED = ("success_rate", "energy_per_success", "time_per_success", "mean_return")
@@ -64,8 +64,15 @@ class Report:
 
 # -- loading ------------------------------------------------------------------------------------------
 
+ACTOR = "~actor"  # method suffix of the trained actor of a TrainConfig.eval_actor run (no best checkpoint)
+
+
 def load_runs(out: str | Path) -> tuple[list[RunRecord], list[str]]:
-    """Every run folder under ``out/runs``; a run without its evaluation is listed as missing."""
+    """Every run folder under ``out/runs``; a run without its evaluation is listed as missing.
+
+    A run that evaluated its trained actor beside a policy average (``TrainConfig.eval_actor``) gives two
+    records: the deployed average under its method's name, and the actor under the name + ``"~actor"``, with
+    the same training logs, its own evaluations on the same episodes, and no best checkpoint."""
     out = Path(out)
     if not (out / "runs").is_dir():
         raise ValueError(f"{out}: not a sweep folder (no runs/)")
@@ -88,10 +95,14 @@ def load_runs(out: str | Path) -> tuple[list[RunRecord], list[str]]:
         suffix = f"-{env}-s{seed}"
         method = planned[name] if planned is not None else (
             name[:-len(suffix)] if name.endswith(suffix) else cfg["algo_name"])
-        runs.append(RunRecord(name, method, cfg["algo_name"], env, seed,
-                              read_rows(d / METRICS), read_rows(d / EVALS),
+        metrics = read_rows(d / METRICS)
+        runs.append(RunRecord(name, method, cfg["algo_name"], env, seed, metrics, read_rows(d / EVALS),
                               ev["final"] if ev else None, ev["best"] if ev else None,
                               {int(k): v for k, v in ev.get("snapshots", {}).items()} if ev else {}, d))
+        if ev and "final_actor" in ev:  # an eval_actor run: its trained actor, paired with the average above
+            runs.append(RunRecord(name + ACTOR, method + ACTOR, cfg["algo_name"], env, seed, metrics,
+                                  read_rows(d / EVALS_ACTOR), ev["final_actor"], None,
+                                  {int(k): v for k, v in ev.get("snapshots_actor", {}).items()}, d))
     return runs, missing
 
 

@@ -346,3 +346,29 @@ def test_snapshot_table_by_hand():
     # from 40k: seed 0 laps at 40k, 50k, 60k (1.0); seed 1 at 60k only of 40k-60k (1/3); seed 2 never lapped
     assert t["stays_lapped_from"] == pytest.approx((1.0 + 1 / 3) / 2)
     assert t["stays_lapped_from_per_seed"] == pytest.approx([1.0, 1 / 3])
+
+
+def test_eval_actor_runs_report_the_trained_actor_beside_the_average(tmp_path):
+    """An eval_actor run gives two methods: its average and (``~actor``) its trained actor, which is the plain
+    run's policy, so the actor's figures equal the plain method's; the average's differ."""
+    avg = {**NET, "policy_average_rate": 0.05}
+    base = SweepConfig.from_dict({**TINY, "algos": {"seac": NET}, "seeds": [0],
+                                  "train": {**TINY["train"], "snapshots": [200]}})
+    paired = SweepConfig.from_dict({**TINY, "algos": {"seac@avg": avg}, "seeds": [0],
+                                    "train": {**TINY["train"], "snapshots": [200], "eval_actor": True}})
+    run_sweep(base, tmp_path / "a", backend="serial", echo=None)
+    run_sweep(paired, tmp_path / "b", backend="serial", echo=None)
+    ev_plain = _strict(tmp_path / "a/runs/seac-point_mass-s0/sweep_eval.json")
+    ev = _strict(tmp_path / "b/runs/seac@avg-point_mass-s0/sweep_eval.json")
+    assert ev["final_actor"] == ev_plain["final"] and ev["snapshots_actor"] == ev_plain["snapshots"]
+    assert ev["final"] != ev_plain["final"]
+    rep = build_report(tmp_path / "c", include=[tmp_path / "a", tmp_path / "b"], reference="seac", limit=False)
+    methods = rep.summary["envs"]["point_mass"]["methods"]
+    assert set(methods) == {"seac", "seac@avg", "seac@avg~actor"}
+    plain, actor = methods["seac"], methods["seac@avg~actor"]
+    for key in ("final", "snapshots"):
+        assert actor[key] == plain[key]
+    assert actor["stability"]["stays_lapped_per_seed"] == plain["stability"]["stays_lapped_per_seed"]
+    assert actor["best"]["success_rate"]["per_seed"] == []  # the actor has no best checkpoint of its own
+    write_report(rep, figures=False)
+    assert "seac@avg~actor" in (tmp_path / "c/report.md").read_text()
