@@ -179,6 +179,11 @@ class SACConfig(ConfigBase):
         Clip the global gradient norm of the critic and of the actor to this value before
         each Adam step (``torch.nn.utils.clip_grad_norm_``); None (default, as the
         reference code) does not clip.
+    policy_reg : float
+        Coefficient ``lambda`` >= 0 of ``lambda / 2 (mean mu^2 + mean log_std^2)`` added to the actor loss,
+        ``mu, log_std`` the pre-squash Gaussian's parameters on the batch (:func:`lyap_rl.nets.gaussian_regulariser`;
+        the original SAC code's ``reg = 1e-3``). Its gradient does not vanish where ``tanh`` saturates, so it
+        holds the means back from saturated controls; 0 (default, as the reference code) is no penalty.
     policy_average_rate : float
         Rate ``beta`` in [0, 1] of a running average of the actor's parameters,
         ``theta_bar <- (1 - beta) theta_bar + beta theta`` after every actor step (an exponential moving
@@ -222,6 +227,7 @@ class SACConfig(ConfigBase):
     huber_delta: float = 1.0
     critic_layer_norm: bool = False
     max_grad_norm: float | None = None
+    policy_reg: float = 0.0
     policy_average_rate: float = 0.0
     lr_decay_power_actor: float = 0.0
     lr_decay_power_critic: float = 0.0
@@ -240,6 +246,7 @@ class SACConfig(ConfigBase):
         check_range("gamma", self.gamma, gt=0, lt=1)
         check_range("tau", self.tau, gt=0, le=1)
         check_range("policy_average_rate", self.policy_average_rate, ge=0, le=1)
+        check_range("policy_reg", self.policy_reg, ge=0)
         check_range("utd", self.utd, gt=0)
         check_range("k_init", self.k_init, ge=0)
         check_range("lr_decay_power_actor", self.lr_decay_power_actor, ge=0, le=2)

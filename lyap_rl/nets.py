@@ -116,6 +116,16 @@ def reparameterised_log_density(u: torch.Tensor, noise: torch.Tensor, log_std: t
     return (gaussian_log_density(noise, log_std) - tanh_log_det(u)).sum(-1)
 
 
+def gaussian_regulariser(mu: torch.Tensor, log_std: torch.Tensor, coef: float) -> torch.Tensor:
+    """``coef / 2 (mean(mu^2) + mean(log_std^2))`` over batch and action coordinates: the penalty on the
+    pre-squash Gaussian's parameters of the original SAC code (``reg = 1e-3`` there), added to the actor
+    loss by ``SACConfig.policy_reg``.
+
+    Its gradient ``coef mu / n`` does not vanish where ``tanh`` saturates, while the critic's,
+    ``dQ/da (1 - tanh(mu)^2)``, does: it is what pulls a mean back from deep saturation."""
+    return 0.5 * coef * (mu.pow(2).mean() + log_std.pow(2).mean())
+
+
 class Actor(nn.Module):
     """Policy over (control, duration).
 
@@ -148,9 +158,10 @@ class Actor(nn.Module):
             log_std = torch.cat([log_std, d[..., 1:]], dim=-1)
         return mu, log_std.clamp(LOG_STD_MIN, LOG_STD_MAX)
 
-    def forward(self, obs: torch.Tensor, deterministic: bool = False,
-                generator: torch.Generator | None = None) -> tuple[torch.Tensor, torch.Tensor]:
-        """Sample a normalised action in [-1, 1]^act_dim and its log-density (normalised units).
+    def forward(self, obs: torch.Tensor, deterministic: bool = False, generator: torch.Generator | None = None,
+                return_gaussian: bool = False):
+        """Sample a normalised action in [-1, 1]^act_dim and its log-density (normalised units);
+        ``return_gaussian`` adds the pre-squash Gaussian's ``(mu, log_std)`` (for :func:`gaussian_regulariser`).
 
         The last coordinate is the duration (when there is a duration head),
         mapped to seconds by :meth:`to_seconds`.
@@ -161,7 +172,8 @@ class Actor(nn.Module):
         else:
             noise = torch.randn(mu.shape, generator=generator, dtype=mu.dtype, device=mu.device)
             u = mu + log_std.exp() * noise
-        return torch.tanh(u), reparameterised_log_density(u, noise, log_std)
+        out = torch.tanh(u), reparameterised_log_density(u, noise, log_std)
+        return (*out, (mu, log_std)) if return_gaussian else out
 
     def sample(self, obs: torch.Tensor, deterministic: bool = False,
                generator: torch.Generator | None = None) -> torch.Tensor:

@@ -264,3 +264,20 @@ def test_huber_delta_reaches_the_critic_loss():
         losses.append(float(ag.update()[0]))
     assert losses[1] == pytest.approx(losses[0], rel=1e-6)
     assert losses[2] < 0.1 * losses[0]
+
+
+def test_policy_reg_adds_the_gaussian_penalty_of_both_heads_to_the_actor_loss():
+    """With one observation in the buffer every batch is known: the actor loss with ``policy_reg`` exceeds the
+    plain one (same weights, batch and noise) by ``reg / 2 (mean mu^2 + mean log_std^2)`` over z and D heads."""
+    reg, obs = 0.7, np.array([0.2, -0.4, 0.9])
+    info = {"substep_rewards": np.array([0.1]), "substep_durations": np.array([0.1])}
+    losses = {}
+    for r in (0.0, reg):
+        ag = _agent(policy_reg=r)
+        for _ in range(8):
+            ag.store(obs, np.zeros(3), 0.1, 0.1, False, False, obs, info)
+        with torch.no_grad():
+            mu_z, ls_z, mu_d, ls_d = ag.sac.actor._gaussians(torch.as_tensor(obs, dtype=torch.float32)[None])
+        losses[r] = float(ag.update()[1])
+    mus, lss = np.r_[mu_z[0].numpy(), mu_d[0].numpy()], np.r_[ls_z[0].numpy(), ls_d[0].numpy()]
+    assert losses[reg] - losses[0.0] == pytest.approx(0.5 * reg * (np.mean(mus**2) + np.mean(lss**2)), rel=1e-4)

@@ -119,17 +119,18 @@ def _clip_by_hand(params, max_norm):
             p.grad.mul_(min(1.0, max_norm / (norm + 1e-6)))
 
 
-@pytest.mark.parametrize("max_grad_norm", [None, 0.05])
-def test_one_update_equals_the_textbook_sequence_with_separate_optimisers(max_grad_norm):
+@pytest.mark.parametrize("max_grad_norm, policy_reg", [(None, 0.0), (0.05, 0.0), (None, 0.3)])
+def test_one_update_equals_the_textbook_sequence_with_separate_optimisers(max_grad_norm, policy_reg):
     """The shared update (temperature as a second Adam group, lean acting) against SAC written out
     step by step with three plain (non-fused) Adam optimisers, from the same weights and noise;
-    with ``max_grad_norm``, both gradients are clipped by hand before their steps."""
+    with ``max_grad_norm``, both gradients are clipped by hand before their steps; with ``policy_reg``
+    the actor loss gains ``reg / 2 (mean mu^2 + mean log_std^2)``, written out from the actor's Gaussian."""
     import copy
 
     from lyap_rl.algos.sac_core import SoftActorCritic, critic_loss_fn
 
     cfg = FixedSACConfig(hidden=(8, 8), batch_size=16, critic_loss="mse", init_temperature=0.2,
-                         max_grad_norm=max_grad_norm)
+                         max_grad_norm=max_grad_norm, policy_reg=policy_reg)
     sac = SoftActorCritic(4, 2, None, cfg, seed=3)
     actor, critic, target = copy.deepcopy(sac.actor), copy.deepcopy(sac.critic), copy.deepcopy(sac.critic_target)
     log_t = sac.log_temperature.detach().clone().requires_grad_(True)
@@ -154,7 +155,9 @@ def test_one_update_equals_the_textbook_sequence_with_separate_optimisers(max_gr
         a, lp = actor(obs, False, gen)
         opt_a.zero_grad()
         critic.requires_grad_(False)
-        (alpha * lp - critic(obs, a).min(0).values).mean().backward()
+        mu, log_std = actor._gaussian(obs)
+        reg = 0.5 * policy_reg * ((mu**2).sum() / mu.numel() + (log_std**2).sum() / log_std.numel())
+        ((alpha * lp - critic(obs, a).min(0).values).mean() + reg).backward()
         critic.requires_grad_(True)
         _clip_by_hand(list(actor.parameters()), max_grad_norm)
         opt_a.step()
@@ -272,3 +275,13 @@ def test_bfloat16_updates_are_deterministic_and_finite():
 def test_precision_option_is_validated():
     with pytest.raises(ValueError, match="precision must be one of"):
         FixedSACConfig(precision="float16")
+
+
+def test_gaussian_regulariser_by_hand_and_its_range():
+    from lyap_rl.nets import gaussian_regulariser
+
+    mu, log_std = torch.tensor([[1.0, -3.0], [0.0, 2.0]]), torch.tensor([[-1.0, 0.0], [-2.0, 1.0]])
+    # 0.1 / 2 * ((1 + 9 + 0 + 4) / 4 + (1 + 0 + 4 + 1) / 4) = 0.05 * (3.5 + 1.5)
+    assert float(gaussian_regulariser(mu, log_std, 0.1)) == pytest.approx(0.25)
+    with pytest.raises(ValueError, match=r"policy_reg must be a finite number >= 0"):
+        FixedSACConfig(policy_reg=-1e-3)

@@ -40,8 +40,8 @@ from torch import nn
 from torch.nn import functional as F
 
 from ..config import CTCOConfig
-from ..nets import LOG_STD_MIN, LOG_STD_MAX, TwinCritic, float32_layer, gaussian_log_density, mlp, relu, \
-    reparameterised_log_density
+from ..nets import LOG_STD_MIN, LOG_STD_MAX, TwinCritic, float32_layer, gaussian_log_density, gaussian_regulariser, \
+    mlp, relu, reparameterised_log_density
 from ..options import OptionSpec
 from ..rewards import ctco_option_reward
 from .agent import Agent
@@ -75,7 +75,10 @@ class CTCOActor(nn.Module):
         mu_d, ls_d = float32_layer(self.d_head, h).chunk(2, dim=-1)
         return mu_z, ls_z.clamp(LOG_STD_MIN, LOG_STD_MAX), mu_d, ls_d.clamp(LOG_STD_MIN, LOG_STD_MAX)
 
-    def forward(self, obs: torch.Tensor, deterministic: bool = False, generator: torch.Generator | None = None):
+    def forward(self, obs: torch.Tensor, deterministic: bool = False, generator: torch.Generator | None = None,
+                return_gaussian: bool = False):
+        """``([z, y], log p(z), log p(y))``; ``return_gaussian`` adds the pre-squash ``(mu, log_std)`` of both
+        heads, concatenated (as :meth:`lyap_rl.nets.Actor.forward`)."""
         mu_z, ls_z, mu_d, ls_d = self._gaussians(obs)
         if deterministic:
             u, d = mu_z, mu_d
@@ -90,7 +93,10 @@ class CTCOActor(nn.Module):
         gauss_d = gaussian_log_density(noise[..., self.z_dim:], ls_d)
         logp_y = (gauss_d - math.log(2.0) - sigmoid_log_det(d)).sum(-1)
         y = 2.0 * torch.sigmoid(d) - 1.0
-        return torch.cat([torch.tanh(u), y], dim=-1), logp_z, logp_y
+        out = torch.cat([torch.tanh(u), y], dim=-1), logp_z, logp_y
+        if return_gaussian:
+            return (*out, (torch.cat([mu_z, mu_d], dim=-1), torch.cat([ls_z, ls_d], dim=-1)))
+        return out
 
     def sample(self, obs: torch.Tensor, deterministic: bool = False, generator: torch.Generator | None = None):
         return self.forward(obs, deterministic, generator)[0]
@@ -189,10 +195,15 @@ class CTCOLearner:
             p.requires_grad_(False)
         z_dim = self.z_dim
         with self.mixed():
-            y_new, lz, ly = self.actor(obs, False, self.generator)
+            if self.cfg.policy_reg > 0:
+                y_new, lz, ly, gaussian = self.actor(obs, False, self.generator, return_gaussian=True)
+            else:
+                y_new, lz, ly = self.actor(obs, False, self.generator)
             q_z = self.critic(obs, torch.cat([y_new[:, :z_dim], action[:, z_dim:]], dim=-1)).min(0).values
             q_d = self.critic(obs, torch.cat([action[:, :z_dim], y_new[:, z_dim:]], dim=-1)).min(0).values
         actor_loss = (alphas[0] * lz - q_z).mean() + (alphas[1] * ly - q_d).mean()
+        if self.cfg.policy_reg > 0:
+            actor_loss = actor_loss + gaussian_regulariser(*gaussian, self.cfg.policy_reg)
         logps = torch.stack([lz.detach(), ly.detach()], dim=-1)  # (batch, 2)
         temp_loss = (-(self.log_alphas * (logps + self.target_entropies)).mean(0).sum()
                      if self.auto_temperature else None)

@@ -24,7 +24,7 @@ import torch
 from torch.nn import functional as F
 
 from ..config import SACConfig
-from ..nets import Actor, TwinCritic
+from ..nets import Actor, TwinCritic, gaussian_regulariser
 
 
 class NonFiniteLossError(RuntimeError):
@@ -266,9 +266,14 @@ class SoftActorCritic:
         for p in self._critic_params:
             p.requires_grad_(False)
         with self.mixed():
-            a, logp = self.actor(obs, False, self.generator)
+            if self.cfg.policy_reg > 0:
+                a, logp, gaussian = self.actor(obs, False, self.generator, return_gaussian=True)
+            else:
+                a, logp = self.actor(obs, False, self.generator)
             q_pi = self.critic(obs, a).min(0).values
         actor_loss = (temp * logp - q_pi).mean()
+        if self.cfg.policy_reg > 0:
+            actor_loss = actor_loss + gaussian_regulariser(*gaussian, self.cfg.policy_reg)
         logp_d = logp.detach()
         temp_loss = -(self.log_temperature * (logp_d + self.target_entropy)).mean() if self.auto_temperature else None
         step_actor(self.actor_opt, actor_loss, temp_loss, self._critic_params, self.cfg.max_grad_norm)
