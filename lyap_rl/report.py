@@ -198,6 +198,30 @@ def stability(runs: list[RunRecord], threshold: float = 0.9) -> dict[str, Any]:
             "final_over_best_time_per_seed": ratios}
 
 
+def paired_with_actor(runs: list[RunRecord], actor_runs: list[RunRecord]) -> dict[str, Any] | None:
+    """A policy average against its own trained actor (``TrainConfig.eval_actor``), seed by seed on the same
+    training runs: :func:`stays_lapped` of both counted from the same evaluation, the later of their first laps
+    (the average, which lags the actor, often laps one evaluation later). None without pairs.
+
+    Returns the seeds, both per-seed fractions and their means, and the common starts (decisions)."""
+    actors = {r.seed: r for r in actor_runs}
+    seeds, avg, act, starts = [], [], [], []
+    for r in sorted(runs, key=lambda r: r.seed):
+        a = actors.get(r.seed)
+        if a is None:
+            continue
+        start = max(first_success(r.evals, "success_rate"), first_success(a.evals, "success_rate"))
+        if not math.isfinite(start):
+            continue
+        x, y = stays_lapped(r.evals, start=int(start) + 1), stays_lapped(a.evals, start=int(start) + 1)
+        if math.isfinite(x) and math.isfinite(y):
+            seeds.append(r.seed), avg.append(x), act.append(y), starts.append(start)
+    if not seeds:
+        return None
+    return {"seeds": seeds, "start": starts, "stays_lapped_average": avg, "stays_lapped_actor": act,
+            "mean_average": float(np.mean(avg)), "mean_actor": float(np.mean(act))}
+
+
 def failure_points(runs: list[RunRecord], width: float = 0.05) -> dict[str, int]:
     """Where the final policies' failed evaluation episodes ended: lap progress rounded down to a multiple of
     ``width``, counted over the runs (keys ``"0.35"`` etc., ascending). Failures piling up at one progress
@@ -302,6 +326,11 @@ def build_report(out: str | Path, seed: int = 0, limit: bool = True, reference: 
             m["collapses"] = [len(collapses(r.evals)) for r in rs]
             m["final_failures_at"] = failure_points(rs)
             env_out["methods"][algo] = m
+        for algo, rs in by_algo.items():
+            if algo + ACTOR in by_algo:
+                pair = paired_with_actor(rs, by_algo[algo + ACTOR])
+                if pair is not None:
+                    env_out["methods"][algo]["paired_with_actor"] = pair
         for which in ("final", "best"):
             for metric in METRICS_REPORTED:
                 scores = {a: _per_seed(rs, which, metric) for a, rs in by_algo.items()}
@@ -630,6 +659,17 @@ def write_report(report: Report, out: str | Path | None = None, figures: bool = 
                         lines.append(f"| {n:,} | {algo} | {_cell(t['success_rate'], 2)} | "
                                      f"{_cell(t['energy_per_success'], 1)} | {_cell(t['time_per_success'], 2)} | "
                                      f"{t['final_success_seeds']} of {t['seeds']} |")
+            lines.append("")
+        pairs = {a: m["paired_with_actor"] for a, m in e["methods"].items() if m.get("paired_with_actor")}
+        if pairs:
+            lines += ["A policy average against its own trained actor (`~actor`, the same training runs): the fraction "
+                      "of periodic evaluations in which every episode lapped, both counted from the later of their "
+                      "first laps:", "", "| method | seeds | stays lapped, average | stays lapped, actor | per seed "
+                      "(average / actor) |", "|---|---|---|---|---|"]
+            lines += [f"| {a} | {len(p['seeds'])} | {p['mean_average']:.2f} | {p['mean_actor']:.2f} | "
+                      + ", ".join(f"{k}: {x:.2f} / {y:.2f}" for k, x, y in
+                                  zip(p["seeds"], p["stays_lapped_average"], p["stays_lapped_actor"])) + " |"
+                      for a, p in pairs.items()]
             lines.append("")
         fails = {a: m["final_failures_at"] for a, m in e["methods"].items() if m.get("final_failures_at")}
         if fails:

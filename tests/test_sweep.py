@@ -268,6 +268,24 @@ def test_stability_figures_by_hand():
     assert st_["value_ratio"] == pytest.approx(1.25) and st_["value_ratio_per_seed"] == pytest.approx([0.5, 2.0])
 
 
+def test_paired_with_actor_counts_both_from_the_later_first_lap():
+    from lyap_rl.report import RunRecord, paired_with_actor
+
+    def rec(seed, *rates):
+        rows = [{"decision": str(2500 * (i + 1)), "success_rate": str(x)} for i, x in enumerate(rates)]
+        return RunRecord(f"r{seed}", "m", "sac", "racing", seed, [], rows, None, None)
+
+    # seed 0: the actor laps first at 2.5k, the average at 5k, so both count from 7.5k on: 1, 1, .67 / 1, .67, .67
+    # seed 1: neither laps (left out); seed 2: both from 2.5k: 1, 1 / 0, 1
+    avg = [rec(0, 0, 1, 1, 1, 0.67), rec(1, 0, 0), rec(2, 1, 1, 1)]
+    act = [rec(0, 1, 0.33, 1, 0.67, 0.67), rec(1, 0, 0), rec(2, 1, 0, 1)]
+    p = paired_with_actor(avg, act)
+    assert p["seeds"] == [0, 2] and p["start"] == [5000, 2500]
+    assert p["stays_lapped_average"] == pytest.approx([2 / 3, 1.0]) and p["stays_lapped_actor"] == pytest.approx([1 / 3, 0.5])
+    assert p["mean_average"] == pytest.approx(5 / 6) and p["mean_actor"] == pytest.approx(5 / 12)
+    assert paired_with_actor(avg, []) is None
+
+
 def test_variants_of_one_algorithm_are_methods_of_their_own(tmp_path):
     """``ALGO@LABEL`` trains ALGO with the variant's overrides; the report groups and compares by method."""
     cfg = SweepConfig.from_dict({**TINY, "algos": {"seac": NET, "seac@lr": {**NET, "actor_lr": 1e-4}}, "seeds": [0],
