@@ -201,6 +201,7 @@ def run_state(run_dir: Path, config: RunConfig) -> str:
     for d in (existing, wanted):
         d["train"].pop("progress", None)
         d["train"].pop("snapshots", None)  # they add files, they do not change the training
+        d["train"].pop("eval_actor", None)  # nor does evaluating the trained actor beside a policy average
     if existing != wanted:
         diff = sorted(f"{sec}.{k}" for sec in ("algo", "train", "env") for k in
                       set(existing.get(sec, {})) | set(wanted.get(sec, {}))

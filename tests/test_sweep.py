@@ -390,3 +390,7 @@ def test_eval_actor_runs_report_the_trained_actor_beside_the_average(tmp_path):
     assert actor["best"]["success_rate"]["per_seed"] == []  # the actor has no best checkpoint of its own
     write_report(rep, figures=False)
     assert "seac@avg~actor" in (tmp_path / "c/report.md").read_text()
+    # eval_actor only adds evaluations: the same sweep without it finds the run done
+    without = SweepConfig.from_dict({**TINY, "algos": {"seac@avg": avg}, "seeds": [0],
+                                     "train": {**TINY["train"], "snapshots": [200]}})
+    assert run_sweep(without, tmp_path / "b", backend="serial", echo=None).status == {"seac@avg-point_mass-s0": "skipped"}
