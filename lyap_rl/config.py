@@ -483,7 +483,12 @@ ENV_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     # Step-size decay (_DECAY, the verification suite's Robbins-Monro schedules) made SEAC's training stay
     # lapped (0.94 of the evaluations after the first lap, against 0.79, no collapse) and CTCO's final policy
     # lap on 4 of 5 seeds, against 1 (SEAC chosen on seeds 0-2, confirmed on 3-4; CTCO measured on 0-4).
-    "racing": {"moseac": {"eps_coef": 0.01}, "ctco": {"rho": 0.1, "duration_penalty": 0.01, **_DECAY},
+    # MOSEAC deploys a running average of its actor (policy_average_rate = 5e-4, time constant 2000 updates):
+    # paired with its own trained actor on the same runs (TrainConfig.eval_actor), its training stayed lapped in
+    # 0.73 of the evaluations against 0.63 (better on 4 of 5 seeds, none worse), with 4 collapses against 9
+    # (chosen on seeds 0-2, confirmed on 3-4). For SAC-20Hz and CTCO it changed nothing that the goal weighs
+    # (0.73 against 0.73, 0.53 against 0.54), so they deploy their actor.
+    "racing": {"moseac": {"eps_coef": 0.01, "policy_average_rate": 5e-4}, "ctco": {"rho": 0.1, "duration_penalty": 0.01, **_DECAY},
                "seac": {"critic_layer_norm": True, **_DECAY}, "sac": {"critic_layer_norm": True}},
     # the point mass's time quantum is 0.05 s: re-evaluate the option's control every quantum
     "point_mass": {"ctco": {"option_substep": 1}},
@@ -497,7 +502,8 @@ ENV_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
 _PAPER_SAC = {"hidden": (256, 256), "actor_lr": 2e-4, "critic_lr": 3e-4, "batch_size": 256, "buffer_size": 100_000,
               "gamma": 0.95, "discount": "per-decision", "tau": 0.005, "temperature": 0.01, "k_init": 5000,
               "critic_loss": "mse", "critic_layer_norm": False,
-              "lr_decay_power_actor": 0.0, "lr_decay_power_critic": 0.0, "lr_decay_k0": 1000.0}
+              "lr_decay_power_actor": 0.0, "lr_decay_power_critic": 0.0, "lr_decay_k0": 1000.0,
+              "policy_average_rate": 0.0, "policy_reg": 0.0}
 NAMED_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "paper": {"moseac": {**_PAPER_SAC, "psi": 1e-4, "alpha_max": 10.0, "window": 20, "eps_coef": 0.02},
               "seac": {**_PAPER_SAC, "w_task": 3.0, "w_energy": 0.001, "w_time": 0.01},

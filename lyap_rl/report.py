@@ -568,7 +568,23 @@ def stability_table(summary: dict, env: str = "racing") -> str:
     return "\n".join(lines)
 
 
-TABLES = {"headline": headline_table, "stability": stability_table}
+def paired_table(summary: dict, env: str = "racing") -> str:
+    """Markdown: per method with a policy average and its trained actor (:func:`paired_with_actor`), the mean
+    and per-seed fractions of evaluations that lapped in every episode, both from the later first lap."""
+    e = summary["envs"].get(env)
+    pairs = {a: m["paired_with_actor"] for a, m in (e or {}).get("methods", {}).items() if m.get("paired_with_actor")}
+    if not pairs:
+        return f"(no {env} runs with a policy average and its trained actor)"
+    lines = ["| method | seeds | stays lapped, average | stays lapped, actor | per seed (average / actor) |",
+             "|---|---|---|---|---|"]
+    lines += [f"| {a} | {len(p['seeds'])} | {p['mean_average']:.2f} | {p['mean_actor']:.2f} | "
+              + ", ".join(f"{k}: {x:.2f} / {y:.2f}" for k, x, y in
+                          zip(p["seeds"], p["stays_lapped_average"], p["stays_lapped_actor"])) + " |"
+              for a, p in pairs.items()]
+    return "\n".join(lines)
+
+
+TABLES = {"headline": headline_table, "stability": stability_table, "paired": paired_table}
 
 
 def episodes_table(summary: dict, env: str = "racing") -> str:
@@ -660,17 +676,10 @@ def write_report(report: Report, out: str | Path | None = None, figures: bool = 
                                      f"{_cell(t['energy_per_success'], 1)} | {_cell(t['time_per_success'], 2)} | "
                                      f"{t['final_success_seeds']} of {t['seeds']} |")
             lines.append("")
-        pairs = {a: m["paired_with_actor"] for a, m in e["methods"].items() if m.get("paired_with_actor")}
-        if pairs:
+        if any(m.get("paired_with_actor") for m in e["methods"].values()):
             lines += ["A policy average against its own trained actor (`~actor`, the same training runs): the fraction "
                       "of periodic evaluations in which every episode lapped, both counted from the later of their "
-                      "first laps:", "", "| method | seeds | stays lapped, average | stays lapped, actor | per seed "
-                      "(average / actor) |", "|---|---|---|---|---|"]
-            lines += [f"| {a} | {len(p['seeds'])} | {p['mean_average']:.2f} | {p['mean_actor']:.2f} | "
-                      + ", ".join(f"{k}: {x:.2f} / {y:.2f}" for k, x, y in
-                                  zip(p["seeds"], p["stays_lapped_average"], p["stays_lapped_actor"])) + " |"
-                      for a, p in pairs.items()]
-            lines.append("")
+                      "first laps:", "", paired_table(s, env), ""]
         fails = {a: m["final_failures_at"] for a, m in e["methods"].items() if m.get("final_failures_at")}
         if fails:
             lines += ["Where the final policies' failed evaluation episodes ended (lap progress, bins of 0.05: "

@@ -64,6 +64,10 @@ def test_paper_preset_is_the_reference_codes_settings():
     assert {a: decay(c) for a, c in racing.items()} == {"moseac": (0.0, 0.0, 1000.0), "seac": (1.0, 0.6, 10000.0),
                                                         "sac": (0.0, 0.0, 1000.0), "ctco": (1.0, 0.6, 10000.0)}
     assert all(not c.critic_layer_norm and decay(c) == (0.0, 0.0, 1000.0) for c in paper.values())
+    # MOSEAC's racing default deploys a policy average; the reference code deploys its actor
+    assert {a: c.policy_average_rate for a, c in racing.items()} == {"moseac": 5e-4, "seac": 0.0, "sac": 0.0,
+                                                                      "ctco": 0.0}
+    assert all(c.policy_average_rate == 0.0 and c.policy_reg == 0.0 for c in paper.values())
     assert not default_algo_config("sac", "point_mass").critic_layer_norm
     assert decay(default_algo_config("seac", "point_mass")) == (0.0, 0.0, 1000.0)
     # explicit settings go on top of the preset; an unknown preset is one line naming it

@@ -284,6 +284,10 @@ def test_paired_with_actor_counts_both_from_the_later_first_lap():
     assert p["stays_lapped_average"] == pytest.approx([2 / 3, 1.0]) and p["stays_lapped_actor"] == pytest.approx([1 / 3, 0.5])
     assert p["mean_average"] == pytest.approx(5 / 6) and p["mean_actor"] == pytest.approx(5 / 12)
     assert paired_with_actor(avg, []) is None
+    from lyap_rl.report import paired_table
+
+    summary = {"envs": {"racing": {"methods": {"m": {"paired_with_actor": p}, "m~actor": {}}}}}
+    assert paired_table(summary).splitlines()[2] == "| m | 2 | 0.83 | 0.42 | 0: 0.67 / 0.33, 2: 1.00 / 0.50 |"
 
 
 def test_variants_of_one_algorithm_are_methods_of_their_own(tmp_path):
