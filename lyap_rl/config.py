@@ -488,7 +488,8 @@ ENV_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     # 0.73 of the evaluations against 0.63 (better on 4 of 5 seeds, none worse), with 4 collapses against 9
     # (chosen on seeds 0-2, confirmed on 3-4). For SAC-20Hz and CTCO it changed nothing that the goal weighs
     # (0.73 against 0.73, 0.53 against 0.54), so they deploy their actor.
-    "racing": {"moseac": {"eps_coef": 0.01, "policy_average_rate": 5e-4}, "ctco": {"rho": 0.1, "duration_penalty": 0.01, **_DECAY},
+    "racing": {"moseac": {"eps_coef": 0.01, "policy_average_rate": 5e-4},
+               "ctco": {"rho": 0.1, "duration_penalty": 0.01, **_DECAY},
                "seac": {"critic_layer_norm": True, **_DECAY}, "sac": {"critic_layer_norm": True}},
     # the point mass's time quantum is 0.05 s: re-evaluate the option's control every quantum
     "point_mass": {"ctco": {"option_substep": 1}},

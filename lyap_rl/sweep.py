@@ -252,18 +252,18 @@ def _run_one(run_dir: Path, rc: RunConfig, plan: EvalPlan) -> dict[str, Any]:
         finally:
             env.close()
 
+    def snapshots(actor: bool = False) -> dict:
+        # the final policy of each shorter budget (a run trained before the snapshot was asked for has none)
+        return {str(n): evaluated(plan.final_episodes, actor=actor, snapshot=n) for n in sorted(rc.train.snapshots)
+                if snapshot_path(run_dir, n).is_file()}
+
     out = {"eval_seed": plan.seed, "final": evaluated(plan.final_episodes),
            "best": evaluated(plan.best_episodes, best=True), "best_decision": load(run_dir / BEST)["decision"]}
-    # the final policy of each shorter budget (a run trained before the snapshot was asked for has none)
-    snaps = {str(n): evaluated(plan.final_episodes, snapshot=n) for n in sorted(rc.train.snapshots)
-             if snapshot_path(run_dir, n).is_file()}
-    if snaps:
+    if snaps := snapshots():
         out["snapshots"] = snaps
     if rc.train.eval_actor:  # the trained actor beside the deployed average, on the same episodes (paired)
         out["final_actor"] = evaluated(plan.final_episodes, actor=True)
-        snaps_actor = {str(n): evaluated(plan.final_episodes, actor=True, snapshot=n) for n in sorted(rc.train.snapshots)
-                       if snapshot_path(run_dir, n).is_file()}
-        if snaps_actor:
+        if snaps_actor := snapshots(actor=True):
             out["snapshots_actor"] = snaps_actor
     write_json(run_dir / EVAL_FILE, out)
     return {"status": "trained" if state != "trained" else "evaluated", "wall_time": time.perf_counter() - t0}

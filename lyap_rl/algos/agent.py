@@ -24,8 +24,7 @@ class TrainedActor:
         self.agent = agent
 
     def act(self, obs: np.ndarray, deterministic: bool = True) -> np.ndarray:
-        sac = self.agent.sac
-        return self.agent.normalised_to_env(sac.act(obs, deterministic, sac.actor if deterministic else None))
+        return self.agent.normalised_to_env(self.agent.sac.act(obs, deterministic, self.agent.sac.actor))
 
 
 class Agent:

@@ -162,13 +162,7 @@ class CTCOLearner:
     mixed = SoftActorCritic.mixed
     q_value = SoftActorCritic.q_value
 
-    @torch.inference_mode()
-    def act(self, obs: np.ndarray, deterministic: bool = False, network: torch.nn.Module | None = None) -> np.ndarray:
-        """Normalised ``[z, y]`` for one observation, in float32 (as :meth:`SoftActorCritic.act`)."""
-        net = network if network is not None else self.policy if deterministic else self.actor
-        y = net.sample(torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0),
-                       deterministic, self.generator)
-        return y[0].cpu().numpy().astype(np.float64)
+    act = SoftActorCritic.act  # normalised [z, y]: the same sampling of actor, average or given network
 
     def update(self, obs: torch.Tensor, action: torch.Tensor, reward: torch.Tensor, discount: torch.Tensor,
                terminated: torch.Tensor, next_obs: torch.Tensor) -> torch.Tensor:
