@@ -15,7 +15,9 @@ groups runs by method). Every (method, env, seed) is one run of the library's :c
 ``DIR/runs/METHOD-ENV-sSEED``, then an evaluation of its final policy (``final_episodes``), of its
 best checkpoint (``best_episodes``) and of each policy snapshot (``train.snapshots``, e.g.
 ``[40000]`` in a 60k run: the final policy of the 40k budget, ``final_episodes``), all on the episode seeds of ``evaluation.seed`` so that the
-methods are compared on the same starts (``sweep_eval.json`` in the run folder). With the Ray
+methods are compared on the same starts (``sweep_eval.json`` in the run folder). ``train.eval_actor``
+applies to the methods with a policy average (``policy_average_rate > 0``) and is dropped for the others,
+whose deployed policy is their actor, so one sweep can pair averaged methods and run plain ones. With the Ray
 backend each run is one Ray task (``num_cpus=1``) on a local Ray instance started here (all
 cores, or ``--cpus N``) or on an existing cluster (``--address``; the output folder must then be
 on a filesystem all nodes share). ``--backend serial`` runs in this process.
@@ -181,6 +183,10 @@ class SweepConfig:
                                              preset=self.preset)
                     except ValueError as exc:
                         raise ValueError(f"algos.{method} on envs.{env}: {exc}") from None
+                    if rc.train.eval_actor and rc.algo.policy_average_rate == 0:
+                        # a method without an average deploys its actor: the paired evaluation would be the
+                        # plain one twice, so a sweep that mixes averaged and plain methods asks it of the former
+                        rc = dataclasses.replace(rc, train=dataclasses.replace(rc.train, eval_actor=False))
                     out.append(RunSpec(f"{method}-{env}-s{seed}", method, algo, env, seed, rc))
         return out
 

@@ -374,17 +374,17 @@ def test_eval_actor_runs_report_the_trained_actor_beside_the_average(tmp_path):
     """An eval_actor run gives two methods: its average and (``~actor``) its trained actor, which is the plain
     run's policy, so the actor's figures equal the plain method's; the average's differ."""
     avg = {**NET, "policy_average_rate": 0.05}
-    base = SweepConfig.from_dict({**TINY, "algos": {"seac": NET}, "seeds": [0],
-                                  "train": {**TINY["train"], "snapshots": [200]}})
-    paired = SweepConfig.from_dict({**TINY, "algos": {"seac@avg": avg}, "seeds": [0],
-                                    "train": {**TINY["train"], "snapshots": [200], "eval_actor": True}})
-    run_sweep(base, tmp_path / "a", backend="serial", echo=None)
-    run_sweep(paired, tmp_path / "b", backend="serial", echo=None)
-    ev_plain = _strict(tmp_path / "a/runs/seac-point_mass-s0/sweep_eval.json")
+    # one sweep mixes a plain and an averaged method: eval_actor applies to the averaged one only
+    mixed = SweepConfig.from_dict({**TINY, "algos": {"seac": NET, "seac@avg": avg}, "seeds": [0],
+                                   "train": {**TINY["train"], "snapshots": [200], "eval_actor": True}})
+    assert {r.method: r.config.train.eval_actor for r in mixed.runs()} == {"seac": False, "seac@avg": True}
+    run_sweep(mixed, tmp_path / "b", backend="serial", echo=None)
+    ev_plain = _strict(tmp_path / "b/runs/seac-point_mass-s0/sweep_eval.json")
     ev = _strict(tmp_path / "b/runs/seac@avg-point_mass-s0/sweep_eval.json")
+    assert "final_actor" not in ev_plain and not (tmp_path / "b/runs/seac-point_mass-s0/eval_actor_metrics.csv").exists()
     assert ev["final_actor"] == ev_plain["final"] and ev["snapshots_actor"] == ev_plain["snapshots"]
     assert ev["final"] != ev_plain["final"]
-    rep = build_report(tmp_path / "c", include=[tmp_path / "a", tmp_path / "b"], reference="seac", limit=False)
+    rep = build_report(tmp_path / "c", include=[tmp_path / "b"], reference="seac", limit=False)
     methods = rep.summary["envs"]["point_mass"]["methods"]
     assert set(methods) == {"seac", "seac@avg", "seac@avg~actor"}
     plain, actor = methods["seac"], methods["seac@avg~actor"]
