@@ -325,12 +325,9 @@ def build_report(out: str | Path, seed: int = 0, limit: bool = True, reference: 
             m["snapshots"] = {str(n): v for n, v in snapshot_table(rs, seed).items()}
             m["collapses"] = [len(collapses(r.evals)) for r in rs]
             m["final_failures_at"] = failure_points(rs)
+            if algo + ACTOR in by_algo and (pair := paired_with_actor(rs, by_algo[algo + ACTOR])) is not None:
+                m["paired_with_actor"] = pair
             env_out["methods"][algo] = m
-        for algo, rs in by_algo.items():
-            if algo + ACTOR in by_algo:
-                pair = paired_with_actor(rs, by_algo[algo + ACTOR])
-                if pair is not None:
-                    env_out["methods"][algo]["paired_with_actor"] = pair
         for which in ("final", "best"):
             for metric in METRICS_REPORTED:
                 scores = {a: _per_seed(rs, which, metric) for a, rs in by_algo.items()}
