@@ -52,6 +52,12 @@ def cmd_train(args: argparse.Namespace) -> int:
         algo, env = args.algo or "moseac", args.env or "racing"
         sections = load_config_file(args.config) if args.config else {}
         train = {"steps": DEFAULT_STEPS, **sections.get("train", {})}
+        if args.config:
+            # the file is validated as written: a flag overriding a field must not hide a bad value there
+            try:
+                RunConfig.build(algo, env, {**sections, "train": train}, preset=args.preset)
+            except ValueError as err:
+                raise ValueError(f"{args.config}: {err}") from None
         for key, value in (("steps", args.steps), ("seed", args.seed)):
             if value is not None:
                 train[key] = value

@@ -26,12 +26,30 @@ def trend_slope(values: np.ndarray) -> float:
         return float(np.dot(xc, y - y.mean()) / np.dot(xc, xc) * scale)
 
 
+def trend_sign(values) -> int:
+    """Exact sign (-1, 0 or +1) of the least-squares slope of ``values`` against their index 0..n-1.
+
+    The slope is ``sum_i (i - (n-1)/2) (y_i - ybar) / sum_i (i - (n-1)/2)^2``; its numerator equals
+    ``sum_i (2i - (n-1)) y_i / 2`` because the weights sum to zero. Every float is an exact rational,
+    so that sum is evaluated in :class:`fractions.Fraction` with no rounding: a window whose exact
+    slope is 0 (``[0.1, 0.3, 0.3, 0.1]``) gives 0, and a tiny negative slope (``[1.1558e-232, 1, 0]``,
+    whose float slope underflows to 0) gives -1. :func:`trend_slope` gives the magnitude in floats.
+    """
+    y = [float(v) for v in values]
+    if not all(math.isfinite(v) for v in y):
+        raise ValueError(f"values must be finite, got {y!r}")
+    n = len(y)
+    total = sum((Fraction(2 * i - (n - 1)) * Fraction(v) for i, v in enumerate(y)), Fraction(0))
+    return (total > 0) - (total < 0)
+
+
 class AlphaMSchedule:
     """MOSEAC's ``alpha_m``: grows by ``psi`` when the reward trend falls, capped.
 
     At each episode end the episode's mean reward enters a window of the last
     ``window`` values (no zero padding). Once the window is full, if the
-    least-squares slope of the window is negative,
+    least-squares slope of the window is negative (its sign decided exactly, in rational
+    arithmetic, by :func:`trend_sign`: a zero slope never raises alpha_m),
     ``alpha_m <- min(alpha_m + psi, alpha_max)`` and the window is cleared
     (re-record under the new multiplier). Hence ``alpha_m`` is non-decreasing,
     stays in ``[alpha_m0, alpha_max]`` and increases at most
@@ -71,7 +89,7 @@ class AlphaMSchedule:
         if not np.isfinite(mean_reward):
             raise ValueError(f"mean_reward must be finite, got {mean_reward}")
         self._rewards.append(float(mean_reward))
-        if len(self._rewards) == self.window and trend_slope(np.array(self._rewards)) < 0:
+        if len(self._rewards) == self.window and trend_sign(self._rewards) < 0:
             if self.alpha_m < self._cap_threshold:
                 self.increases += 1
                 # from the count, not by accumulation: repeated += psi drifts below alpha_max in
@@ -122,23 +140,56 @@ class AlphaMSchedule:
 
 
 class StepSize:
-    """Base class of step-size schedules ``k -> a_k``."""
+    """Base class of step-size schedules ``k -> a_k``.
+
+    Subclasses check their parameters in :meth:`validate`, which the constructor calls and which
+    :func:`lyap_rl.verify.check_robbins_monro` calls again at check time, so a parameter changed after
+    construction is judged as it is then, not as it was built.
+    """
 
     def __call__(self, k: int) -> float:
         raise NotImplementedError
+
+    def validate(self) -> None:
+        """Raise ValueError naming the first parameter outside its allowed range."""
 
     def factor(self, base: float):
         """``k -> a_k / base``: a multiplier for ``torch.optim.lr_scheduler.LambdaLR``."""
         return lambda k: self(k) / base
 
 
+def _number(name: str, v, rule: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) or math.isnan(v):
+        raise ValueError(f"{name} must be {rule}, got {v!r}")
+    return float(v)
+
+
+def _positive(name: str, v) -> None:
+    if not (_number(name, v, "> 0") > 0 and math.isfinite(v)):
+        raise ValueError(f"{name} must be > 0{'' if v <= 0 else ' and finite'}, got {v!r}")
+
+
+def _in_range(name: str, v, lo: str, hi: str, lo_open: bool, lo_val: float, hi_val: float) -> None:
+    rule = f"in {'(' if lo_open else '['}{lo}, {hi}]"
+    x = _number(name, v, rule)
+    if not ((lo_val < x if lo_open else lo_val <= x) and x <= hi_val):
+        raise ValueError(f"{name} must be {rule}, got {v!r}")
+
+
+def _count(name: str, v, least: int) -> None:
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < least:
+        raise ValueError(f"{name} must be an integer >= {least}, got {v!r}")
+
+
 class Constant(StepSize):
     """``a_k = a`` (every Adam setup in public SAC code)."""
 
     def __init__(self, a: float) -> None:
-        if not a > 0:
-            raise ValueError(f"a must be > 0, got {a}")
+        _positive("a", a)
         self.a = float(a)
+
+    def validate(self) -> None:
+        _positive("a", self.a)
 
     def __call__(self, k: int) -> float:
         return self.a
@@ -148,13 +199,15 @@ class PowerDecay(StepSize):
     """``a_k = c / (k + k0)^p``; Robbins-Monro exactly when ``1/2 < p <= 1``."""
 
     def __init__(self, c: float, p: float, k0: float = 1.0) -> None:
-        if not c > 0:
-            raise ValueError(f"c must be > 0, got {c}")
-        if not p >= 0:
-            raise ValueError(f"p must be >= 0, got {p}")
-        if not k0 > 0:
-            raise ValueError(f"k0 must be > 0, got {k0}")
+        self.c, self.p, self.k0 = c, p, k0
+        self.validate()
         self.c, self.p, self.k0 = float(c), float(p), float(k0)
+
+    def validate(self) -> None:
+        _positive("c", self.c)
+        if not (_number("p", self.p, ">= 0") >= 0 and math.isfinite(self.p)):
+            raise ValueError(f"p must be >= 0{' and finite' if self.p > 0 else ''}, got {self.p!r}")
+        _positive("k0", self.k0)
 
     def __call__(self, k: int) -> float:
         return self.c / (k + self.k0) ** self.p
@@ -164,11 +217,13 @@ class Exponential(StepSize):
     """``a_k = a0 r^k`` with ``0 < r <= 1`` (summable for r < 1: not Robbins-Monro)."""
 
     def __init__(self, a0: float, r: float) -> None:
-        if not a0 > 0:
-            raise ValueError(f"a0 must be > 0, got {a0}")
-        if not 0 < r <= 1:
-            raise ValueError(f"r must be in (0, 1], got {r}")
+        self.a0, self.r = a0, r
+        self.validate()
         self.a0, self.r = float(a0), float(r)
+
+    def validate(self) -> None:
+        _positive("a0", self.a0)
+        _in_range("r", self.r, "0", "1", True, 0.0, 1.0)
 
     def __call__(self, k: int) -> float:
         return self.a0 * self.r**k
@@ -178,13 +233,16 @@ class StepDecay(StepSize):
     """``a_k = a0 gamma^floor(k / every)`` (torch's StepLR)."""
 
     def __init__(self, a0: float, gamma: float, every: int) -> None:
-        if not a0 > 0:
-            raise ValueError(f"a0 must be > 0, got {a0}")
-        if not 0 < gamma <= 1:
-            raise ValueError(f"gamma must be in (0, 1], got {gamma}")
-        if int(every) != every or every < 1:
-            raise ValueError(f"every must be an integer >= 1, got {every}")
+        if isinstance(every, float) and every.is_integer():
+            every = int(every)
+        self.a0, self.gamma, self.every = a0, gamma, every
+        self.validate()
         self.a0, self.gamma, self.every = float(a0), float(gamma), int(every)
+
+    def validate(self) -> None:
+        _positive("a0", self.a0)
+        _in_range("gamma", self.gamma, "0", "1", True, 0.0, 1.0)
+        _count("every", self.every, 1)
 
     def __call__(self, k: int) -> float:
         return self.a0 * self.gamma ** (k // self.every)
@@ -194,13 +252,16 @@ class Cosine(StepSize):
     """Cosine annealing from ``a0`` to ``a_min`` over ``T`` steps, then ``a_min``."""
 
     def __init__(self, a0: float, T: int, a_min: float = 0.0) -> None:
-        if not a0 > 0:
-            raise ValueError(f"a0 must be > 0, got {a0}")
-        if int(T) != T or T < 1:
-            raise ValueError(f"T must be an integer >= 1, got {T}")
-        if not 0 <= a_min <= a0:
-            raise ValueError(f"a_min must be in [0, a0], got {a_min}")
+        if isinstance(T, float) and T.is_integer():
+            T = int(T)
+        self.a0, self.T, self.a_min = a0, T, a_min
+        self.validate()
         self.a0, self.T, self.a_min = float(a0), int(T), float(a_min)
+
+    def validate(self) -> None:
+        _positive("a0", self.a0)
+        _count("T", self.T, 1)
+        _in_range("a_min", self.a_min, "0", "a0", False, 0.0, self.a0)
 
     def __call__(self, k: int) -> float:
         if k >= self.T:
@@ -212,27 +273,46 @@ class LinearDecay(StepSize):
     """Linear decay from ``a0`` to ``a_end`` over ``T`` steps, then ``a_end`` (SB3's linear schedule)."""
 
     def __init__(self, a0: float, T: int, a_end: float = 0.0) -> None:
-        if not a0 > 0:
-            raise ValueError(f"a0 must be > 0, got {a0}")
-        if int(T) != T or T < 1:
-            raise ValueError(f"T must be an integer >= 1, got {T}")
-        if not 0 <= a_end <= a0:
-            raise ValueError(f"a_end must be in [0, a0], got {a_end}")
+        if isinstance(T, float) and T.is_integer():
+            T = int(T)
+        self.a0, self.T, self.a_end = a0, T, a_end
+        self.validate()
         self.a0, self.T, self.a_end = float(a0), int(T), float(a_end)
+
+    def validate(self) -> None:
+        _positive("a0", self.a0)
+        _count("T", self.T, 1)
+        _in_range("a_end", self.a_end, "0", "a0", False, 0.0, self.a0)
 
     def __call__(self, k: int) -> float:
         return self.a_end if k >= self.T else self.a0 + (self.a_end - self.a0) * k / self.T
 
 
 class Piecewise(StepSize):
-    """``pieces[i]`` for ``k < boundaries[i]``; the last piece for all later k (index shifted to start at 0)."""
+    """``pieces[i]`` for ``k < boundaries[i]``; the last piece for all later k (index shifted to start at 0).
+
+    A piece may be any callable ``k -> a_k``; only the library's families get closed-form verdicts.
+    """
 
     def __init__(self, pieces: list[StepSize], boundaries: list[int]) -> None:
-        if len(pieces) != len(boundaries) + 1:
+        self.pieces, self.boundaries = list(pieces), list(boundaries)
+        self.validate()
+        self.boundaries = [int(b) for b in boundaries]
+
+    def validate(self) -> None:
+        if len(self.pieces) != len(self.boundaries) + 1:
             raise ValueError("pieces must have one more entry than boundaries")
-        if any(b2 <= b1 for b1, b2 in zip(boundaries, boundaries[1:])) or (boundaries and boundaries[0] < 1):
-            raise ValueError(f"boundaries must be increasing positive integers, got {boundaries}")
-        self.pieces, self.boundaries = list(pieces), [int(b) for b in boundaries]
+        if not all(callable(p) for p in self.pieces):
+            raise ValueError("pieces must be callables k -> a_k")
+        b = self.boundaries
+        if any(isinstance(x, bool) or not isinstance(x, (int, np.integer)) for x in b) or \
+                any(b2 <= b1 for b1, b2 in zip(b, b[1:])) or (b and b[0] < 1):
+            raise ValueError(f"boundaries must be increasing positive integers, got {b}")
+
+    def spans(self) -> list[tuple[int, int | None]]:
+        """``(start, end)`` of each piece's index range (``end`` None for the last, unbounded one)."""
+        starts = [0, *self.boundaries]
+        return list(zip(starts, [*self.boundaries, None]))
 
     def __call__(self, k: int) -> float:
         start = 0

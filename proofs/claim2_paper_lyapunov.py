@@ -149,6 +149,28 @@ def real_learner_run(seed: int, decisions: int, every: int = 25):
     return monitor, cfg
 
 
+def funnel_at_cap(alpha_max: float, n_states: int = 6, step: float = 0.5, seed: int = 0) -> dict[str, float]:
+    """One relaxed soft Q-iteration step at a fixed alpha_m = alpha_max on the funnel SMDP of claim 3b.
+
+    From ``Q = Q*_alpha_max + 1`` on every (a, D) of state 0 (the state every action leads to), the
+    step ``Q <- Q + step (T Q - Q)`` moves the error on state 0 to ``1 - step (1 - gamma)`` and spreads
+    ``step gamma`` onto every other entry, so ``sum (Q - Q*)^2`` (and V, whose alpha_m term is fixed)
+    grows whenever ``(n_states - 1) (step gamma)^2 + (1 - step (1 - gamma))^2 > 1``.
+    """
+    from lyap_rl.proofs.claim3_contraction import funnel_smdp
+
+    mdp = funnel_smdp(n_states, seed=seed)
+    qs = soft_q_star(mdp, alpha_m=alpha_max, temperature=TEMP, gamma=GAMMA, eps_coef=EPS, tol=1e-12).q
+    q = qs.copy()
+    q[0] += 1.0
+    q1 = q + step * (soft_bellman(q, mdp.reward(alpha_max, EPS), mdp.P, mdp.discounts(GAMMA), TEMP) - q)
+    v0 = 0.5 * alpha_max**2 + float(((q - qs) ** 2).sum())
+    v1 = 0.5 * alpha_max**2 + float(((q1 - qs) ** 2).sum())
+    return {"construction": f"funnel SMDP ({n_states} states, every action leads to state 0), alpha_m fixed at "
+                            f"alpha_max = {alpha_max}", "Q0 - Q*": "+1 on every (a, D) of state 0",
+            "relaxed_step": step, "V_before": v0, "V_after": v1}
+
+
 def run(quick: bool = False, seed: int = 0) -> list[VerificationResult]:
     t0 = time.perf_counter()
     iters = 60 if quick else 300
@@ -159,7 +181,7 @@ def run(quick: bool = False, seed: int = 0) -> list[VerificationResult]:
     for fixed in (False, True):
         V = lyapunov(traj, fixed)
         rises = np.diff(V) > 0
-        results.append(_at_cap_check(
+        res = _at_cap_check(
             "2a" if not fixed else "2b",
             "stable at alpha_max: once alpha_m = alpha_max, V does not increase"
             + (" [Q* frozen at alpha_m0]" if fixed else " [Q* recomputed at the current alpha_m]"),
@@ -170,7 +192,21 @@ def run(quick: bool = False, seed: int = 0) -> list[VerificationResult]:
              "V_rises_elsewhere": int(np.sum(rises)) - int(np.sum(rises[inc])),
              "V_first": float(V[0]), "V_last": float(V[-1]),
              "note": "the paper itself says V grows while alpha_m grows, so rises at increases refute nothing; "
-                     "with Q* frozen, Q converges to Q*_alpha_max and V to a positive constant, not its minimum"}))
+                     "with Q* frozen, Q converges to Q*_alpha_max and V to a positive constant, not its minimum"})
+        if not fixed and res.status != "refuted":
+            # one run from Q = 0 that happens not to rise proves nothing; claim 3b's funnel construction
+            # applies at any fixed alpha_m, alpha_max included, and is a counterexample to the claim as stated
+            t1 = time.perf_counter()
+            cx = funnel_at_cap(alpha_max, seed=seed)
+            margin = decrease_margin(cx["V_before"], cx["V_after"])
+            if margin < 0:
+                res = VerificationResult(
+                    res.claim_id, res.statement, "refuted", float(margin),
+                    res.method + "; and the exact funnel construction of 3b at alpha_m = alpha_max (one relaxed "
+                    "step of exact soft Q-iteration from a chosen Q)", res.n_checked + 1, seed, cx,
+                    res.runtime + time.perf_counter() - t1,
+                    {**res.evidence, "learning_run_status": res.status})
+        results.append(res)
 
     # the paper's derivative vs the exact finite-difference identity
     t0 = time.perf_counter()
@@ -212,7 +248,9 @@ def run(quick: bool = False, seed: int = 0) -> list[VerificationResult]:
     rec = monitor.records
     V, alpha = np.array([r.V_moving for r in rec]), np.array([r.alpha_m for r in rec])
     res = _at_cap_check(
-        "2e", "stable at alpha_max along real MOSEAC training [Q* recomputed at the current alpha_m]",
+        "2e", "stable at alpha_max along real MOSEAC training [Q* recomputed at the current alpha_m; not the "
+              "learner's fixed point: its buffer keeps rewards scored at collection time (relabel=False) under "
+              "alpha_m from alpha_m0 up, and its continuous actor's differential entropy is not the SMDP's]",
         V, alpha, cfg.alpha_max,
         "LyapunovMonitor: the library's MOSEAC agent trained on a 4-state, 2-action, 3-duration SMDP env (one-hot "
         "observations), critic evaluated on every (s, a bin centre, D) every 25 updates, exact soft Q*",

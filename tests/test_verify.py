@@ -279,8 +279,11 @@ def test_claim2_refutes_on_a_real_run():
     from lyap_rl.proofs import claim2_paper_lyapunov as c2
 
     a, b, c, d, e = c2.run(quick=True)
-    # exact iteration, Q* at the current alpha_m: no rise at the cap on this run (a search cannot prove it)
-    assert a.status == "inconclusive" and a.evidence["steps_at_cap"] > 0 and a.evidence["rises_at_cap"] == 0
+    # exact iteration, Q* at the current alpha_m: no rise at the cap on this run, but the funnel
+    # construction at alpha_m = alpha_max refutes the claim (hand value: 2 + 6 * 0.95^2 + 30 * 0.45^2)
+    assert a.evidence["learning_run_status"] == "inconclusive" and a.evidence["rises_at_cap"] == 0
+    assert a.status == "refuted" and a.counterexample["V_before"] == pytest.approx(8.0)
+    assert a.counterexample["V_after"] == pytest.approx(13.49, abs=1e-9)
     assert a.evidence["V_rises_at_alpha_m_increases"] > 0  # reported as evidence, not as a refutation
     # Q* frozen at alpha_m0: V rises after the cap, converging to a positive constant
     assert b.status == "refuted" and b.counterexample["V_k+1"] > b.counterexample["V_k"]

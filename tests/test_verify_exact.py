@@ -22,6 +22,10 @@ class Scripted:
         return v
 
 
+INC = "an increase is by psi, or to the cap when a_{t-1} + psi >= alpha_max"
+WIN = "an increase needs a full window with a falling trend (exact slope)"
+
+
 def _v(values, stream, *, alpha_m0=1.0, psi=0.5, alpha_max=2.0, window=2, rtol=1e-12):
     bound = max(0, math.ceil((alpha_max - alpha_m0) / psi))
     return _violation(lambda: Scripted(values), list(stream), alpha_m0=alpha_m0, psi=psi, alpha_max=alpha_max,
@@ -54,21 +58,23 @@ def test_increase_count_violation_record():
 
 
 def test_increase_size_violation_record():
-    assert _v([1.0, 1.25], [1.0, 0.0]) == {"property": "an increase is by psi or to the cap", "step": 0.25,
-                                           "episode": 2, "alpha_m": 1.25, "previous": 1.0}
+    assert _v([1.0, 1.25], [1.0, 0.0]) == {"property": INC, "step": 0.25, "episode": 2, "alpha_m": 1.25,
+                                           "previous": 1.0}
+    # a jump to the cap from further than psi below it (1.0 + 0.5 < 2.0)
+    assert _v([1.0, 2.0], [1.0, 0.0])["property"] == INC
 
 
 def test_window_violation_records():
     early = _v([1.5], [0.0])
-    assert set(early) == {"property", "window_rewards", "slope", "episode", "alpha_m", "previous"}
-    assert early["property"] == "an increase needs a full window with a falling trend"
-    assert early["window_rewards"] == [0.0] and math.isnan(early["slope"])
+    assert set(early) == {"property", "window_rewards", "slope", "slope_exact", "episode", "alpha_m", "previous"}
+    assert early["property"] == WIN
+    assert early["window_rewards"] == [0.0] and math.isnan(early["slope"]) and early["slope_exact"] is None
     assert (early["episode"], early["alpha_m"], early["previous"]) == (1, 1.5, 1.0)
     rising = _v([1.0, 1.5], [0.0, 0.5])
-    assert rising == {"property": "an increase needs a full window with a falling trend", "window_rewards": [0.0, 0.5],
-                      "slope": 0.5, "episode": 2, "alpha_m": 1.5, "previous": 1.0}
+    assert rising == {"property": WIN, "window_rewards": [0.0, 0.5], "slope": 0.5, "slope_exact": "1/2",
+                      "episode": 2, "alpha_m": 1.5, "previous": 1.0}
     flat = _v([1.0, 1.5], [1.0, 1.0])  # a zero slope is not a fall
-    assert flat["property"] == "an increase needs a full window with a falling trend" and flat["slope"] == 0.0
+    assert flat["property"] == WIN and flat["slope"] == 0.0 and flat["slope_exact"] == "0"
     # the window since the last increase only: a fall before it does not count
     rec = _v([1.0, 1.5, 2.0], [1.0, 0.0, -1.0], window=2)
     assert rec["window_rewards"] == [-1.0] and rec["episode"] == 3
@@ -78,15 +84,16 @@ def test_legal_increases_pass():
     assert _v([1.0, 1.5, 1.5, 2.0], [1.0, 0.0, 1.0, 0.0]) is None
     assert _v([1.0, 1.2], [1.0, 0.0], alpha_max=1.2) is None  # a step short of psi that lands on the cap
     assert _v([1.0, 1.2], [1.0, 0.0], alpha_max=1.2, rtol=0.0) is None  # exactly on the cap, zero tolerance
-    assert _v([1.0, 1.0 + 0.5 * (1 + 1e-7)], [1.0, 0.0]) is None  # psi up to a relative 1e-6
+    assert _v([1.0, 1.0 + 0.5 * (1 + 1e-7)], [1.0, 0.0], rtol=1e-6) is None  # psi up to the relative rtol
+    assert _v([1.0, 1.0 + 0.5 * (1 + 1e-7)], [1.0, 0.0])["property"] == INC  # ... and the default is 1e-12
     assert _v([1.0, 1.0 + 0.5 * 1.9], [1.0, 0.0], alpha_max=3.0)["step"] == pytest.approx(0.95)
     # psi = 1e-8: a step 5e-13 off is 5e-5 relative (over 1e-6) but within the absolute 1e-12
     assert _v([1.0, 1.0 + 1e-8 + 5e-13], [1.0, 0.0], psi=1e-8) is None
-    # the absolute tolerance scales with alpha_max: 1e-12 * 1000 = 1e-9
-    assert _v([1.0, 1000.0 - 5e-10], [1.0, 0.0], psi=600.0, alpha_max=1000.0) is None
+    # the absolute tolerance scales with alpha_max: 1e-12 * 1000 = 1e-9 (601 + 600 passes the cap)
+    assert _v([1.0, 601.0, 601.0, 1000.0 - 5e-10], [1.0, 0.0, 1.0, 0.0], psi=600.0, alpha_max=1000.0) is None
     # ... and is 1e-12 (not more) for alpha_max <= 1: a step short of the cap by 1.5e-12 is no step to the cap
-    rec = _v([0.5, 1.0 - 1.5e-12], [1.0, 0.0], alpha_m0=0.5, psi=0.3, alpha_max=1.0)
-    assert rec["property"] == "an increase is by psi or to the cap"
+    rec = _v([0.5, 1.0 - 1.5e-12], [1.0, 0.0], alpha_m0=0.5, psi=0.6, alpha_max=1.0)
+    assert rec["property"] == INC
 
 
 def test_check_alpha_m_schedule_result_fields():
@@ -98,23 +105,29 @@ def test_check_alpha_m_schedule_result_fields():
     assert r.method == ("hypothesis-driven adversarial search over reward streams (shrunk counterexample, re-checked "
                         "on a fresh schedule) + a falling probe stream reaching the cap")
     assert r.evidence == {"note": "no violation found; a black-box schedule can be tested, not proved",
-                         "cap_probe": True, "cap_probe_episodes": 8}  # (bound + 2) * window
+                         "cap_probe": True, "cap_probe_episodes": 208,  # (2 bound + 100) * window
+                         "cap_probe_windows": 104, "cap_probe_past_cap": True}
     assert r.counterexample is None and 1 < r.n_checked <= 6  # the probe plus at most max_examples streams
 
 
 def test_check_alpha_m_schedule_without_the_probe():
     r = check_alpha_m_schedule(lambda: AlphaMSchedule(1.0, 0.5, 2.0, 2), alpha_m0=1.0, psi=0.5, alpha_max=2.0,
-                               window=2, max_examples=3, probe_limit=7)
+                               window=2, max_examples=3, probe_limit=1)  # shorter than a window: no probe
     assert not r.method.endswith("cap") and r.evidence["cap_probe"] is False and r.n_checked <= 3
+    cut = check_alpha_m_schedule(lambda: AlphaMSchedule(1.0, 0.5, 2.0, 2), alpha_m0=1.0, psi=0.5, alpha_max=2.0,
+                                 window=2, max_examples=3, probe_limit=5)  # cut before the cap (2 increases)
+    assert cut.evidence["cap_probe"] and cut.evidence["cap_probe_episodes"] == 5
+    assert cut.evidence["cap_probe_past_cap"] is False
 
 
 def test_check_alpha_m_schedule_refutes_with_the_probe_stream():
     # steps by 2 psi on the probe's first full falling window
     r = check_alpha_m_schedule(lambda: Scripted([1.0, 1.5]), alpha_m0=1.0, psi=0.25, alpha_max=2.0, window=2)
     assert r.status == "refuted" and r.margin == -1.0 and r.n_checked == 1
-    assert r.counterexample["stream"] == [float(x) for x in np.linspace(1.0, -1.0, (4 + 2) * 2)]
+    # the probe's prefix up to the violation (the probe is (2 bound + 100) windows long)
+    assert r.counterexample["stream"] == [float(x) for x in np.linspace(1.0, -1.0, (2 * 4 + 100) * 2)][:2]
     assert {k: r.counterexample[k] for k in ("property", "episode", "alpha_m")} == {
-        "property": "an increase is by psi or to the cap", "episode": 2, "alpha_m": 1.5}
+        "property": INC, "episode": 2, "alpha_m": 1.5}
 
 
 def test_check_alpha_m_schedule_refutes_by_search():
@@ -183,7 +196,7 @@ PS = "p-series: sum (k+k0)^-p diverges iff p <= 1"
     (lambda: LinearDecay(1.0, 4, 0.5), "refuted", ["sum a_k^2 < inf"],
      {"tail_constant": 0.5, "sum_a2_exceeds": 1e6, "by_index": 4 + 4_000_000}, "constant tail after T"),
     (lambda: Piecewise([Constant(1.0), PowerDecay(1.0, 0.75)], [10]), "holds", None, {"p": 0.75, "decided_by": "last piece"},
-     "a finite prefix does not change convergence; " + PS),
+     "a finite prefix of finite terms does not change convergence; " + PS),
 ])
 def test_robbins_monro_exact_verdicts(schedule, status, violated, cert, why):
     schedule = schedule()  # built inside the test (see test_step_size_values_by_hand)
@@ -242,11 +255,12 @@ def test_family_of_and_exact_refuse_what_they_cannot_prove():
 
 @pytest.mark.parametrize("fn, p, lean, near", [
     (lambda k: (k + 1.0) ** -0.75, 0.75, "holds", False),
-    (lambda k: (k + 1.0) ** -0.55, 0.55, "holds", True),
-    (lambda k: (k + 1.0) ** -0.95, 0.95, "holds", True),
+    (lambda k: (k + 1.0) ** -0.55, 0.55, "none", True),  # no lean within 0.15 of a boundary
+    (lambda k: (k + 1.0) ** -0.95, 0.95, "none", True),
+    (lambda k: (k + 1.0) ** -0.3, 0.3, "refuted", False),
     (lambda k: (k + 1.0) ** -2.0, 2.0, "refuted", False),
     (lambda k: 0.01, 0.0, "refuted", False),
-    (lambda k: (k + 1.0) ** -0.92 if k % 2 else 0.0, 0.92, "holds", True),  # zeros are left out of the fit
+    (lambda k: (k + 1.0) ** -0.92 if k % 2 else 0.0, 0.92, "none", True),  # zeros are left out of the fit
 ])
 def test_black_box_tail_fit(fn, p, lean, near):
     r = check_robbins_monro(fn, name="bb", k_max=10**5)
@@ -450,7 +464,7 @@ def test_finite_smdps_respect_their_sizes(data):
     m = data.draw(finite_smdps(max_states=3, max_actions=2, max_durations=2, reward_bound=0.5))
     n_s, n_a, n_d = m.r_task.shape
     assert 1 <= n_s <= 3 and 1 <= n_a <= 2 and 1 <= n_d <= 2 and m.P.shape == (n_s, n_a, n_d, n_s)
-    assert np.all(np.abs(m.r_task) <= 0.5) and np.all(m.P > 0)
+    assert np.all(np.abs(m.r_task) <= 0.5) and np.all(m.P >= 0)
     np.testing.assert_allclose(m.P.sum(-1), 1.0, rtol=1e-12)
 
 

@@ -6,15 +6,19 @@ Properties, for every stream of episode mean rewards fed to a fresh schedule (``
 1. ``alpha_m0 <= a_t <= alpha_max`` (bounded, the paper's cap);
 2. ``a_t >= a_{t-1}`` (monotone);
 3. at most ``ceil((alpha_max - alpha_m0) / psi)`` increases;
-4. an increase at t is by ``psi`` or to the cap;
+4. an increase at t is by ``psi`` (up to ``rtol``), or lands on the cap where one more ``psi`` would
+   reach it (``a_{t-1} + psi >= alpha_max``): a jump to the cap from further below is a violation;
 5. no increase without a falling trend: at an increase, the last ``window`` rewards since the previous
-   increase (the window is cleared after each one) have a negative least-squares slope, computed here
-   independently with ``scipy.stats.linregress``.
+   increase (the window is cleared after each one) have a negative least-squares slope. Its sign is
+   decided exactly: the textbook slope ``(n sum x y - sum x sum y) / (n sum x^2 - (sum x)^2)`` in
+   :class:`fractions.Fraction` (every float is an exact rational), so rounding can neither hide a tiny
+   negative slope nor invent one where the exact slope is 0.
 
 The search is adversarial and driven by hypothesis (``hypothesis.find``): it looks for a stream that
 violates a property and shrinks it to a small one, which is returned as the counterexample, re-checked
-on a fresh schedule. A deterministic probe adds a strictly falling stream long enough to reach the cap
-(when that takes at most ``probe_limit`` episodes). A user's schedule is a black box: finding nothing
+on a fresh schedule. A deterministic probe adds a strictly falling stream of
+``2 * bound + 100`` full windows (``bound`` the increases the cap allows), far past the cap, cut at
+``probe_limit`` episodes. A user's schedule is a black box: finding nothing
 is "inconclusive" (tested, not proved); a violation is "refuted" with the stream.
 """
 
@@ -23,16 +27,26 @@ from __future__ import annotations
 import math
 import random
 import time
+from fractions import Fraction
 from typing import Any, Callable, Protocol
 
 import numpy as np
-from scipy import stats
-
 from .result import VerificationResult
 
 
 class AlphaMLike(Protocol):
     def observe_episode(self, mean_reward: float) -> float: ...
+
+
+def exact_slope(values: list[float]) -> Fraction:
+    """Exact least-squares slope of ``values`` against 0..n-1 (n >= 2), in rational arithmetic."""
+    n = len(values)
+    xs = [Fraction(i) for i in range(n)]
+    ys = [Fraction(float(v)) for v in values]
+    sx, sy = sum(xs), sum(ys, Fraction(0))
+    sxy = sum((x * y for x, y in zip(xs, ys)), Fraction(0))
+    sxx = sum(x * x for x in xs)
+    return (n * sxy - sx * sy) / (n * sxx - sx * sx)
 
 
 def _violation(make_schedule: Callable[[], AlphaMLike], stream: list[float], *, alpha_m0: float, psi: float,
@@ -55,13 +69,17 @@ def _violation(make_schedule: Callable[[], AlphaMLike], stream: list[float], *, 
             if increases > bound:
                 return {"property": f"at most ceil((alpha_max - alpha_m0) / psi) = {bound} increases",
                         "increases": increases, **where}
-            if not (math.isclose(a - prev, psi, rel_tol=1e-6, abs_tol=tol) or abs(a - alpha_max) <= tol):
-                return {"property": "an increase is by psi or to the cap", "step": a - prev, **where}
+            by_psi = math.isclose(a - prev, psi, rel_tol=rtol, abs_tol=tol)
+            to_cap = abs(a - alpha_max) <= tol and prev + psi >= alpha_max - tol
+            if not (by_psi or to_cap):
+                return {"property": "an increase is by psi, or to the cap when a_{t-1} + psi >= alpha_max",
+                        "step": a - prev, **where}
             last = since[-window:]
-            slope = stats.linregress(np.arange(len(last)), last).slope if len(last) == window else math.nan
-            if len(since) < window or not slope < 0:
-                return {"property": "an increase needs a full window with a falling trend",
-                        "window_rewards": last, "slope": slope, **where}
+            slope = exact_slope(last) if len(last) == window else None
+            if slope is None or not slope < 0:
+                return {"property": "an increase needs a full window with a falling trend (exact slope)",
+                        "window_rewards": last, "slope": math.nan if slope is None else float(slope),
+                        "slope_exact": None if slope is None else str(slope), **where}
             since = []
         prev = a
     return None
@@ -85,8 +103,9 @@ def check_alpha_m_schedule(make_schedule: Callable[[], AlphaMLike], *, alpha_m0:
     seed
         Seeds the search.
     rtol
-        Relative tolerance of the size of an increase (psi, up to floating-point noise); the bounds
-        and monotonicity are checked exactly.
+        Relative tolerance of the size of an increase (``psi`` up to floating-point noise; also
+        ``rtol * max(1, alpha_max)`` absolute, the noise of ``alpha_m0 + k psi``); the bounds,
+        monotonicity and the trend's sign are checked exactly.
     """
     from hypothesis import HealthCheck, Phase, find, settings
     from hypothesis.errors import NoSuchExample
@@ -105,12 +124,18 @@ def check_alpha_m_schedule(make_schedule: Callable[[], AlphaMLike], *, alpha_m0:
     kw = dict(alpha_m0=alpha_m0, psi=psi, alpha_max=alpha_max, window=window, bound=bound, rtol=rtol)
     found: dict[str, Any] | None = None
     stream: list[float] = []
-    # the cap probe: a strictly falling stream, one full window per increase, past the cap
-    probe_len = (bound + 2) * window
-    probed = probe_len <= probe_limit
+    # the cap probe: a strictly falling stream, one full window per increase, far past the cap (a
+    # schedule may breach it only after many capped windows); cut at probe_limit episodes
+    probe_len = min((2 * bound + 100) * window, max(probe_limit, 0))
+    probed = probe_len >= window
     if probed:
         stream = list(np.linspace(1.0, -1.0, probe_len))
         found = _violation(make_schedule, stream, **kw)
+        if found is not None:
+            # a schedule sees only the past: the prefix up to the violation is the counterexample,
+            # re-verified on a fresh schedule
+            stream = stream[:found["episode"]]
+            found = _violation(make_schedule, stream, **kw)
     n = 1 if probed else 0
     if found is None:
         counter = {"n": 0}
@@ -139,4 +164,6 @@ def check_alpha_m_schedule(make_schedule: Callable[[], AlphaMLike], *, alpha_m0:
     return VerificationResult(f"alpha_m:{name}", statement, "inconclusive", math.nan, method, n, seed, None,
                               time.perf_counter() - t0,
                               {"note": "no violation found; a black-box schedule can be tested, not proved",
-                               "cap_probe": probed, "cap_probe_episodes": probe_len})
+                               "cap_probe": probed, "cap_probe_episodes": probe_len,
+                               "cap_probe_windows": probe_len // window,
+                               "cap_probe_past_cap": probe_len >= (bound + 1) * window})

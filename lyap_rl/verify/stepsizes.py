@@ -20,6 +20,8 @@ from .result import VerificationResult
 
 STATEMENT = "sum_k a_k = inf and sum_k a_k^2 < inf (Robbins-Monro)"
 LEVEL = 1e6  # partial-sum level used to certify divergence
+NEAR_BOUNDARY = 0.15  # a black box's fitted exponent this close to 1/2 or 1 gets no lean
+LOG_DRIFT = 0.01  # change of the local decay exponent between the tail's halves that signals a log factor
 
 
 def _power_sum_bound(c: float, p: float, k0: float) -> float:
@@ -42,23 +44,52 @@ def _power_divergence_index(c: float, p: float, k0: float, level: float) -> int:
 
 
 KNOWN = (Constant, PowerDecay, Exponential, StepDecay, Cosine, LinearDecay, Piecewise)
+PREFIX_LIMIT = 10**6  # longest finite prefix of black-box pieces a Piecewise check evaluates term by term
 
 
 def family_of(schedule: object) -> type | None:
     """The known family whose closed form ``schedule`` really evaluates, or None.
 
     Being an instance is not enough: a subclass that overrides ``__call__`` behaves as it likes, so it
-    gets no family proof. A Piecewise counts only when its last piece (which decides convergence)
-    is itself of a known family.
+    gets no family proof. The parameters are validated now (they may have been changed since
+    construction): out of range is a ValueError naming the parameter. A Piecewise counts only when its
+    last piece (which decides convergence) is itself of a known family and each earlier piece is of a
+    known family or spans at most ``PREFIX_LIMIT`` indices (evaluated term by term by the check).
     """
     for cls in KNOWN:
         if isinstance(schedule, cls):
             if type(schedule).__call__ is not cls.__call__:
                 return None
-            if cls is Piecewise and family_of(schedule.pieces[-1]) is None:
-                return None
+            try:
+                schedule.validate()
+            except ValueError as err:
+                raise ValueError(f"{type(schedule).__name__}: {err} (checked as it is now)") from None
+            if cls is Piecewise:
+                if family_of(schedule.pieces[-1]) is None:
+                    return None
+                for piece, (start, end) in zip(schedule.pieces[:-1], schedule.spans()):
+                    if family_of(piece) is None and end - start > PREFIX_LIMIT:
+                        return None
             return cls
     return None
+
+
+def _prefix_terms(schedule: Piecewise) -> tuple[int, int]:
+    """Evaluate the black-box pieces of a Piecewise prefix term by term; (pieces, terms) evaluated.
+
+    A known family's values on a finite range are finite and >= 0 by its validated parameters; a
+    black box's are checked: a NaN, infinite or negative step size is a ValueError naming its index."""
+    pieces = terms = 0
+    for i, (piece, (start, end)) in enumerate(zip(schedule.pieces[:-1], schedule.spans())):
+        if family_of(piece) is not None:
+            continue
+        pieces += 1
+        for j in range(end - start):
+            a = float(piece(j))
+            if not (math.isfinite(a) and a >= 0):
+                raise ValueError(f"piece {i} gives a_{start + j} = {a!r}: step sizes must be finite and >= 0")
+        terms += end - start
+    return pieces, terms
 
 
 def _exact(schedule: StepSize) -> tuple[bool, bool, dict, str]:
@@ -94,8 +125,11 @@ def _exact(schedule: StepSize) -> tuple[bool, bool, dict, str]:
                                  "by_index": T + int(math.ceil(LEVEL / tail**2))}, "constant tail after T"
         return False, True, {"sum_a_equals": head}, "zero after T steps: finite sum"
     if isinstance(schedule, Piecewise):
+        pieces, terms = _prefix_terms(schedule)
         s, q, cert, why = _exact(schedule.pieces[-1])
-        return s, q, {**cert, "decided_by": "last piece"}, "a finite prefix does not change convergence; " + why
+        checked = f" (black-box prefix pieces: {pieces}, {terms} terms checked finite)" if pieces else ""
+        return s, q, {**cert, "decided_by": "last piece"}, \
+            "a finite prefix of finite terms does not change convergence" + checked + "; " + why
     raise TypeError(f"no exact rule for {type(schedule).__name__}")
 
 
@@ -109,7 +143,9 @@ def check_robbins_monro(schedule: StepSize | Callable[[int], float], *, name: st
         A :mod:`lyap_rl.schedules` step-size object (exact verdict; see :func:`family_of`) or any
         callable ``k -> a_k`` (numerical tail analysis: always "inconclusive",
         with the fitted decay exponent as evidence; NaN, infinite or negative step sizes are a
-        ValueError).
+        ValueError). The evidence leans ("holds"/"refuted") only where a power law decides: no lean
+        within ``NEAR_BOUNDARY`` of p = 1/2 or p = 1, nor when the local exponent drifts along the
+        tail (a log factor such as ``1/(k log k)``, which a fitted exponent misjudges).
     name
         Label in the result.
     k_max
@@ -132,17 +168,29 @@ def check_robbins_monro(schedule: StepSize | Callable[[int], float], *, name: st
     if np.any(~np.isfinite(a)) or np.any(a < 0):
         raise ValueError(f"{name}: step sizes must be finite and >= 0")
     if np.all(a == 0):
-        p_hat = float("inf")
+        p_hat, drift = float("inf"), 0.0
     else:
         pos = a > 0
-        p_hat = float(-np.polyfit(np.log(ks[pos]), np.log(a[pos]), 1)[0])
-    lean = "holds" if 0.5 < p_hat <= 1 else "refuted"
-    near = min(abs(p_hat - 0.5), abs(p_hat - 1.0)) < 0.1
+        lk, la = np.log(ks[pos]), np.log(a[pos])
+        p_hat = float(-np.polyfit(lk, la, 1)[0])
+        # a log factor (1/(k log k), 1/(k log^2 k)) shows as a local exponent that drifts along the tail:
+        # d log a / d log k = p + q / log k; a pure power law's local exponent is constant
+        half = len(lk) // 2
+        drift = float(-np.polyfit(lk[:half], la[:half], 1)[0] + np.polyfit(lk[half:], la[half:], 1)[0]) \
+            if half >= 2 else 0.0
+    log_factor = abs(drift) > LOG_DRIFT
+    near = min(abs(p_hat - 0.5), abs(p_hat - 1.0)) < NEAR_BOUNDARY
+    if near or log_factor:
+        # near p = 1/2 or p = 1 a log factor decides convergence, and a finite tail cannot see it
+        lean = "none"
+    else:
+        lean = "holds" if 0.5 < p_hat <= 1 else "refuted"
     return VerificationResult(
         claim_id=f"robbins-monro:{name}", statement=STATEMENT, status="inconclusive",
         margin=float("nan"), method="numerical tail analysis of a black-box callable (no proof possible)",
         n_checked=len(ks), runtime=time.perf_counter() - t0,
         evidence={"fitted_exponent": p_hat, "evidence_leans": lean, "near_boundary": near,
+                  "local_exponent_drift": drift, "log_factor_suspected": log_factor,
                   "k_range": [int(ks[0]), int(ks[-1])]})
 
 

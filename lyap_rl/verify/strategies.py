@@ -11,12 +11,13 @@
 
 Example, a property test of your own schedule::
 
-    from hypothesis import given
+    from hypothesis import given, strategies as st
     from lyap_rl.verify.strategies import alpha_m_params, reward_streams
 
-    @given(alpha_m_params(), reward_streams(window=5))
-    def test_my_schedule_stays_capped(params, stream):
+    @given(alpha_m_params(max_window=5), st.data())
+    def test_my_schedule_stays_capped(params, data):
         a0, psi, a_max, w = params
+        stream = data.draw(reward_streams(window=w))
         s = MySchedule(a0, psi, a_max, w)
         assert all(a0 <= s.observe_episode(r) <= a_max for r in stream)
 """
@@ -42,32 +43,54 @@ def duration_sets(draw, max_size: int = 4, unit: float = 1.0, max_multiple: int 
 @st.composite
 def finite_smdps(draw, max_states: int = 4, max_actions: int = 3, max_durations: int = 3,
                  reward_bound: float = 1.0) -> FiniteSMDP:
-    """A finite semi-MDP: Dirichlet-like transitions from drawn weights, task rewards in
-    ``[-reward_bound, reward_bound]``, durations from :func:`duration_sets`."""
+    """A finite semi-MDP with task rewards in ``[-reward_bound, reward_bound]`` and durations from
+    :func:`duration_sets`.
+
+    Each row ``P[s, a, D, :]`` has a drawn dominant next state (weight 1) plus drawn weights times a
+    noise level chosen per SMDP from {0, 1e-3, 0.1, 1}: level 0 gives deterministic kernels, and since
+    hypothesis favours small indices, funnels (many rows into one state) are common. These are the
+    SMDPs on which the sum of squared Q errors grows along exact value iteration (claim 3b).
+    """
     n_s = draw(st.integers(1, max_states))
     n_a = draw(st.integers(1, max_actions))
     d = draw(duration_sets(max_size=max_durations))
     shape = (n_s, n_a, len(d))
-    w = np.array(draw(st.lists(st.floats(0.0, 1.0), min_size=int(np.prod(shape)) * n_s,
-                               max_size=int(np.prod(shape)) * n_s))).reshape(*shape, n_s) + 1e-3
-    r = np.array(draw(st.lists(st.floats(-reward_bound, reward_bound), min_size=int(np.prod(shape)),
-                               max_size=int(np.prod(shape))))).reshape(shape)
+    rows = int(np.prod(shape))
+    noise = draw(st.sampled_from([0.0, 1e-3, 0.1, 1.0]))
+    dominant = np.array(draw(st.lists(st.integers(0, n_s - 1), min_size=rows, max_size=rows)))
+    w = noise * np.array(draw(st.lists(st.floats(0.0, 1.0), min_size=rows * n_s, max_size=rows * n_s)))
+    w = w.reshape(rows, n_s)
+    w[np.arange(rows), dominant] += 1.0
+    w = w.reshape(*shape, n_s)
+    r = np.array(draw(st.lists(st.floats(-reward_bound, reward_bound), min_size=rows,
+                               max_size=rows))).reshape(shape)
     return FiniteSMDP(w / w.sum(-1, keepdims=True), r, d)
 
 
 @st.composite
 def reward_streams(draw, window: int = 20, max_length: int = 200) -> list[float]:
-    """Episode mean rewards in blocks: strictly falling runs of a window's length (they trigger an
-    alpha_m increase), rising runs, flat runs, and free values."""
+    """Episode mean rewards in blocks, up to ``max_length`` values: runs of strictly falling windows
+    (each window triggers an alpha_m increase; a run repeats up to ``max_length // window`` of them, so
+    a stream can reach the cap and go far past it), rising and flat windows, and free values.
+
+    Pass the ``window`` of the schedule under test: the blocks are sized by it.
+    """
+    if isinstance(window, bool) or not isinstance(window, int) or window < 1:
+        raise ValueError(f"window must be an integer >= 1, got {window!r}")
     out: list[float] = []
-    while len(out) < max_length and draw(st.integers(0, 5)) > 0:
+    max_windows = max(1, max_length // window)
+    n_blocks = draw(st.integers(0, max(1, max_length // max(1, min(window, 5)))))
+    for _ in range(n_blocks):
+        if len(out) >= max_length:
+            break
         kind = draw(st.sampled_from(["falling", "rising", "flat", "free"]))
         start = draw(_REWARD)
         if kind == "free":
             out += draw(st.lists(_REWARD, min_size=1, max_size=window))
             continue
         step = draw(st.floats(1e-3, 10.0)) * {"falling": -1, "rising": 1, "flat": 0}[kind]
-        out += [start + step * i for i in range(window)]
+        repeats = draw(st.integers(1, max_windows)) if kind == "falling" else 1
+        out += [start + step * i for i in range(window)] * repeats
     return out[:max_length]
 
 
