@@ -170,23 +170,28 @@ def cmd_compare(args: argparse.Namespace) -> int:
 def cmd_sweep(args: argparse.Namespace) -> int:
     from .sweep import main_sweep
 
-    return main_sweep(args.config, args.out, args.backend, args.address, args.cpus)
+    return main_sweep(args.config, args.out, args.backend, args.address, args.cpus, force=args.force)
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    from .report import build_report, headline_table, update_readme, write_report
-
-    from .io import read_json
+    from .report import build_report, headline_table, read_summary, update_readme, write_report
 
     d = Path(args.dir)
     if not (d / "runs").is_dir() and (d / "summary.json").is_file() and not args.include:
-        summary = read_json(d / "summary.json", "sweep summary")  # a copied report: its summary is the source
+        # a copied report: its summary is the source
+        summary = read_summary(d / "summary.json", "racing" if args.markdown else None)
         message = f"summary {d / 'summary.json'}"
     else:
         report = build_report(d, reference=args.reference, include=args.include, seeds=args.seeds,
                               methods=args.methods)
         path = write_report(report, figures=not args.no_figures)
-        summary, message = report.summary, f"{len(report.runs)} runs ({len(report.missing)} missing) -> {path}"
+        inv = report.inventory
+        message = (f"{len(inv.to_dict()['used'])} runs used ({len(inv.missing)} missing, {len(inv.broken)} broken, "
+                   f"{len(inv.unplanned)} outside the plan, {len(inv.incomplete)} used in part) -> {path}")
+        summary = report.summary
+        for kind in ("broken", "unplanned"):
+            for name, why in getattr(inv, kind).items():
+                print(f"left out {name}: {why}", file=sys.stderr)
     if args.readme:
         update_readme(d / "summary.json", args.readme, block=args.block, table=args.table)
     print(headline_table(summary) if args.markdown else message)
@@ -254,6 +259,8 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--backend", choices=["ray", "serial"], default="ray")
     w.add_argument("--address", default=None, help="join a running Ray cluster (default: start a local one)")
     w.add_argument("--cpus", type=_int_at_least(1), default=None, help="CPUs of the local Ray instance (default all)")
+    w.add_argument("--force", action="store_true",
+                   help="run a plan of more than 1,000 runs or 10^9 decisions (refused without it)")
     w.set_defaults(func=cmd_sweep)
     r = sub.add_parser("report", help="aggregate a sweep folder: report.md, summary.json, figures")
     r.add_argument("dir", help="a sweep folder, or a folder holding a copied summary.json (--readme/--markdown only)")
@@ -288,8 +295,16 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except (ValueError, OSError) as exc:  # bad input or files: one clear line, no traceback
-        print(f"lyap-rl: error: {exc}", file=sys.stderr)
+        print(f"lyap-rl: error: {error_line(str(exc))}", file=sys.stderr)
         return 2
+
+
+def error_line(message: str, limit: int = 500) -> str:
+    """``message`` on one line of at most about ``limit`` characters (a bad value can be megabytes long)."""
+    message = " ".join(message.split("\n"))
+    if len(message) <= limit:
+        return message
+    return f"{message[:limit - 120]} ...[{len(message) - limit + 40:,} characters left out]... {message[-80:]}"
 
 
 if __name__ == "__main__":

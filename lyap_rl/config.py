@@ -21,6 +21,9 @@ from .io import read_json
 from .rewards import DISCOUNT_MODES
 
 
+MAX_SEED = 2**32 - 1  # numpy's and torch's seeding take 64-bit ints; 32 bits is the portable range
+
+
 def check_range(name: str, value: float, *, gt: float | None = None, ge: float | None = None,
                 lt: float | None = None, le: float | None = None, bound_of: str | None = None) -> None:
     """Raise ValueError naming ``name`` and the allowed range unless ``value`` is a finite number in it.
@@ -449,7 +452,7 @@ class TrainConfig(ConfigBase):
             check_range("snapshots", n, ge=1, le=self.steps)
         if len(set(self.snapshots)) != len(self.snapshots):
             raise ValueError(f"snapshots must be distinct decisions, got {list(self.snapshots)}")
-        check_range("seed", self.seed, ge=0)
+        check_range("seed", self.seed, ge=0, le=MAX_SEED)
         check_range("eval_every", self.eval_every, ge=0)
         check_range("eval_episodes", self.eval_episodes, ge=1)
         check_range("checkpoint_every", self.checkpoint_every, ge=1)

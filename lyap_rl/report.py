@@ -16,6 +16,7 @@ Writes ``report.md``, ``summary.json`` (strict JSON) and the PNGs into the sweep
 
 from __future__ import annotations
 
+import csv
 import math
 import re
 import warnings
@@ -27,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from .diagnostics import collapses, plot_diagnostics, value_ratio
-from .io import atomic_write, atomic_write_text, read_json, write_json
+from .io import atomic_write, atomic_write_text, read_json, remove_stale_temporaries, write_json
 from .runlog import EVALS, EVALS_ACTOR, METRICS, read_rows
 from .stats import describe, paired_test
 
@@ -55,11 +56,32 @@ class RunRecord:
 
 
 @dataclass
+class Inventory:
+    """Which runs a report used, and why each of the others was left out or used in part."""
+
+    runs: list[RunRecord] = field(default_factory=list)
+    missing: dict[str, str] = field(default_factory=dict)  # planned, no evaluation yet -> why (curves only)
+    broken: dict[str, str] = field(default_factory=dict)  # a file cannot be read -> why (left out)
+    unplanned: dict[str, str] = field(default_factory=dict)  # under runs/ but outside the plan -> why (left out)
+    incomplete: dict[str, str] = field(default_factory=dict)  # used without some figures -> why
+
+    def merge(self, other: "Inventory") -> None:
+        for key in ("missing", "broken", "unplanned", "incomplete"):
+            getattr(self, key).update(getattr(other, key))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"used": sorted({r.name for r in self.runs if r.final is not None and not r.name.endswith(ACTOR)}),
+                "missing": dict(self.missing), "broken": dict(self.broken), "unplanned": dict(self.unplanned),
+                "incomplete": dict(self.incomplete)}
+
+
+@dataclass
 class Report:
     out: Path
     runs: list[RunRecord]
     missing: list[str]
     summary: dict[str, Any] = field(default_factory=dict)
+    inventory: Inventory = field(default_factory=Inventory)
 
 
 # -- loading ------------------------------------------------------------------------------------------
@@ -67,43 +89,95 @@ class Report:
 ACTOR = "~actor"  # method suffix of the trained actor of a TrainConfig.eval_actor run (no best checkpoint)
 
 
-def load_runs(out: str | Path) -> tuple[list[RunRecord], list[str]]:
-    """Every run folder under ``out/runs``; a run without its evaluation is listed as missing.
+def _planned(out: Path) -> dict[str, str] | None:
+    """Run name -> method of the plan in ``out/sweep.json`` (None without one)."""
+    if not (out / "sweep.json").is_file():
+        return None
+    sw = read_json(out / "sweep.json", "sweep record")
+    try:
+        return {f"{a}-{e}-s{s}": a for e in sw["envs"] for a in sw["algos"] for s in sw["seeds"]}
+    except (KeyError, TypeError) as exc:
+        raise ValueError(f"sweep record {out / 'sweep.json'}: not a sweep record ({type(exc).__name__}: {exc})") from None
 
-    A run that evaluated its trained actor beside a policy average (``TrainConfig.eval_actor``) gives two
-    records: the deployed average under its method's name, and the actor under the name + ``"~actor"``, with
-    the same training logs, its own evaluations on the same episodes, and no best checkpoint."""
+
+def _load_run(d: Path, name: str, method: str | None) -> tuple[list[RunRecord], str | None, str | None]:
+    """(records, missing reason, incomplete reason) of one run folder; ValueError if a file is unreadable."""
+    cfg = read_json(d / "config.json", "run config")
+    try:
+        seed, env, algo = int(cfg["train"]["seed"]), str(cfg["env_name"]), str(cfg["algo_name"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f"{d / 'config.json'}: not a run configuration (no {exc})") from None
+    ev = None
+    if (d / "sweep_eval.json").is_file():
+        ev = read_json(d / "sweep_eval.json", "run evaluation")
+        if not (isinstance(ev, dict) and all(isinstance(ev.get(k), dict) and isinstance(ev[k].get("episodes"), list)
+                                             for k in ("final", "best"))):
+            raise ValueError(f"{d / 'sweep_eval.json'}: not a sweep evaluation (no final/best episodes)")
+    if method is None:
+        suffix = f"-{env}-s{seed}"
+        method = name[:-len(suffix)] if name.endswith(suffix) else algo
+    try:
+        metrics, evals = read_rows(d / METRICS), read_rows(d / EVALS)
+        actor_evals = read_rows(d / EVALS_ACTOR) if ev and "final_actor" in ev else []
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise ValueError(f"{d}: a training log cannot be read ({exc})") from None
+    lost = [f for f in (METRICS, EVALS) if not (d / f).is_file()]
+    incomplete = (f"{' and '.join(lost)} missing: its training figures (curves, stability, collapses, first "
+                  "success) leave this run out") if lost and ev is not None else None
+    records = [RunRecord(name, method, algo, env, seed, metrics, evals, ev["final"] if ev else None,
+                         ev["best"] if ev else None,
+                         {int(k): v for k, v in ev.get("snapshots", {}).items()} if ev else {}, d)]
+    if ev and "final_actor" in ev:  # an eval_actor run: its trained actor, paired with the average above
+        records.append(RunRecord(name + ACTOR, method + ACTOR, algo, env, seed, metrics, actor_evals,
+                                 ev["final_actor"], None,
+                                 {int(k): v for k, v in ev.get("snapshots_actor", {}).items()}, d))
+    missing = None if ev is not None else "trained in part or not evaluated yet (no sweep_eval.json)"
+    return records, missing, incomplete
+
+
+def inventory(out: str | Path) -> Inventory:
+    """Every run of the sweep folder ``out``, with the reason for each run left out or used in part.
+
+    The plan is ``out/sweep.json`` (every folder under ``out/runs`` when there is none). A planned run
+    without its evaluation is *missing* (its training logs still enter the learning curves); a run whose
+    files cannot be read is *broken* and left out; a folder outside the plan (a seed or method dropped
+    from the config, an unrelated folder) is *unplanned* and left out. A run that evaluated its trained
+    actor beside a policy average (``TrainConfig.eval_actor``) gives two records: the deployed average
+    under its method's name, and the actor under the name + ``"~actor"``, with the same training logs,
+    its own evaluations on the same episodes, and no best checkpoint."""
     out = Path(out)
     if not (out / "runs").is_dir():
         raise ValueError(f"{out}: not a sweep folder (no runs/)")
-    planned = None
-    if (out / "sweep.json").is_file():
-        sw = read_json(out / "sweep.json", "sweep record")
-        planned = {f"{a}-{e}-s{s}": a for e in sw["envs"] for a in sw["algos"] for s in sw["seeds"]}
-    runs, missing = [], []
-    names = list(planned) if planned is not None else sorted(p.name for p in (out / "runs").iterdir() if p.is_dir())
-    for name in names:
+    planned = _planned(out)
+    present = sorted(p.name for p in (out / "runs").iterdir() if p.is_dir())
+    inv = Inventory()
+    for name in present:
+        if planned is not None and name not in planned:
+            inv.unplanned[name] = "not in this folder's plan (sweep.json): a seed or method dropped from the config?"
+        elif planned is None and not (out / "runs" / name / "config.json").is_file():
+            inv.unplanned[name] = "not a run folder (no config.json)"
+    for name in (list(planned) if planned is not None else [n for n in present if n not in inv.unplanned]):
         d = out / "runs" / name
         if not (d / "config.json").is_file():
-            missing.append(name)
+            inv.missing[name] = "not started (no run folder)" if not d.is_dir() else "not started (no config.json)"
             continue
-        cfg = read_json(d / "config.json", "run config")
-        ev = read_json(d / "sweep_eval.json", "run evaluation") if (d / "sweep_eval.json").is_file() else None
-        if ev is None:
-            missing.append(name)
-        seed, env = int(cfg["train"]["seed"]), cfg["env_name"]
-        suffix = f"-{env}-s{seed}"
-        method = planned[name] if planned is not None else (
-            name[:-len(suffix)] if name.endswith(suffix) else cfg["algo_name"])
-        metrics = read_rows(d / METRICS)
-        runs.append(RunRecord(name, method, cfg["algo_name"], env, seed, metrics, read_rows(d / EVALS),
-                              ev["final"] if ev else None, ev["best"] if ev else None,
-                              {int(k): v for k, v in ev.get("snapshots", {}).items()} if ev else {}, d))
-        if ev and "final_actor" in ev:  # an eval_actor run: its trained actor, paired with the average above
-            runs.append(RunRecord(name + ACTOR, method + ACTOR, cfg["algo_name"], env, seed, metrics,
-                                  read_rows(d / EVALS_ACTOR), ev["final_actor"], None,
-                                  {int(k): v for k, v in ev.get("snapshots_actor", {}).items()}, d))
-    return runs, missing
+        try:
+            records, missing, incomplete = _load_run(d, name, planned[name] if planned is not None else None)
+        except ValueError as exc:
+            inv.broken[name] = str(exc)
+            continue
+        inv.runs += records
+        if missing:
+            inv.missing[name] = missing
+        if incomplete:
+            inv.incomplete[name] = incomplete
+    return inv
+
+
+def load_runs(out: str | Path) -> tuple[list[RunRecord], list[str]]:
+    """The runs of a sweep folder and the names of the planned runs without an evaluation (:func:`inventory`)."""
+    inv = inventory(out)
+    return inv.runs, list(inv.missing)
 
 
 # -- aggregates ---------------------------------------------------------------------------------------------
@@ -267,31 +341,43 @@ def _episodes(runs: list[RunRecord]) -> dict[tuple[int, int], dict]:
     return {(r.seed, j): e for r in runs if r.best is not None for j, e in enumerate(r.best["episodes"])}
 
 
-def gather_runs(folders: Sequence[str | Path], seeds: Sequence[int] | None = None,
-                methods: Sequence[str] | None = None) -> tuple[list[RunRecord], list[str]]:
-    """The runs of several sweep folders (:func:`load_runs` of each), optionally only those of ``seeds``
-    and of ``methods`` (sweep method names, e.g. ``"seac"`` or ``"seac@layernorm"``).
+def gather(folders: Sequence[str | Path], seeds: Sequence[int] | None = None,
+           methods: Sequence[str] | None = None) -> Inventory:
+    """The :func:`inventory` of several sweep folders together, optionally only the runs of ``seeds`` and of
+    ``methods`` (sweep method names, e.g. ``"seac"`` or ``"seac@layernorm"``).
 
     This compares a sweep of variants with the default runs of an earlier sweep without training them again.
     A (method, env, seed) found in two folders is an error: which of the two to report is not ours to guess.
     """
     if not folders:
         raise ValueError("folders must name at least one sweep folder")
-    runs, missing, where = [], [], {}
+    out, where = Inventory(), {}
     keep = set(seeds) if seeds is not None else None
+
+    def wanted(name: str) -> bool:
+        return (keep is None or any(name.endswith(f"-s{k}") for k in keep)) and \
+            (methods is None or any(name.startswith(f"{a}-") for a in methods))
+
     for folder in folders:
-        rs, miss = load_runs(folder)
-        for r in rs:
+        inv = inventory(folder)
+        for r in inv.runs:
             if (keep is not None and r.seed not in keep) or (methods is not None and r.method not in methods):
                 continue
             key = (r.method, r.env, r.seed)
             if key in where:
                 raise ValueError(f"run {r.name} is in both {where[key]} and {folder}; include it once")
             where[key] = folder
-            runs.append(r)
-        missing += [m for m in miss if (keep is None or any(m.endswith(f"-s{k}") for k in keep))
-                    and (methods is None or any(m.startswith(f"{a}-") for a in methods))]
-    return runs, missing
+            out.runs.append(r)
+        for kind in ("missing", "broken", "unplanned", "incomplete"):
+            getattr(out, kind).update({n: why for n, why in getattr(inv, kind).items() if wanted(n)})
+    return out
+
+
+def gather_runs(folders: Sequence[str | Path], seeds: Sequence[int] | None = None,
+                methods: Sequence[str] | None = None) -> tuple[list[RunRecord], list[str]]:
+    """The runs of several sweep folders and the missing ones' names (:func:`gather`)."""
+    inv = gather(folders, seeds, methods)
+    return inv.runs, list(inv.missing)
 
 
 def build_report(out: str | Path, seed: int = 0, limit: bool = True, reference: str = REFERENCE,
@@ -306,9 +392,11 @@ def build_report(out: str | Path, seed: int = 0, limit: bool = True, reference: 
     """
     out = Path(out)
     folders = ([out] if (out / "runs").is_dir() or not include else []) + [Path(p) for p in include]
-    runs, missing = gather_runs(folders, seeds, methods)
+    inv = gather(folders, seeds, methods)
+    runs, missing = inv.runs, list(inv.missing)
     summary: dict[str, Any] = {"missing": missing, "reference": reference, "envs": {},
-                               "sources": [str(p) for p in folders], "seeds": sorted({r.seed for r in runs})}
+                               "sources": [str(p) for p in folders], "seeds": sorted({r.seed for r in runs}),
+                               "runs": inv.to_dict()}
     for env in sorted({r.env for r in runs}):
         by_algo: dict[str, list[RunRecord]] = {}
         for r in runs:
@@ -362,7 +450,7 @@ def build_report(out: str | Path, seed: int = 0, limit: bool = True, reference: 
         if env == "racing" and limit:
             env_out["lap_time_limit"] = _lap_time_limit(env_out)
         summary["envs"][env] = env_out
-    return Report(out, runs, missing, summary)
+    return Report(out, runs, missing, summary, inv)
 
 
 def _lap_time_limit(env_out: dict) -> dict[str, Any]:
@@ -606,10 +694,23 @@ def episodes_table(summary: dict, env: str = "racing") -> str:
     return "\n".join(lines)
 
 
+def runs_section(inv: Inventory) -> list[str]:
+    """The report's account of its runs: how many it used, and each one left out or used in part, with why."""
+    used = inv.to_dict()["used"]
+    lines = [f"**Runs used**: {len(used)} evaluated runs; missing {len(inv.missing)}, broken {len(inv.broken)}, "
+             f"outside the plan {len(inv.unplanned)}, used in part {len(inv.incomplete)}.", ""]
+    for title, part in (("Missing (training logs in the curves only)", inv.missing), ("Broken (left out)", inv.broken),
+                        ("Outside the plan (left out)", inv.unplanned), ("Used in part", inv.incomplete)):
+        if part:
+            lines += [f"{title}:", ""] + [f"- `{n}`: {why}" for n, why in part.items()] + [""]
+    return lines
+
+
 def write_report(report: Report, out: str | Path | None = None, figures: bool = True) -> Path:
     """Write report.md, summary.json and the figures; returns the report.md path."""
     out = Path(out or report.out)
     out.mkdir(parents=True, exist_ok=True)
+    remove_stale_temporaries(out)  # a report killed while writing its figures leaves NAME.*.tmp behind
     s = report.summary
     figs: dict[str, list[str]] = {}
     if figures:
@@ -635,8 +736,7 @@ def write_report(report: Report, out: str | Path | None = None, figures: bool = 
     if len(s.get("sources", [])) > 1:
         lines += ["Runs from the sweep folders " + ", ".join(f"`{p}`" for p in s["sources"]) + "; training seeds "
                   + ", ".join(map(str, s["seeds"])) + ".", ""]
-    if report.missing:
-        lines += [f"**Missing runs** (no evaluation): {', '.join(report.missing)}", ""]
+    lines += runs_section(report.inventory)
     for env, e in s["envs"].items():
         lines += [f"## {env}", "", headline_table(s, env), ""]
         if e["probability_of_improvement"]:
@@ -693,6 +793,17 @@ def write_report(report: Report, out: str | Path | None = None, figures: bool = 
 
 
 
+def read_summary(path: str | Path, env: str | None = None) -> dict[str, Any]:
+    """A ``summary.json`` written by :func:`write_report`; ValueError (one line) for any other JSON."""
+    summary = read_json(path, "sweep summary")
+    if not (isinstance(summary, dict) and isinstance(summary.get("envs"), dict)
+            and all(isinstance(e, dict) and isinstance(e.get("methods"), dict) for e in summary["envs"].values())):
+        raise ValueError(f"sweep summary {path}: not a summary written by lyap-rl report (no envs/methods)")
+    if env is not None and env not in summary["envs"]:
+        raise ValueError(f"sweep summary {path}: no results for env {env!r} (it has {sorted(summary['envs'])})")
+    return summary
+
+
 def update_readme(summary_path: str | Path, readme: str | Path, env: str = "racing", block: str = "sweep-table",
                   table: str = "headline") -> None:
     """Replace the block between ``<!-- BLOCK:begin -->`` and ``<!-- BLOCK:end -->`` in ``readme`` by the
@@ -700,7 +811,7 @@ def update_readme(summary_path: str | Path, readme: str | Path, env: str = "raci
     if table not in TABLES:
         raise ValueError(f"table must be one of {sorted(TABLES)}, got {table!r}")
     begin, end = f"<!-- {block}:begin -->", f"<!-- {block}:end -->"
-    summary = read_json(summary_path, "sweep summary")
+    summary = read_summary(summary_path)
     text = Path(readme).read_text()
     if begin not in text or end not in text:
         raise ValueError(f"{readme}: no {begin} ... {end} block to fill")

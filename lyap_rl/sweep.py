@@ -39,13 +39,21 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
-from .config import ALGO_CONFIGS, NAMED_PRESETS, ConfigBase, RunConfig, check_range
+from .config import ALGO_CONFIGS, MAX_SEED, NAMED_PRESETS, ConfigBase, RunConfig, TrainConfig, check_range
 from .environments import ENVS
-from .io import read_json, write_json
+from .io import read_json, remove_stale_temporaries, write_json
+from .locks import folder_lock
 
 BACKENDS = ("ray", "serial")
 _LABEL = re.compile(r"[A-Za-z0-9_.=+-]+")
 EVAL_FILE = "sweep_eval.json"
+MAX_RUNS = 1000  # a plan with more runs is refused unless forced (a typo in seeds can ask for 700k runs)
+MAX_DECISIONS = 10**9  # likewise for the total number of decisions to train
+RUN_LOCK_WAIT = 120.0  # seconds a run waits for its folder's lock (a killed driver's worker finishing a write)
+
+
+class RunFolderMismatch(ValueError):
+    """A run folder holds a run with another configuration (refused before the sweep starts)."""
 
 
 @dataclass(frozen=True)
@@ -70,7 +78,7 @@ class EvalPlan(ConfigBase):
         self._coerce_fields()
         check_range("evaluation.final_episodes", self.final_episodes, ge=1)
         check_range("evaluation.best_episodes", self.best_episodes, ge=2)
-        check_range("evaluation.seed", self.seed, ge=0)
+        check_range("evaluation.seed", self.seed, ge=0, le=MAX_SEED)
 
 
 def method_algo(method: str) -> str:
@@ -104,8 +112,10 @@ class SweepConfig:
     KEYS = ("algos", "envs", "seeds", "train", "evaluation", "preset")
 
     @classmethod
-    def from_dict(cls, d: Any, source: str = "sweep config") -> "SweepConfig":
-        """Validate everything before anything runs; errors are one line naming the field."""
+    def from_dict(cls, d: Any, source: str = "sweep config", force: bool = False) -> "SweepConfig":
+        """Validate everything before anything runs; errors are one line naming the field.
+
+        A plan of more than ``MAX_RUNS`` runs or ``MAX_DECISIONS`` decisions is refused unless ``force``."""
         if not isinstance(d, dict):
             raise ValueError(f"{source}: must be an object with {', '.join(cls.KEYS)}")
         unknown = set(d) - set(cls.KEYS)
@@ -120,21 +130,34 @@ class SweepConfig:
         if not isinstance(seeds, list) or not seeds:
             raise ValueError(f"{source}: seeds must be a non-empty list of integers >= 0, got {seeds!r}")
         for s in seeds:
-            if isinstance(s, bool) or not isinstance(s, int) or s < 0:
-                raise ValueError(f"{source}: seeds must be integers >= 0, got {s!r}")
+            if isinstance(s, bool) or not isinstance(s, int) or not 0 <= s <= MAX_SEED:
+                raise ValueError(f"{source}: seeds must be integers in [0, {MAX_SEED}], got {s!r}")
         if len(set(seeds)) != len(seeds):
-            raise ValueError(f"{source}: seeds must be distinct, got {seeds}")
+            raise ValueError(f"{source}: seeds must be distinct ({len(seeds) - len(set(seeds))} repeated)")
+        n_runs = len(algos) * len(envs) * len(seeds)
+        if n_runs > MAX_RUNS and not force:
+            raise ValueError(f"{source}: {n_runs} runs ({len(algos)} methods x {len(envs)} envs x {len(seeds)} seeds) "
+                             f"is more than {MAX_RUNS}; pass --force to run it anyway")
         train = d.get("train", {})
         if not isinstance(train, dict):
             raise ValueError(f"{source}: train must be an object of TrainConfig fields, got {train!r}")
         if "seed" in train:
             raise ValueError(f"{source}: train.seed: the sweep's seeds list sets every run's seed")
+        try:  # the train section alone first, so that its errors name train.FIELD
+            TrainConfig.from_dict({"progress": False, **train, "seed": seeds[0]}, "train")
+        except ValueError as exc:
+            msg = str(exc)
+            raise ValueError(f"{source}: {msg if msg.startswith('train') else 'train.' + msg}") from None
         evaluation = EvalPlan.from_dict(d.get("evaluation", {}), "evaluation")
         preset = d.get("preset")
         if preset is not None and preset not in NAMED_PRESETS:
             raise ValueError(f"{source}: preset must be one of {sorted(NAMED_PRESETS)} or null, got {preset!r}")
         cfg = cls(algos, envs, tuple(seeds), dict(train), evaluation, preset)
-        cfg.runs()  # builds (and so validates) every run's configuration
+        runs = cfg.runs()  # builds (and so validates) every run's configuration
+        total = sum(r.config.train.steps for r in runs)
+        if total > MAX_DECISIONS and not force:
+            raise ValueError(f"{source}: {total:,} decisions in all is more than {MAX_DECISIONS:,}; pass --force to "
+                             "run it anyway")
         return cfg
 
     @staticmethod
@@ -157,10 +180,10 @@ class SweepConfig:
         return dict(value)
 
     @classmethod
-    def load(cls, path: str | Path) -> "SweepConfig":
-        """Read a JSON or TOML (``.toml``) sweep config."""
+    def load(cls, path: str | Path, force: bool = False) -> "SweepConfig":
+        """Read a JSON or TOML (``.toml``, any case) sweep config."""
         path = Path(path)
-        if path.suffix == ".toml":
+        if path.suffix.lower() == ".toml":
             if not path.is_file():
                 raise ValueError(f"sweep config {path}: no such file")
             try:
@@ -169,7 +192,7 @@ class SweepConfig:
                 raise ValueError(f"sweep config {path}: not valid TOML ({exc})") from None
         else:
             d = read_json(path, "sweep config")
-        return cls.from_dict(d, f"sweep config {path}")
+        return cls.from_dict(d, f"sweep config {path}", force=force)
 
     def runs(self) -> list[RunSpec]:
         out = []
@@ -193,16 +216,50 @@ class SweepConfig:
 
 # -- one run (a Ray task, or a call in this process) ----------------------------------------------------
 
-def run_state(run_dir: Path, config: RunConfig) -> str:
+def evaluated_plan(run_dir: Path) -> dict[str, Any]:
+    """The evaluation plan a run's stored ``sweep_eval.json`` was made with, read from its contents.
+
+    Raises ValueError when the file is unreadable or not a sweep evaluation."""
+    d = read_json(run_dir / EVAL_FILE, "sweep evaluation")
+    try:
+        return {"seed": d["eval_seed"], "final_episodes": len(d["final"]["episodes"]),
+                "best_episodes": len(d["best"]["episodes"]), "snapshots": sorted(int(k) for k in d.get("snapshots", {})),
+                "eval_actor": "final_actor" in d}
+    except (KeyError, TypeError, ValueError, AttributeError):
+        raise ValueError(f"sweep evaluation {run_dir / EVAL_FILE}: not a sweep evaluation (missing eval_seed, final or "
+                         "best episodes)") from None
+
+
+def wanted_plan(run_dir: Path, config: RunConfig, plan: EvalPlan) -> dict[str, Any]:
+    """The evaluation plan the sweep asks of this run (snapshots: those the run has saved)."""
+    from .train import snapshot_path
+
+    return {"seed": plan.seed, "final_episodes": plan.final_episodes, "best_episodes": plan.best_episodes,
+            "snapshots": sorted(n for n in config.train.snapshots if snapshot_path(run_dir, n).is_file()),
+            "eval_actor": bool(config.train.eval_actor)}
+
+
+def run_state(run_dir: Path, config: RunConfig, plan: EvalPlan | None = None) -> str:
     """``"new"``, ``"partial"`` (resume from its checkpoint), ``"trained"`` (evaluate only) or ``"done"``.
 
-    Raises ValueError when the folder holds a different run.
+    A finished run whose stored evaluation was made with another plan than ``plan`` (episode seed, episode
+    counts, snapshots) is ``"trained"``: its saved policies are evaluated again.
+
+    Raises
+    ------
+    RunFolderMismatch
+        The folder holds a run with a different configuration.
+    ValueError
+        A file of the run cannot be read (the run is broken; the sweep reports it and goes on).
     """
     from .checkpoint import CHECKPOINT, load
 
     if not (run_dir / "config.json").is_file():
         return "new"
-    existing = RunConfig.from_dict(read_json(run_dir / "config.json", "run config")).to_dict()
+    try:
+        existing = RunConfig.from_dict(read_json(run_dir / "config.json", "run config")).to_dict()
+    except (ValueError, KeyError, TypeError, AttributeError) as exc:
+        raise ValueError(f"{run_dir / 'config.json'}: not a valid run configuration ({exc})") from None
     wanted = config.to_dict()
     for d in (existing, wanted):
         d["train"].pop("progress", None)
@@ -212,14 +269,38 @@ def run_state(run_dir: Path, config: RunConfig) -> str:
         diff = sorted(f"{sec}.{k}" for sec in ("algo", "train", "env") for k in
                       set(existing.get(sec, {})) | set(wanted.get(sec, {}))
                       if existing.get(sec, {}).get(k) != wanted.get(sec, {}).get(k))
-        raise ValueError(f"{run_dir}: holds a run with a different configuration ({', '.join(diff) or 'algo/env'}); "
-                         "a run folder holds one run: use another --out or remove it")
+        raise RunFolderMismatch(f"{run_dir}: holds a run with a different configuration ({', '.join(diff) or 'algo/env'}); "
+                                "a run folder holds one run: use another --out or remove it")
     if not (run_dir / CHECKPOINT).is_file():
         return "new"
-    done = load(run_dir / CHECKPOINT)["loop"]["decision"]
+    try:
+        done = load(run_dir / CHECKPOINT)["loop"]["decision"]
+    except Exception as exc:  # noqa: BLE001 - a truncated or foreign file: this run is broken, not the sweep
+        raise ValueError(f"{run_dir / CHECKPOINT}: unreadable checkpoint ({type(exc).__name__}: {exc}); remove the run "
+                         "folder to train it anew") from None
     if done < config.train.steps:
         return "partial"
-    return "done" if (run_dir / EVAL_FILE).is_file() else "trained"
+    if not (run_dir / EVAL_FILE).is_file():
+        return "trained"
+    if plan is not None and plan_changes(run_dir, config, plan):
+        return "trained"
+    return "done"
+
+
+def plan_changes(run_dir: Path, config: RunConfig, plan: EvalPlan) -> list[str]:
+    """The evaluation fields in which a finished run's stored evaluation falls short of ``plan``.
+
+    The episode seed and counts must be equal; stored snapshots and the trained actor's evaluation may go
+    beyond what is asked (they add evaluations, they do not change the others)."""
+    if not (run_dir / EVAL_FILE).is_file():
+        return []
+    have, want = evaluated_plan(run_dir), wanted_plan(run_dir, config, plan)
+    short = [k for k in ("seed", "final_episodes", "best_episodes") if have[k] != want[k]]
+    if not set(want["snapshots"]) <= set(have["snapshots"]):
+        short.append("snapshots")
+    if want["eval_actor"] and not have["eval_actor"]:
+        short.append("eval_actor")
+    return short
 
 
 def run_one(run_dir: str, config: dict[str, Any], evaluation: dict[str, Any], log: str) -> dict[str, Any]:
@@ -230,7 +311,16 @@ def run_one(run_dir: str, config: dict[str, Any], evaluation: dict[str, Any], lo
     """
     start = time.time()
     try:
-        res = _run_one(Path(run_dir), RunConfig.from_dict(config), EvalPlan.from_dict(evaluation))
+        # the run folder is this task's for its lifetime; a worker of a killed driver still finishing its
+        # last write holds it a few seconds longer, and is waited for
+        with folder_lock(run_dir, "lyap-rl sweep run", timeout=RUN_LOCK_WAIT):
+            try:
+                res = _run_one(Path(run_dir), RunConfig.from_dict(config), EvalPlan.from_dict(evaluation))
+            except ValueError as exc:  # the trainer's advice names a flag the sweep does not have
+                msg = str(exc).replace("start it again with --overwrite", f"remove {run_dir} to train it anew")
+                if msg != str(exc):
+                    raise ValueError(msg) from exc
+                raise
         return {**res, "start": start, "end": time.time()}
     except BaseException:
         Path(log).parent.mkdir(parents=True, exist_ok=True)
@@ -244,8 +334,13 @@ def _run_one(run_dir: Path, rc: RunConfig, plan: EvalPlan) -> dict[str, Any]:
     from .evaluate import evaluate
     from .train import Trainer, load_agent, snapshot_path
 
+    from .runlog import plot_curves
+
     t0 = time.perf_counter()
-    state = run_state(run_dir, rc)
+    state = run_state(run_dir, rc, plan)
+    remove_stale_temporaries(run_dir)  # what a kill during an atomic write left behind
+    if state in ("trained", "done") and not (run_dir / "curves.png").is_file():
+        plot_curves(run_dir)  # a derived file lost to a kill is made again
     if state == "done":
         return {"status": "skipped", "wall_time": 0.0}
     if state in ("new", "partial"):
@@ -331,19 +426,92 @@ def run_sweep(cfg: SweepConfig, out: str | Path, *, backend: str = "ray", addres
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {out} is a file, not a folder")
-    specs = cfg.runs()
-    for sp in specs:  # a folder holding another run is refused before anything starts
-        run_state(out / "runs" / sp.name, sp.config)
+    with folder_lock(out, "lyap-rl sweep"):
+        return _run_sweep(cfg, out, backend, address, cpus, poll_seconds, echo or (lambda s: None))
+
+
+@dataclass
+class SweepPlan:
+    """What a sweep will do, before it starts: each run's state, and the runs it cannot use."""
+
+    states: dict[str, str]  # run name -> new / partial / trained / done
+    broken: dict[str, str]  # run name -> why its folder cannot be used (reported as failed; the others run)
+    reevaluate: dict[str, list[str]]  # finished runs evaluated again -> the evaluation fields that changed
+    decisions: int  # decisions still to train
+    decisions_per_s: float | None  # measured by the finished episodes of this folder's runs, if any
+
+    def describe(self) -> str:
+        count = {k: sum(v == k for v in self.states.values()) for k in ("new", "partial", "trained", "done")}
+        line = (f"plan: {len(self.states) + len(self.broken)} runs (new {count['new']}, partial {count['partial']}, "
+                f"to evaluate {count['trained']}, done {count['done']}, broken {len(self.broken)}); "
+                f"{self.decisions:,} decisions to train")
+        if self.decisions and self.decisions_per_s:
+            line += (f", about {self.decisions / self.decisions_per_s / 3600:.1f} core-hours at the "
+                     f"{self.decisions_per_s:.0f} decisions/s measured in this folder")
+        elif self.decisions:
+            line += " (no speed measured in this folder yet)"
+        lines = [line]
+        lines += [f"  {n}: evaluated again ({', '.join(f)} changed)" for n, f in self.reevaluate.items()]
+        lines += [f"  {n}: BROKEN, not run: {why}" for n, why in self.broken.items()]
+        return "\n".join(lines)
+
+
+def sweep_plan(cfg: SweepConfig, out: str | Path) -> SweepPlan:
+    """Inspect ``out`` for ``cfg``'s runs without changing anything.
+
+    Raises
+    ------
+    RunFolderMismatch
+        A run folder holds a run with a different configuration (nothing starts).
+    """
+    from .checkpoint import CHECKPOINT, load
+    from .runlog import METRICS, read_rows
+
+    out = Path(out)
+    states, broken, reevaluate = {}, {}, {}
+    decisions, rates = 0, []
+    for sp in cfg.runs():
+        run_dir = out / "runs" / sp.name
+        try:
+            st = run_state(run_dir, sp.config, cfg.evaluation)
+            if st == "trained" and (changed := plan_changes(run_dir, sp.config, cfg.evaluation)):
+                reevaluate[sp.name] = changed
+        except RunFolderMismatch:
+            raise
+        except ValueError as exc:
+            broken[sp.name] = str(exc)
+            continue
+        states[sp.name] = st
+        done = load(run_dir / CHECKPOINT)["loop"]["decision"] if st == "partial" else 0
+        decisions += sp.config.train.steps - done if st in ("new", "partial") else 0
+        try:
+            rows = read_rows(run_dir / METRICS)
+            rates += [float(r["decisions_per_s"]) for r in rows[-20:] if float(r["decisions_per_s"]) > 0]
+        except (OSError, ValueError, KeyError):
+            pass
+    rate = float(sorted(rates)[len(rates) // 2]) if rates else None
+    return SweepPlan(states, broken, reevaluate, decisions, rate)
+
+
+def _run_sweep(cfg: SweepConfig, out: Path, backend: str, address: str | None, cpus: int | None,
+               poll_seconds: float, echo: Callable[[str], None]) -> SweepResult:
+    plan = sweep_plan(cfg, out)  # a folder holding another run is refused before anything starts
+    echo(plan.describe())
+    specs = [sp for sp in cfg.runs() if sp.name not in plan.broken]
     (out / "runs").mkdir(parents=True, exist_ok=True)
+    remove_stale_temporaries(out)  # a report killed while writing its figures
     write_json(out / "sweep.json", {"algos": cfg.algos, "envs": cfg.envs, "seeds": list(cfg.seeds),
                                     "train": cfg.train, "evaluation": dataclasses.asdict(cfg.evaluation),
                                     "preset": cfg.preset})
-    echo = echo or (lambda s: None)
     args = {sp.name: (str(out / "runs" / sp.name), sp.config.to_dict(), dataclasses.asdict(cfg.evaluation),
                       str(out / "logs" / f"{sp.name}.log")) for sp in specs}
-    status: dict[str, str] = {}
+    status: dict[str, str] = {n: "failed" for n in plan.broken}
     spans: dict[str, tuple[float, float]] = {}
     logs = {n: Path(a[3]) for n, a in args.items()}
+    for name, why in plan.broken.items():
+        logs[name] = out / "logs" / f"{name}.log"
+        logs[name].parent.mkdir(parents=True, exist_ok=True)
+        logs[name].write_text(f"not run: {why}\n")
     t0, started = time.perf_counter(), time.time() - 1.0
     if backend == "serial":
         for sp in specs:
@@ -381,14 +549,18 @@ def run_sweep(cfg: SweepConfig, out: str | Path, *, backend: str = "ray", addres
     return SweepResult(out, status, logs, time.perf_counter() - t0, spans)
 
 
-def main_sweep(config: str, out: str, backend: str, address: str | None, cpus: int | None) -> int:
+def main_sweep(config: str, out: str, backend: str, address: str | None, cpus: int | None,
+               force: bool = False) -> int:
     """``lyap-rl sweep``: run, then write the report; exit code 1 if any run failed."""
     from .report import build_report, write_report
 
-    cfg = SweepConfig.load(config)
-    res = run_sweep(cfg, out, backend=backend, address=address, cpus=cpus)
-    report = build_report(out)
-    write_report(report, out)
+    cfg = SweepConfig.load(config, force=force)
+    if Path(out).exists() and not Path(out).is_dir():
+        raise ValueError(f"--out {out} is a file, not a folder")
+    with folder_lock(out, "lyap-rl sweep"):  # held through the report: nobody writes the folder meanwhile
+        res = run_sweep(cfg, out, backend=backend, address=address, cpus=cpus)
+        report = build_report(out)
+        write_report(report, out)
     print(f"sweep of {len(res.status)} runs in {res.wall_time:.0f} s: "
           + ", ".join(f"{s} {sum(v == s for v in res.status.values())}" for s in
                       ("trained", "evaluated", "skipped", "failed"))

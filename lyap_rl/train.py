@@ -34,6 +34,7 @@ from .env_worker import EnvWorker
 from .environments import env_durations, make_env, validate_env_config
 from .evaluate import EvalResult, episode_outcome, evaluate
 from .io import read_json, remove_stale_temporaries, write_json
+from .locks import folder_lock
 from .runlog import EVAL_FIELDS, METRIC_FIELDS, RunLog, plot_curves, truncate_to_checkpoint
 from .seeding import episode_seed
 
@@ -337,6 +338,15 @@ class Trainer:
             :class:`Callback` objects called after every gradient update and every episode end
             (e.g. :class:`lyap_rl.verify.LyapunovMonitor`); they observe and must not draw randomness.
         """
+        if self.out.exists() and not self.out.is_dir():
+            raise RunDirError(f"run folder {self.out} is a file, not a folder")
+        if resume and not (self.out / CONFIG).is_file():
+            raise RunDirError(f"cannot resume {self.out}: not a run folder (no {CONFIG})")
+        # one process per run folder, for the run's lifetime: a second one is refused before it writes
+        with folder_lock(self.out, f"training {self.algo} on {self.env_name}"):
+            return self._run(resume, overwrite, callbacks)
+
+    def _run(self, resume: bool, overwrite: bool, callbacks: "Sequence[Callback]") -> TrainResult:
         self._callbacks = tuple(callbacks)
         tc = self.train_config
         torch.set_num_threads(tc.torch_threads)
