@@ -150,7 +150,7 @@ class LapResult:
     """Outcome of one driven episode."""
 
     lap_completed: bool
-    lap_time: float  # simulated seconds
+    lap_time: float  # simulated seconds: at the line for a completed lap, else the episode's end
     decisions: int
     total_reward: float
     progress: float
@@ -173,4 +173,7 @@ def drive_lap(env: RacingEnvironment, driver: ReferenceDriver | None = None, fra
             durations.append(env.info["duration"])
         if frames is not None:
             frames.append(env.physics.render(**(render_kwargs or {"height": 240, "width": 320, "camera_id": "top"})))
-    return LapResult(bool(env.info["lap_completed"]), env.sim_time, env.decisions, total, float(env.info["progress"]))
+    done = bool(env.info["lap_completed"])
+    # a completed lap is timed where the car crossed the line (within the hold), an unfinished one at its end
+    return LapResult(done, float(env.info["lap_time"]) if done else env.sim_time, env.decisions, total,
+                     float(env.info["progress"]))

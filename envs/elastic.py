@@ -182,9 +182,17 @@ class ElasticEnvironment(dm_env.Environment):
             if self._native:
                 # the task scores itself: after each segment but the last (advance), and at the end (after_step)
                 self._task.hold_duration = duration
+                watch = getattr(self._task, "watch_physics_steps", None)
                 for k, (ctrl, m) in enumerate(zip(controls, segments)):
                     self._task.before_step(ctrl, self._physics)
-                    self._physics.step(int(m))
+                    if watch is not None and watch(self._physics):
+                        # the task follows this segment step by step (racing: the finish line may be crossed
+                        # here); m single steps are bitwise the same as one step(m), so the run is unchanged
+                        for _ in range(int(m)):
+                            self._physics.step(1)
+                            self._task.physics_step_done(self._physics, dt)
+                    else:
+                        self._physics.step(int(m))
                     if k < len(segments) - 1:
                         rewards[k] = self._task.advance(self._physics, m * dt)
                 self._task.segment_duration = float(segments[-1] * dt)

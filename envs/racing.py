@@ -143,6 +143,8 @@ class RacingTask(base.Task):
         self.sim_time = 0.0
         self.lap_completed = False
         self.no_progress = False
+        self.crossing_time: float | None = None  # when the car crossed the finish line, within its hold
+        self._watch: tuple[float, float] | None = None  # (time, line function) at the last watched physics step
         self._prev_ctrl = deque([np.zeros(3), np.zeros(3)], maxlen=2)
         self._prev_d = deque([0.0, 0.0], maxlen=2)
         physics.forward()
@@ -160,6 +162,33 @@ class RacingTask(base.Task):
         self._pending_ctrl = np.asarray(action, dtype=np.float64).copy()
         disable_sensors(physics, True)  # sensors are read once at the end of the hold
 
+    def _line(self, xy: np.ndarray) -> float:
+        """``|xy - p_(n-1)|^2 - |xy - p_0|^2``: positive once the car is nearer the finish (path point n = 0,
+        wrapped) than the last path point, the lap criterion of :meth:`advance` at the line."""
+        p_last, p_finish = self.track.points[-1], self.track.points[0]
+        return float(np.sum((xy - p_last) ** 2) - np.sum((xy - p_finish) ** 2))
+
+    def watch_physics_steps(self, physics: RacingPhysics) -> bool:
+        """Follow the coming segment step by step when the finish line is within reach (and not yet crossed).
+
+        ``self._window`` path points cover four times the distance the car can travel in a hold of ``d_max``."""
+        if self.lap_completed or self.crossing_time is not None or self.idx + self._window < self.track.n_points:
+            self._watch = None
+            return False
+        if self._watch is None:  # the segment's start: the time and line function of the position now
+            self._watch = (self.sim_time, self._line(physics.car_xy()))  # advance() has counted earlier segments
+        return True
+
+    def physics_step_done(self, physics: RacingPhysics, dt: float) -> None:
+        """After one physics step of a watched segment: the crossing time, linear between the two steps."""
+        t0, f0 = self._watch
+        t1, f1 = t0 + dt, self._line(physics.car_xy())
+        ahead = self.track.nearest_ahead(physics.car_xy(), self.idx, self._window)
+        if self.crossing_time is None and ahead >= self.track.n_points:
+            # f changes sign between the steps (f0 < 0 <= f1); interpolate its zero, or take the step's end
+            self.crossing_time = t0 + dt * (-f0 / (f1 - f0)) if f0 < 0 <= f1 and f1 > f0 else t1
+        self._watch = (t1, f1)
+
     def advance(self, physics: RacingPhysics, dt: float) -> float:
         """Account ``dt`` seconds of driving: path progress and lap completion.
 
@@ -169,6 +198,7 @@ class RacingTask(base.Task):
         """
         physics.forward()  # positions after the last physics step
         self.sim_time += dt
+        self._watch = None  # the next segment starts its own watch
         prev = self.idx
         new = self.track.nearest_ahead(physics.car_xy(), self.idx, self._window)
         if new > self.idx:
@@ -201,7 +231,11 @@ class RacingTask(base.Task):
         return None
 
     def episode_info(self) -> dict:
-        return {
+        lap = {} if not self.lap_completed else {
+            # the moment the car crossed the line, interpolated between physics steps; the episode itself
+            # ends with the hold in which it crossed (sim_time), up to d_max later
+            "lap_time": self.crossing_time if self.crossing_time is not None else self.sim_time}
+        return {**lap,
             "progress": self.idx / self.track.n_points,
             "path_index": self.idx,
             "lap_completed": self.lap_completed,

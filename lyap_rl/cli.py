@@ -93,8 +93,9 @@ def _evaluate(run_dir: str | Path, episodes: int, best: bool = False) -> int:
     out = run_dir / ("eval_best.json" if best else "eval.json")
     write_json(out, {"policy": label, **res.to_dict()})
     rows = [{"episode": i, "return": e.ret, "energy": e.energy, "sim_time": e.sim_time,
-             "success": e.success, "progress": e.progress} for i, e in enumerate(res.episodes)]
-    print(format_table(rows, ["episode", "return", "energy", "sim_time", "success", "progress"]))
+             "success": e.success, "success_time": e.success_time, "progress": e.progress}
+            for i, e in enumerate(res.episodes)]
+    print(format_table(rows, ["episode", "return", "energy", "sim_time", "success", "success_time", "progress"]))
     s = res.summary()
     print(f"success {s['success_rate'] * 100:.0f}%  energy/success {_fmt(s['energy_per_success'])}  "
           f"time/success {_fmt(s['time_per_success'])} s  ({label}) -> {out}")
@@ -147,7 +148,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     for run, res in results.items():
         entry = {"success_rate": res.success_rate}
         ok = res.successes()
-        for metric, get in (("energy", lambda e: e.energy), ("time", lambda e: e.sim_time)):
+        for metric, get in (("energy", lambda e: e.energy), ("time", lambda e: e.success_time)):
             if len(ok) >= 2:
                 entry[metric] = describe(np.array([get(e) for e in ok])).__dict__
             # pairs: episodes in which both this run and the reference succeeded

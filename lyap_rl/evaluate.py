@@ -2,8 +2,10 @@
 
 Generic over environments: "success" is the contract's ``info["success"]`` (for the
 racing task, a completed lap), and the per-success figures are what the paper reports
-per lap: energy = control decisions per successful episode, time = simulated seconds
-of a successful episode.
+per lap: energy = control decisions per successful episode, time = the simulated time of
+the success: ``info["lap_time"]`` where the environment reports it (racing: the moment the
+car crosses the line, interpolated between physics steps within the hold), otherwise the
+episode's simulated time.
 """
 
 from __future__ import annotations
@@ -25,7 +27,9 @@ def episode_outcome(info: Mapping[str, Any]) -> bool:
 class EpisodeStats:
     """One evaluation episode.
 
-    ``energy`` is the number of control decisions (the paper's energy measure).
+    ``energy`` is the number of control decisions (the paper's energy measure); ``sim_time`` the episode's
+    simulated seconds (it ends with the hold in which it succeeded); ``success_time`` when it succeeded
+    (racing: the lap time at the line, up to one hold before ``sim_time``).
     """
 
     ret: float
@@ -33,6 +37,7 @@ class EpisodeStats:
     sim_time: float
     success: bool
     progress: float
+    success_time: float = float("nan")  # time of the success (racing: at the line); NaN without one
 
 
 def _mean(x: list[float]) -> float:
@@ -71,8 +76,8 @@ class EvalResult:
             "success_rate": self.success_rate,
             "energy_per_success": _mean([e.energy for e in ok]),
             "energy_per_success_sd": _sd([e.energy for e in ok]),
-            "time_per_success": _mean([e.sim_time for e in ok]),
-            "time_per_success_sd": _sd([e.sim_time for e in ok]),
+            "time_per_success": _mean([e.success_time for e in ok]),
+            "time_per_success_sd": _sd([e.success_time for e in ok]),
             "mean_energy": _mean([e.energy for e in self.episodes]),
             "mean_sim_time": self.mean_sim_time,
         }
@@ -90,8 +95,9 @@ def run_episode(agent, env, seed: int, deterministic: bool = True) -> EpisodeSta
         ret += r
         n += 1
         done = term or trunc
-    return EpisodeStats(float(ret), n, float(info.get("sim_time", np.nan)), episode_outcome(info),
-                        float(info.get("progress", np.nan)))
+    success, sim_time = episode_outcome(info), float(info.get("sim_time", np.nan))
+    return EpisodeStats(float(ret), n, sim_time, success, float(info.get("progress", np.nan)),
+                        float(info.get("lap_time", sim_time)) if success else float("nan"))
 
 
 def evaluate(agent, env, episodes: int, seed: int) -> EvalResult:

@@ -336,9 +336,20 @@ def _per_seed(runs: list[RunRecord], which: str, metric: str) -> np.ndarray:
     return np.array([v for v in vals if v is not None and math.isfinite(v)], dtype=np.float64)
 
 
+def success_time(e: dict) -> float:
+    """The time of an evaluation episode's success (racing: the lap time at the line), NaN without one.
+
+    Evaluations stored before ``success_time`` existed give the episode's end (``sim_time``)."""
+    if not e["success"]:
+        return math.nan
+    return float(e["success_time"]) if "success_time" in e else float(e["sim_time"])
+
+
 def _episodes(runs: list[RunRecord]) -> dict[tuple[int, int], dict]:
-    """Best-policy evaluation episodes keyed by (training seed, evaluation episode)."""
-    return {(r.seed, j): e for r in runs if r.best is not None for j, e in enumerate(r.best["episodes"])}
+    """Best-policy evaluation episodes keyed by (training seed, evaluation episode), each with its
+    ``lap_time`` (:func:`success_time`)."""
+    return {(r.seed, j): {**e, "lap_time": success_time(e)} for r in runs if r.best is not None
+            for j, e in enumerate(r.best["episodes"])}
 
 
 def gather(folders: Sequence[str | Path], seeds: Sequence[int] | None = None,
@@ -437,7 +448,7 @@ def build_report(out: str | Path, seed: int = 0, limit: bool = True, reference: 
             eps = _episodes(rs)
             ok = [e for e in eps.values() if e["success"]]
             entry: dict[str, Any] = {"episodes": len(eps), "successes": len(ok)}
-            for metric, key in (("energy", "energy"), ("time", "sim_time")):
+            for metric, key in (("energy", "energy"), ("time", "lap_time")):
                 if len(ok) >= 2:
                     entry[metric] = describe(np.array([e[key] for e in ok])).__dict__
                 if reference in by_algo and algo != reference:
@@ -531,7 +542,7 @@ def plot_boxes(report: Report, env: str, path: Path) -> Path | None:
     if not algos:
         return None
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
-    for ax, key, lab in ((axes[0], "energy", "energy per lap (decisions)"), (axes[1], "sim_time", "lap time (s)")):
+    for ax, key, lab in ((axes[0], "energy", "energy per lap (decisions)"), (axes[1], "lap_time", "lap time (s)")):
         ax.boxplot([[e[key] for e in data[a]] for a in algos], tick_labels=algos)
         ax.set_ylabel(lab)
     fig.suptitle(f"{env}: best policies, successful evaluation episodes pooled over seeds")
@@ -576,7 +587,8 @@ def plot_duration_maps(report: Report, path: Path) -> Path | None:
             ax.plot(*np.vstack([wall, wall[:1]]).T, color="0.6", lw=0.8)
         xy = np.array(xy)
         sc = ax.scatter(xy[1:, 0], xy[1:, 1], c=ds, cmap="viridis", s=6, vmin=1 / 30, vmax=0.2)
-        ax.set_title(f"{algo} (seed {best.seed}): {len(ds)} decisions, {info['sim_time']:.1f} s"
+        ax.set_title(f"{algo} (seed {best.seed}): {len(ds)} decisions, "
+                     f"{info['lap_time'] if info.get('success') else info['sim_time']:.1f} s"
                      + ("" if info.get("success") else ", no lap"), fontsize=9)
         ax.set_aspect("equal")
         ax.axis("off")

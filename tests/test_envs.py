@@ -45,7 +45,8 @@ def test_reference_driver_completes_a_lap_and_lap_reward_sums_to_rule():
     n_points = env.track.n_points
     assert n_points == round(env.track.length / 0.1)
     assert res.total_reward == pytest.approx(n_points / 100 + 100, abs=0.011)
-    assert res.decisions == pytest.approx(res.lap_time * 20, abs=1e-6)
+    assert res.decisions == pytest.approx(env.sim_time * 20, abs=1e-6)
+    assert env.sim_time - 0.05 < res.lap_time <= env.sim_time  # at the line, within the last hold
 
 
 def test_elastic_reference_driver_uses_fewer_decisions():
