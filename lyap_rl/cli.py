@@ -268,7 +268,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--markdown", action="store_true", help="print the headline table (markdown)")
     r.add_argument("--readme", default=None, help="fill the sweep-table block of this README from summary.json")
     r.add_argument("--block", default="sweep-table", help="README block to fill: <!-- BLOCK:begin --> ... end")
-    r.add_argument("--table", choices=["headline", "stability", "paired"], default="headline", help="what --readme writes")
+    r.add_argument("--table", choices=["headline", "stability", "paired", "seed-level"], default="headline",
+                   help="what --readme writes")
     r.add_argument("--no-figures", action="store_true")
     r.add_argument("--include", nargs="+", default=(), metavar="SWEEP_DIR",
                    help="further sweep folders whose runs join DIR's (DIR may then hold no runs; "

@@ -27,17 +27,22 @@ from typing import Any
 
 import numpy as np
 
+from . import inference
 from .diagnostics import collapses, plot_diagnostics, value_ratio
 from .io import atomic_write, atomic_write_text, read_json, remove_stale_temporaries, write_json
 from .runlog import EVALS, EVALS_ACTOR, METRICS, read_rows
 from .stats import describe, paired_test
 
 METRICS_REPORTED = ("success_rate", "energy_per_success", "time_per_success", "mean_return")
-LOWER_IS_BETTER = {"energy_per_success", "time_per_success"}
+# defined for every episode, so a seed whose policy never succeeded is counted, not dropped
+FAILURE_AWARE = ("time_to_finish", "decisions_per_progress")
+LOWER_IS_BETTER = {"energy_per_success", "time_per_success", *FAILURE_AWARE}
 REFERENCE = "moseac"
 BOOTSTRAP_REPS = 5_000
 LABELS = {"success_rate": "success (lap) rate", "energy_per_success": "energy per lap (decisions)",
-          "time_per_success": "lap time (s)", "mean_return": "return"}
+          "time_per_success": "lap time (s)", "mean_return": "return",
+          "time_to_finish": "time to finish (s; failure = time limit)",
+          "decisions_per_progress": "decisions per lap of progress"}
 
 
 @dataclass
@@ -251,11 +256,27 @@ def stays_lapped(rows: list[dict[str, str]], start: int = 0) -> float:
     return float(np.mean([rates[i] == 1.0 for i in later])) if later else math.nan
 
 
+def lap_rate_after_first_lap(rows: list[dict[str, str]]) -> float:
+    """Mean per-episode success rate of the periodic evaluations after the first one with any success
+    (NaN if no evaluation succeeded, or none came after it).
+
+    Unlike :func:`stays_lapped` (evaluations in which *every* episode succeeded) it weighs every episode."""
+    rates = [float(r["success_rate"]) for r in rows]
+    first = next((i for i, x in enumerate(rates) if x > 0), None)
+    if first is None:
+        return math.nan
+    later = rates[first + 1:]
+    return float(np.mean(later)) if later else math.nan
+
+
 def stability(runs: list[RunRecord], threshold: float = 0.9) -> dict[str, Any]:
     """Stability figures of a method over seeds: how many seeds' final policies succeed in at least
     ``threshold`` of their evaluation episodes, the mean over seeds of :func:`stays_lapped`, the median
     final-over-best lap time, and the median over seeds of the critic's
-    :func:`~lyap_rl.diagnostics.value_ratio` (start value over realised return, last 10k decisions)."""
+    :func:`~lyap_rl.diagnostics.value_ratio` (start value over realised return, last 10k decisions).
+
+    Counts come with their n and a 95% Wilson interval; :func:`lap_rate_after_first_lap` is averaged over every
+    seed, a seed that never succeeded in training counted as 0, with a bootstrap interval over seeds."""
     finals = [r.final["summary"]["success_rate"] for r in runs if r.final is not None]
     stay = [x for x in (stays_lapped(r.evals) for r in runs) if math.isfinite(x)]
     ratios = []  # final policy's time per success over the best checkpoint's, per seed where both succeed
@@ -265,7 +286,16 @@ def stability(runs: list[RunRecord], threshold: float = 0.9) -> dict[str, Any]:
             if f is not None and b is not None and math.isfinite(f) and math.isfinite(b):
                 ratios.append(f / b)
     values = [x for x in (value_ratio(r.metrics) for r in runs) if math.isfinite(x)]
-    return {"final_success_seeds": int(sum(f >= threshold - 1e-12 for f in finals)), "seeds": len(finals),
+    k = int(sum(f >= threshold - 1e-12 for f in finals))
+    never = [not math.isfinite(first_success(r.evals, "success_rate")) for r in runs]
+    # a seed that never succeeded in training counts as 0; one that succeeded only at its last evaluation has
+    # no later evaluation and is left out (the n says so)
+    after = [0.0 if nv else lap_rate_after_first_lap(r.evals) for r, nv in zip(runs, never)]
+    return {"final_success_seeds": k, "seeds": len(finals),
+            "final_success_wilson": inference.wilson_interval(k, len(finals)),
+            "stays_lapped_seeds": len(stay), "never_lapped_in_training": int(sum(never)),
+            "lap_rate_after_first_lap": inference.mean_ci(after),
+            "lap_rate_after_first_lap_per_seed": after,
             "value_ratio": float(np.median(values)) if values else None, "value_ratio_per_seed": values,
             "threshold": threshold, "stays_lapped": float(np.mean(stay)) if stay else None,
             "stays_lapped_per_seed": stay, "final_over_best_time": float(np.median(ratios)) if ratios else None,
@@ -324,6 +354,7 @@ def snapshot_table(runs: list[RunRecord], seed: int = 0, threshold: float = 0.9)
             entry[metric] = {**interval_estimates({"x": arr}, seed)["x"], "per_seed": arr.tolist()}
         rates = [r.snapshots[n]["summary"]["success_rate"] for r in rs]
         entry["final_success_seeds"], entry["seeds"] = int(sum(x >= threshold - 1e-12 for x in rates)), len(rs)
+        entry["final_success_wilson"] = inference.wilson_interval(entry["final_success_seeds"], len(rs))
         late = [x for x in (stays_lapped(r.evals, start=n) for r in rs) if math.isfinite(x)]
         entry["stays_lapped_from"] = float(np.mean(late)) if late else None
         entry["stays_lapped_from_per_seed"] = late
@@ -332,8 +363,38 @@ def snapshot_table(runs: list[RunRecord], seed: int = 0, threshold: float = 0.9)
 
 
 def _per_seed(runs: list[RunRecord], which: str, metric: str) -> np.ndarray:
-    vals = [r.__dict__[which]["summary"][metric] for r in runs if r.__dict__[which] is not None]
-    return np.array([v for v in vals if v is not None and math.isfinite(v)], dtype=np.float64)
+    """Per-seed values of ``metric`` over the seeds that have one (energy and time per success: the seeds
+    that succeeded); :func:`_per_seed_all` keeps every evaluated seed, NaN where there is no value."""
+    v = _per_seed_all(runs, which, metric)
+    return v[np.isfinite(v)]
+
+
+def time_limit_of(run: RunRecord) -> float:
+    """The episode time limit of a run's environment (from its config.json; NaN if it has none)."""
+    from .environments import ENVS, resolve
+
+    cfg = read_json(run.folder / "config.json", "run config") if run.folder is not None else {}
+    try:
+        env_cfg = resolve(ENVS[run.env].config).from_dict(cfg.get("env", {}), "env")
+    except (KeyError, ValueError):
+        return math.nan
+    return float(getattr(env_cfg, "time_limit", math.nan))
+
+
+def _per_seed_all(runs: list[RunRecord], which: str, metric: str) -> np.ndarray:
+    out = []
+    for r in runs:
+        ev = r.__dict__[which]
+        if ev is None:
+            continue
+        if metric == "time_to_finish":
+            v = inference.time_to_finish(ev["episodes"], time_limit_of(r))
+        elif metric == "decisions_per_progress":
+            v = inference.decisions_per_progress(ev["episodes"])
+        else:
+            v = ev["summary"][metric]
+        out.append(math.nan if v is None else float(v))
+    return np.array(out, dtype=np.float64)
 
 
 def success_time(e: dict) -> float:
@@ -428,21 +489,31 @@ def build_report(out: str | Path, seed: int = 0, limit: bool = True, reference: 
                 m["paired_with_actor"] = pair
             env_out["methods"][algo] = m
         for which in ("final", "best"):
-            for metric in METRICS_REPORTED:
-                scores = {a: _per_seed(rs, which, metric) for a, rs in by_algo.items()}
+            for metric in (*METRICS_REPORTED, *FAILURE_AWARE):
+                everyone = {a: _per_seed_all(rs, which, metric) for a, rs in by_algo.items()}
+                scores = {a: v[np.isfinite(v)] for a, v in everyone.items()}
                 est = interval_estimates(scores, seed)
                 for a in by_algo:
-                    env_out["methods"][a][which][metric] = {**est[a], "per_seed": scores[a].tolist()}
+                    env_out["methods"][a][which][metric] = {**est[a], "per_seed": scores[a].tolist(),
+                                                            "seeds": int(len(everyone[a])),
+                                                            "without_value": int(len(everyone[a]) - len(scores[a]))}
+        env_out["seed_level"] = {}
         if reference in by_algo:
             for algo in by_algo:
                 if algo == reference:
                     continue
-                poi = {}
-                for metric in METRICS_REPORTED:
-                    x, y = _per_seed(by_algo[reference], "final", metric), _per_seed(by_algo[algo], "final", metric)
-                    poi[metric] = probability_of_improvement(x, y, metric in LOWER_IS_BETTER) if len(x) and len(y) \
-                        else None
+                poi, tests = {}, {}
+                for metric in (*METRICS_REPORTED, *FAILURE_AWARE):
+                    x = _per_seed_all(by_algo[reference], "final", metric)
+                    y = _per_seed_all(by_algo[algo], "final", metric)
+                    # every seed counts: a seed that never succeeded is the worst outcome
+                    low = metric in LOWER_IS_BETTER
+                    poi[metric] = probability_of_improvement(inference.with_failures_worst(x, low),
+                                                             inference.with_failures_worst(y, low), low) \
+                        if len(x) and len(y) else None
+                    tests[metric] = inference.seed_difference(x, y, seed=seed).to_dict()
                 env_out["probability_of_improvement"][f"{reference}>{algo}"] = poi
+                env_out["seed_level"][f"{reference}-{algo}"] = tests
             ref_eps = _episodes(by_algo[reference])
         for algo, rs in by_algo.items():
             eps = _episodes(rs)
@@ -606,8 +677,8 @@ def _fmt(v: Any, d: int = 2) -> str:
     return f"{v:.{d}f}" if isinstance(v, float) else str(v)
 
 
-def _cell(entry: dict, d: int) -> str:
-    if entry.get("iqm") is None:
+def _cell(entry: dict | None, d: int) -> str:
+    if not entry or entry.get("iqm") is None:
         return "-"
     lo, hi = entry["iqm_ci"]
     return f"{entry['iqm']:.{d}f} [{lo:.{d}f}, {hi:.{d}f}] (n={entry['n']})"
@@ -618,8 +689,9 @@ def headline_table(summary: dict, env: str = "racing") -> str:
     e = summary["envs"].get(env)
     if e is None:
         return f"(no {env} runs)"
-    lines = ["| method | seeds | policy | lap rate | energy per lap | lap time (s) | first lap (train / eval) |",
-             "|---|---|---|---|---|---|---|"]
+    lines = ["| method | seeds | policy | lap rate | energy per lap | lap time (s) | time to finish (s) | "
+             "decisions per lap of progress | first lap (train / eval) |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for algo, m in e["methods"].items():
         fs_t = [x for x in m["first_success_train"] if math.isfinite(x)] if m["first_success_train"] else []
         fs_e = [x for x in m["first_success_eval"] if math.isfinite(x)] if m["first_success_eval"] else []
@@ -632,10 +704,11 @@ def headline_table(summary: dict, env: str = "racing") -> str:
                 t_cell += f" = {ratio:.2f} T*"
             lines.append(f"| {algo} | {len(m['seeds'])} | {which} | {_cell(m[which]['success_rate'], 2)} | "
                          f"{_cell(m[which]['energy_per_success'], 1)} | {t_cell} | "
+                         f"{_cell(m[which].get('time_to_finish'), 2)} | {_cell(m[which].get('decisions_per_progress'), 1)} | "
                          f"{first if which == 'final' else ''} |")
     if "lap_time_limit" in e:
         lines.append(f"| lap-time limit T* (car model, casadi) | - | standing start | - | - | "
-                     f"{e['lap_time_limit']['t_star']:.2f} | - |")
+                     f"{e['lap_time_limit']['t_star']:.2f} | - | - | - |")
     return "\n".join(lines)
 
 
@@ -648,19 +721,35 @@ def stability_table(summary: dict, env: str = "racing") -> str:
     budgets = sorted({int(n) for m in e["methods"].values() for n in m.get("snapshots", {})})
     head = ("| method | seeds | final lap rate | final lap time (s) | final laps >= 90% | "
             + "".join(f"at {n:,}: laps >= 90% | " for n in budgets)
-            + "stays lapped | "
+            + "stays lapped | lap rate after first lap | "
             + "".join(f"stays lapped from {n:,} | " for n in budgets)
             + "collapses | final / best lap time | Q(s0) / G |")
-    lines = [head, "|" + "---|" * (9 + 2 * len(budgets))]
+    lines = [head, "|" + "---|" * (10 + 2 * len(budgets))]
+
+    def count(t: dict) -> str:
+        w = t.get("final_success_wilson")
+        return f"{t['final_success_seeds']} of {t['seeds']}" + (f" [{w[0]:.2f}, {w[1]:.2f}]" if w else "")
+
+    def stays(st_: dict) -> str:
+        if "stays_lapped_seeds" not in st_:
+            return _fmt(st_["stays_lapped"])
+        return f"{_fmt(st_['stays_lapped'])} (n={st_['stays_lapped_seeds']})"
+
+    def after(st_: dict) -> str:
+        a = st_.get("lap_rate_after_first_lap")
+        if not a or a.get("mean") is None:
+            return "-"
+        ci = f" [{a['ci'][0]:.2f}, {a['ci'][1]:.2f}]" if a.get("ci") else ""
+        return f"{a['mean']:.2f}{ci} (n={a['n']})"
+
     for algo, m in e["methods"].items():
         st_ = m["stability"]
-        snaps = "".join((f"{t['final_success_seeds']} of {t['seeds']} | " if (t := m.get("snapshots", {}).get(str(n)))
-                         else "- | ") for n in budgets)
+        snaps = "".join((f"{count(t)} | " if (t := m.get("snapshots", {}).get(str(n))) else "- | ") for n in budgets)
         late = "".join(f"{_fmt(t.get('stays_lapped_from'))} | " if (t := m.get("snapshots", {}).get(str(n)))
                        else "- | " for n in budgets)
         lines.append(f"| {algo} | {len(m['seeds'])} | {_cell(m['final']['success_rate'], 2)} | "
-                     f"{_cell(m['final']['time_per_success'], 2)} | {st_['final_success_seeds']} of {st_['seeds']} | "
-                     f"{snaps}{_fmt(st_['stays_lapped'])} | {late}{sum(m.get('collapses', []))} | "
+                     f"{_cell(m['final']['time_per_success'], 2)} | {count(st_)} | "
+                     f"{snaps}{stays(st_)} | {after(st_)} | {late}{sum(m.get('collapses', []))} | "
                      f"{_fmt(st_.get('final_over_best_time'), 3)} | {_fmt(st_.get('value_ratio'))} |")
     return "\n".join(lines)
 
@@ -681,7 +770,26 @@ def paired_table(summary: dict, env: str = "racing") -> str:
     return "\n".join(lines)
 
 
-TABLES = {"headline": headline_table, "stability": stability_table, "paired": paired_table}
+def seed_level_table(summary: dict, env: str = "racing") -> str:
+    """Markdown: per pair (reference - method) and metric of the final policies, the difference of means
+    over seeds with its 95% bootstrap interval, the permutation test's p, and the seeds used (and left out)."""
+    e = summary["envs"].get(env)
+    if not e or not e.get("seed_level"):
+        return f"(no {env} comparison at the seed level)"
+    lines = ["| pair | metric | difference of means [95% CI] | p (permutation) | seeds (left out: no value) |",
+             "|---|---|---|---|---|"]
+    for pair, tests in e["seed_level"].items():
+        for metric, t in tests.items():
+            ci = f" [{t['ci'][0]:.2f}, {t['ci'][1]:.2f}]" if t.get("ci") else ""
+            kind = "" if t["exact"] else " (Monte Carlo)"
+            left = (f" ({t['excluded_x']} / {t['excluded_y']})" if t["excluded_x"] or t["excluded_y"] else "")
+            lines.append(f"| {pair} | {LABELS.get(metric, metric)} | {_fmt(t['difference'])}{ci} | "
+                         f"{_fmt(t['p_value'], 3)}{kind} | {t['n_x']} / {t['n_y']}{left} |")
+    return "\n".join(lines)
+
+
+TABLES = {"headline": headline_table, "stability": stability_table, "paired": paired_table,
+          "seed-level": seed_level_table}
 
 
 def episodes_table(summary: dict, env: str = "racing") -> str:
@@ -744,7 +852,10 @@ def write_report(report: Report, out: str | Path | None = None, figures: bool = 
     write_json(out / "summary.json", s)
     lines = ["# Sweep report", "",
              "IQM [95% stratified-bootstrap CI] over training seeds (rliable); energy = control decisions per "
-             "lap (CTCO: option starts); energy and lap time only over seeds whose policy lapped (n).", ""]
+             "lap (CTCO: option starts); energy and lap time only over seeds whose policy lapped (n); lap time at "
+             "the moment the car crosses the line (interpolated between physics steps; the episode ends with "
+             "that hold); time to finish counts a failed episode at the time limit and decisions per lap of "
+             "progress count every episode, so both cover every seed.", ""]
     if len(s.get("sources", [])) > 1:
         lines += ["Runs from the sweep folders " + ", ".join(f"`{p}`" for p in s["sources"]) + "; training seeds "
                   + ", ".join(map(str, s["seeds"])) + ".", ""]
@@ -752,12 +863,21 @@ def write_report(report: Report, out: str | Path | None = None, figures: bool = 
     for env, e in s["envs"].items():
         lines += [f"## {env}", "", headline_table(s, env), ""]
         if e["probability_of_improvement"]:
-            lines += ["Probability that MOSEAC's final policy improves on the baseline (over seeds; for energy and "
-                      "lap time, lower is better):", "", "| pair | lap rate | energy per lap | lap time | return |",
-                      "|---|---|---|---|---|"]
+            keys = (*METRICS_REPORTED, *FAILURE_AWARE)
+            lines += [f"Probability that {s.get('reference', REFERENCE)}'s final policy improves on the other method, "
+                      "over seeds, every seed counted (a seed that never succeeded is the worst outcome of energy and "
+                      "time per success; lower is better for energy and times):", "",
+                      "| pair | " + " | ".join(LABELS[m] for m in keys) + " |", "|---" * (len(keys) + 1) + "|"]
             for pair, poi in e["probability_of_improvement"].items():
-                lines.append(f"| {pair} | " + " | ".join(_fmt(poi[m]) for m in METRICS_REPORTED) + " |")
+                lines.append(f"| {pair} | " + " | ".join(_fmt(poi.get(m)) for m in keys) + " |")
             lines.append("")
+        if e.get("seed_level"):
+            lines += ["Seed-level inference (the training seed is the unit of replication): difference of the "
+                      "methods' means over seeds of each final-policy figure, 95% percentile interval of a bootstrap "
+                      "that resamples each method's seeds, and a two-sided permutation test over seeds (exact when "
+                      "the relabellings can be enumerated); energy and time per success leave out the seeds without "
+                      "a success, the time to finish and decisions per lap of progress count every seed:", "",
+                      seed_level_table(s, env), ""]
         if "lap_time_limit" in e:
             lt = e["lap_time_limit"]
             lines += [f"Lap-time limit T* = {lt['t_star']:.2f} s (standing start, the point-mass car model of "
@@ -796,8 +916,12 @@ def write_report(report: Report, out: str | Path | None = None, figures: bool = 
             lines += [f"| {a} | {sum(f.values())} | " + ", ".join(f"{k}: {n}" for k, n in f.items()) + " |"
                       for a, f in fails.items()]
             lines.append("")
-        lines += ["Best policies on the shared evaluation episodes, pooled over seeds (the paper's statistics; "
-                  "paired on episodes both methods lapped):", "", episodes_table(s, env), ""]
+        lines += ["The paper's protocol, for comparison only: best policies on the shared evaluation episodes, "
+                  "pooled over seeds and paired on episodes both methods lapped. These t-tests treat the repeated "
+                  "starts and the episodes of one training run as independent, so their p-values overstate the "
+                  "evidence; the Shapiro-Wilk p beside each is the normality test of the paired differences that "
+                  "the t-test assumes. Use the seed-level table above for inference.", "",
+                  episodes_table(s, env), ""]
         lines += [f"![{f}]({f})" for f in figs.get(env, [])] + [""]
     atomic_write_text(out / "report.md", "\n".join(lines))
     return out / "report.md"
