@@ -124,12 +124,11 @@ def plot_diagnostics(runs: list[tuple[str, list[dict[str, str]], list[dict[str, 
     runs = [r for r in runs if r[1] and "q_start" in r[1][0]]
     if not runs:
         return None
-    import matplotlib
+    # a Figure of its own, not pyplot: the caller's backend (a notebook's inline one) is left alone
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(len(runs), len(PANELS), figsize=(3.6 * len(PANELS), 2.3 * len(runs)), squeeze=False)
+    fig = Figure(figsize=(3.6 * len(PANELS), 2.3 * len(runs)))
+    axes = fig.subplots(len(runs), len(PANELS), squeeze=False)
     for i, (label, metrics, evals) in enumerate(runs):
         x = np.array([_f(r["decision"]) for r in metrics])
         ed = np.array([_f(r["decision"]) for r in evals])
@@ -154,5 +153,4 @@ def plot_diagnostics(runs: list[tuple[str, list[dict[str, str]], list[dict[str, 
     fig.tight_layout()
     path = Path(path)
     atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=80))
-    plt.close(fig)
     return path

@@ -561,12 +561,11 @@ def _t_band(y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def plot_learning_curves(report: Report, env: str, path: Path) -> Path:
-    import matplotlib
+    # a Figure of its own, not pyplot: the caller's backend (a notebook's inline one) is left alone
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 3, figsize=(14, 3.8))
+    fig = Figure(figsize=(14, 3.8))
+    axes = fig.subplots(1, 3)
     for algo in sorted({r.method for r in report.runs if r.env == env}):
         rs = [r for r in report.runs if r.env == env and r.method == algo and r.evals]
         if not rs:
@@ -596,15 +595,12 @@ def plot_learning_curves(report: Report, env: str, path: Path) -> Path:
     fig.suptitle(f"{env}: mean and 95% t-interval over seeds")
     fig.tight_layout()
     atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=90))
-    plt.close(fig)
     return path
 
 
 def plot_boxes(report: Report, env: str, path: Path) -> Path | None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    # a Figure of its own, not pyplot: the caller's backend (a notebook's inline one) is left alone
+    from matplotlib.figure import Figure
 
     algos = sorted({r.method for r in report.runs if r.env == env})
     data = {a: [e for e in _episodes([r for r in report.runs if r.env == env and r.method == a]).values()
@@ -612,23 +608,21 @@ def plot_boxes(report: Report, env: str, path: Path) -> Path | None:
     algos = [a for a in algos if data[a]]
     if not algos:
         return None
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
+    fig = Figure(figsize=(10, 3.8))
+    axes = fig.subplots(1, 2)
     for ax, key, lab in ((axes[0], "energy", "energy per lap (decisions)"), (axes[1], "lap_time", "lap time (s)")):
         ax.boxplot([[e[key] for e in data[a]] for a in algos], tick_labels=algos)
         ax.set_ylabel(lab)
     fig.suptitle(f"{env}: best policies, successful evaluation episodes pooled over seeds")
     fig.tight_layout()
     atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=90))
-    plt.close(fig)
     return path
 
 
 def plot_duration_maps(report: Report, path: Path) -> Path | None:
     """Racing: each method's best policy, one evaluation lap, the driven line coloured by D."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    # a Figure of its own, not pyplot: the caller's backend (a notebook's inline one) is left alone
+    from matplotlib.figure import Figure
 
     from .train import load_agent
 
@@ -636,7 +630,8 @@ def plot_duration_maps(report: Report, path: Path) -> Path | None:
     algos = sorted({r.method for r in rs})
     if not algos:
         return None
-    fig, axes = plt.subplots(1, len(algos), figsize=(4.2 * len(algos), 4), squeeze=False)
+    fig = Figure(figsize=(4.2 * len(algos), 4))
+    axes = fig.subplots(1, len(algos), squeeze=False)
     for ax, algo in zip(axes[0], algos):
         # the seed whose best policy has the highest evaluation return
         best = max((r for r in rs if r.method == algo), key=lambda r: r.best["summary"]["mean_return"])
@@ -665,7 +660,6 @@ def plot_duration_maps(report: Report, path: Path) -> Path | None:
         ax.axis("off")
     fig.colorbar(sc, ax=axes[0].tolist(), label="D (s)", shrink=0.8)
     atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=90))
-    plt.close(fig)
     return path
 
 

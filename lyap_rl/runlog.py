@@ -183,10 +183,8 @@ def _progress(total: int, initial: int):
 
 def plot_curves(run_dir: str | Path) -> Path | None:
     """Write run_dir/curves.png: episode return (training and evaluation) and alpha_m against decisions."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    # a Figure of its own, not pyplot: the caller's backend (a notebook's inline one) is left alone
+    from matplotlib.figure import Figure
     import numpy as np
 
     run_dir = Path(run_dir)
@@ -194,7 +192,8 @@ def plot_curves(run_dir: str | Path) -> Path | None:
     if not rows:
         return None
     x = np.array([float(r["decision"]) for r in rows])
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.5))
+    fig = Figure(figsize=(10, 3.5))
+    axes = fig.subplots(1, 2)
     axes[0].plot(x, [float(r["return"]) for r in rows], lw=0.8, label="train (task return)")
     ev = read_rows(run_dir / EVALS)
     if ev:
@@ -208,5 +207,4 @@ def plot_curves(run_dir: str | Path) -> Path | None:
     fig.tight_layout()
     out = run_dir / "curves.png"
     atomic_write(out, lambda f: fig.savefig(f, format="png", dpi=90))
-    plt.close(fig)
     return out
