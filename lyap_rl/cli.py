@@ -190,6 +190,10 @@ def cmd_report(args: argparse.Namespace) -> int:
         message = (f"{len(inv.to_dict()['used'])} runs used ({len(inv.missing)} missing, {len(inv.broken)} broken, "
                    f"{len(inv.unplanned)} outside the plan, {len(inv.incomplete)} used in part) -> {path}")
         summary = report.summary
+        if args.export:
+            from .report import export_records
+
+            message += f"; {len(export_records(d, args.export))} record files -> {args.export}"
         for kind in ("broken", "unplanned"):
             for name, why in getattr(inv, kind).items():
                 print(f"left out {name}: {why}", file=sys.stderr)
@@ -276,6 +280,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "the report goes there)")
     r.add_argument("--seeds", nargs="+", type=int, default=None, help="report only these training seeds")
     r.add_argument("--methods", nargs="+", default=None, help="report only these methods (ALGO or ALGO@LABEL)")
+    r.add_argument("--export", default=None, metavar="DEST",
+                   help="also copy the runs' records (configs, logs, evaluations; no checkpoints) to DEST")
     r.add_argument("--reference", default="moseac",
                    help="method the others are compared with (paired tests, probability of improvement)")
     r.set_defaults(func=cmd_report)

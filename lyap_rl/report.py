@@ -179,6 +179,33 @@ def inventory(out: str | Path) -> Inventory:
     return inv
 
 
+RECORD_FILES = ("config.json", METRICS, EVALS, EVALS_ACTOR, "sweep_eval.json")
+
+
+def export_records(out: str | Path, dest: str | Path) -> list[Path]:
+    """Copy what a report reads of the sweep folder ``out`` (``sweep.json`` and, per run, ``RECORD_FILES``;
+    no checkpoints or TensorBoard events) to ``dest``, which :func:`build_report` then reads as a sweep folder.
+
+    A few hundred kilobytes a run instead of tens of megabytes: the form in which a sweep's results can be
+    committed and re-derived. Only the racing duration maps need the checkpoints. Returns the files written."""
+    import shutil
+
+    out, dest = Path(out), Path(dest)
+    inv = inventory(out)
+    written = []
+    if (out / "sweep.json").is_file():
+        dest.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(out / "sweep.json", dest / "sweep.json")
+        written.append(dest / "sweep.json")
+    for name in sorted({r.name.removesuffix(ACTOR) for r in inv.runs}):
+        (dest / "runs" / name).mkdir(parents=True, exist_ok=True)
+        for f in RECORD_FILES:
+            if (out / "runs" / name / f).is_file():
+                shutil.copy2(out / "runs" / name / f, dest / "runs" / name / f)
+                written.append(dest / "runs" / name / f)
+    return written
+
+
 def load_runs(out: str | Path) -> tuple[list[RunRecord], list[str]]:
     """The runs of a sweep folder and the names of the planned runs without an evaluation (:func:`inventory`)."""
     inv = inventory(out)
@@ -624,9 +651,12 @@ def plot_duration_maps(report: Report, path: Path) -> Path | None:
     # a Figure of its own, not pyplot: the caller's backend (a notebook's inline one) is left alone
     from matplotlib.figure import Figure
 
+    from .checkpoint import BEST
     from .train import load_agent
 
-    rs = [r for r in report.runs if r.env == "racing" and r.best is not None]
+    # runs whose checkpoints were not kept (a committed record of config, logs and evaluations) are left out
+    rs = [r for r in report.runs if r.env == "racing" and r.best is not None
+          and ((r.folder or report.out / "runs" / r.name) / BEST).is_file()]
     algos = sorted({r.method for r in rs})
     if not algos:
         return None

@@ -25,5 +25,9 @@ def test_notebook_is_committed_with_its_outputs(path):
         assert not [o for o in c["outputs"] if o["output_type"] == "error"], "committed with an error"
     figures = sum("image/png" in o.get("data", {}) for c in code for o in c["outputs"])
     assert figures >= 1, "a lesson without a figure"
+    # every cell that shows a figure has it in its outputs (a library that switched the backend lost some)
+    lost = [i for i, c in enumerate(nb["cells"]) if c["cell_type"] == "code" and "plt.show()" in "".join(c["source"])
+            and not any("image/png" in o.get("data", {}) for o in c["outputs"])]
+    assert not lost, f"cells {lost} show a figure but have none in their outputs"
     markdown = "".join("".join(c["source"]) for c in nb["cells"] if c["cell_type"] == "markdown")
     assert "## Exercises" in markdown

@@ -290,3 +290,17 @@ def test_the_trainers_overwrite_advice_is_reworded_for_the_sweep(tmp_path, monke
     assert res.status == {RUN: "failed"}
     log = res.logs[RUN].read_text()
     assert "--overwrite" not in log.splitlines()[-1] and "to train it anew" in log.splitlines()[-1]
+
+
+def test_exported_records_report_the_same_figures(tmp_path):
+    from lyap_rl.report import export_records
+
+    out = tmp_path / "s"
+    run_sweep(SweepConfig.from_dict({**ONE, "seeds": [0, 1]}), out, backend="serial", echo=None)
+    files = export_records(out, tmp_path / "records")
+    assert not [f for f in files if f.suffix == ".pt"] and (tmp_path / "records/sweep.json").is_file()
+    a = build_report(out, limit=False).summary
+    b = build_report(tmp_path / "records", limit=False).summary
+    for d in (a, b):
+        d.pop("sources")
+    assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
