@@ -270,8 +270,9 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("report", help="aggregate a sweep folder: report.md, summary.json, figures")
     r.add_argument("dir", help="a sweep folder, or a folder holding a copied summary.json (--readme/--markdown only)")
     r.add_argument("--markdown", action="store_true", help="print the headline table (markdown)")
-    r.add_argument("--readme", default=None, help="fill the sweep-table block of this README from summary.json")
-    r.add_argument("--block", default="sweep-table", help="README block to fill: <!-- BLOCK:begin --> ... end")
+    r.add_argument("--readme", default=None,
+                   help="fill a block of this Markdown file (README.md, a docs page) from summary.json")
+    r.add_argument("--block", default="sweep-table", help="block to fill: <!-- BLOCK:begin --> ... <!-- BLOCK:end -->")
     r.add_argument("--table", choices=["headline", "stability", "paired", "seed-level"], default="headline",
                    help="what --readme writes")
     r.add_argument("--no-figures", action="store_true")

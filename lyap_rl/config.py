@@ -131,7 +131,7 @@ class SACConfig(ConfigBase):
     """Shared soft actor-critic hyper-parameters.
 
     Defaults are chosen so the racing task learns on 2 CPU cores within tens
-    of minutes (see README); the reference code's values are in brackets.
+    of minutes (see docs/studies/stability.md); the reference code's values are in brackets.
 
     Parameters
     ----------
@@ -203,7 +203,7 @@ class SACConfig(ConfigBase):
         and critics under ``torch.autocast`` in bfloat16 (Intel AMX on a CPU that has it, tensor
         cores on a GPU). Parameters, gradients, optimiser state, output layers, losses and
         targets stay float32. Pays only for wide networks: measured on this project's CPU
-        (README, Throughput), an update at 256x256 is faster and one at 64x64 slower.
+        (docs/benchmarks.md), an update at 256x256 is faster and one at 64x64 slower.
     lr_decay_power_actor, lr_decay_power_critic, lr_decay_k0 : float
         Step sizes ``lr_k = lr (k0 / (k + k0))^p`` over updates k; ``p = 0``
         (default, as all public SAC code) is a constant rate, which violates
@@ -466,7 +466,7 @@ ALGO_CONFIGS: dict[str, type[SACConfig]] = {"moseac": MOSEACConfig, "seac": SEAC
 
 
 # Per-environment recommended overrides, applied on top of the dataclass
-# defaults when no configuration is given (documented in the README).
+# defaults when no configuration is given (documented in docs/studies/stability.md).
 # lr (k0 / (k + k0))^p over updates k: the actor's rate falls to about 0.15x and the critic's to 0.32x by 60k decisions
 _DECAY = {"lr_decay_power_actor": 1.0, "lr_decay_power_critic": 0.6, "lr_decay_k0": 10_000}
 ENV_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
@@ -475,13 +475,13 @@ ENV_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     # decision a loss), 3 m/s with the authors' Trackmania c = 0.02, 1.5 m/s with c = 0.01. With c = 0.02 the
     # critic underestimated the start (Q(s0) ~ 0 against realised discounted returns of 2-3) and standing
     # still until the no-progress end competed with driving: final policies collapsed on 2 of 3 seeds
-    # (README, "Training stability"); c = 0.01 kept them lapping (tuned on seeds 0-2, confirmed on 0-4).
+    # (docs/studies/stability.md); c = 0.01 kept them lapping (tuned on seeds 0-2, confirmed on 0-4).
     # CTCO: our laps take 30-45 s, not the original's 10 s episodes; rho = 0.1/s is the per-second
     # discount that gamma = 0.99 per decision implies at ~0.1 s decisions (the other methods'), and
     # c_D = 0.01 is MOSEAC's per-decision penalty here (alpha_eps at alpha_m = 1).
     # SEAC and SAC-20Hz: their final policies crashed at corner exits from some starts; critic LayerNorm
     # made them lap (final policy >= 9 of 10 laps on 4 of 5 seeds at 40k and 60k, against 2-4 of 5; chosen on
-    # seeds 0-2, confirmed on 3-4; README, "Training stability"). For CTCO it made the critic diverge, and
+    # seeds 0-2, confirmed on 3-4; docs/studies/stability.md). For CTCO it made the critic diverge, and
     # MOSEAC (c = 0.01) collapsed more with it (10 collapses against 3 on seeds 0-2).
     # Step-size decay (_DECAY, the verification suite's Robbins-Monro schedules) made SEAC's training stay
     # lapped (0.94 of the evaluations after the first lap, against 0.79, no collapse) and CTCO's final policy

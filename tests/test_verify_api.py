@@ -214,15 +214,15 @@ def test_soft_q_star_certified_bound_against_a_newton_solution(mdp, tol):
 
 
 def test_the_readme_example_runs(tmp_path):
-    """The README's "Checking your own code" block is executed as written."""
+    """The verification page's "Checking your own code" block is executed as written."""
     import re
     from pathlib import Path
 
-    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    section = text.split("### Checking your own code", 1)[1]
+    text = (Path(__file__).resolve().parents[1] / "docs" / "verification.md").read_text()
+    section = text.split("## Checking your own code", 1)[1]
     code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
     # from a file of its own: hypothesis reads the source of the block's functions (inspect), and compiled
-    # under the name README.md their line numbers would point into the README's prose
+    # under the page's name their line numbers would point into its prose
     script = tmp_path / "readme_example.py"
     script.write_text(code)
     exec(compile(code, str(script), "exec"), {"__name__": "readme_example"})

@@ -1,0 +1,22 @@
+site_name: lyap_rl
+site_description: Variable-time-step reinforcement learning that checks its own mathematics
+docs_dir: docs
+nav:
+  - Home: index.md
+  - Using lyap_rl: usage.md
+  - Algorithms: algorithms.md
+  - The racing testbed: racing.md
+  - The comparison: comparison.md
+  - Results:
+      - The paper's comparison: results/paper.md
+  - Studies:
+      - Training stability: studies/stability.md
+      - Per-decision or per-second discount: studies/discount.md
+      - bfloat16: studies/bfloat16.md
+  - Benchmarks: benchmarks.md
+  - Teaching notebooks: notebooks.md
+  - Verification: verification.md
+markdown_extensions:
+  - tables
+  - toc:
+      permalink: true

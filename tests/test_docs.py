@@ -1,0 +1,31 @@
+"""The documentation: every page in the site's navigation exists, and every relative link resolves."""
+
+import re
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
+
+
+def test_the_navigation_lists_every_page_and_only_existing_ones():
+    nav = re.findall(r":\s*([\w/.-]+\.md)\s*$", (ROOT / "mkdocs.yml").read_text(), re.M)
+    docs = sorted(str(p.relative_to(ROOT / "docs")) for p in (ROOT / "docs").rglob("*.md"))
+    assert sorted(nav) == docs
+
+
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: str(p.relative_to(ROOT)))
+def test_relative_links_resolve(page):
+    text = re.sub(r"```.*?```", "", page.read_text(), flags=re.S)
+    links = re.findall(r"\]\(([^)\s]+)\)", text)
+    broken = [t for t in links if not re.match(r"https?://|#|mailto:", t)
+              and not (page.parent / t.split("#")[0]).exists()]
+    assert not broken, f"{page.name}: {broken}"
+
+
+def test_the_readme_is_a_short_guide():
+    text = (ROOT / "README.md").read_text()
+    assert len(text.splitlines()) <= 200
+    for heading in ("## The two commands", "## Install", "## Quick start", "## Documentation"):
+        assert heading in text
