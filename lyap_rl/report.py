@@ -713,12 +713,15 @@ def headline_table(summary: dict, env: str = "racing") -> str:
     e = summary["envs"].get(env)
     if e is None:
         return f"(no {env} runs)"
-    lines = ["| method | seeds | policy | lap rate | energy per lap | lap time (s) | time to finish (s) | "
-             "decisions per lap of progress | first lap (train / eval) |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    # the failure-aware columns where the summary has them (summaries written before them do not)
+    aware = any("time_to_finish" in m["final"] for m in e["methods"].values())
+    lines = ["| method | seeds | policy | lap rate | energy per lap | lap time (s) | "
+             + ("time to finish (s) | decisions per lap of progress | " if aware else "") + "first lap (train / eval) |",
+             "|---|---|---|---|---|---|---|" + ("---|---|" if aware else "")]
     for algo, m in e["methods"].items():
-        fs_t = [x for x in m["first_success_train"] if math.isfinite(x)] if m["first_success_train"] else []
-        fs_e = [x for x in m["first_success_eval"] if math.isfinite(x)] if m["first_success_eval"] else []
+        # a seed that never succeeded is NaN here, and null in a summary.json read back (strict JSON)
+        fs_t = [x for x in m["first_success_train"] or [] if x is not None and math.isfinite(x)]
+        fs_e = [x for x in m["first_success_eval"] or [] if x is not None and math.isfinite(x)]
         first = (f"{np.median(fs_t):,.0f} / {np.median(fs_e):,.0f} (median of {len(fs_t)}/{len(fs_e)})"
                  if fs_t and fs_e else "-")
         for which in ("final", "best"):
@@ -728,11 +731,12 @@ def headline_table(summary: dict, env: str = "racing") -> str:
                 t_cell += f" = {ratio:.2f} T*"
             lines.append(f"| {algo} | {len(m['seeds'])} | {which} | {_cell(m[which]['success_rate'], 2)} | "
                          f"{_cell(m[which]['energy_per_success'], 1)} | {t_cell} | "
-                         f"{_cell(m[which].get('time_to_finish'), 2)} | {_cell(m[which].get('decisions_per_progress'), 1)} | "
-                         f"{first if which == 'final' else ''} |")
+                         + (f"{_cell(m[which].get('time_to_finish'), 2)} | "
+                            f"{_cell(m[which].get('decisions_per_progress'), 1)} | " if aware else "")
+                         + f"{first if which == 'final' else ''} |")
     if "lap_time_limit" in e:
         lines.append(f"| lap-time limit T* (car model, casadi) | - | standing start | - | - | "
-                     f"{e['lap_time_limit']['t_star']:.2f} | - | - | - |")
+                     f"{e['lap_time_limit']['t_star']:.2f} | " + ("- | - | " if aware else "") + "- |")
     return "\n".join(lines)
 
 
@@ -743,12 +747,13 @@ def stability_table(summary: dict, env: str = "racing") -> str:
     if e is None:
         return f"(no {env} runs)"
     budgets = sorted({int(n) for m in e["methods"].values() for n in m.get("snapshots", {})})
+    aware = any("lap_rate_after_first_lap" in m["stability"] for m in e["methods"].values())
     head = ("| method | seeds | final lap rate | final lap time (s) | final laps >= 90% | "
             + "".join(f"at {n:,}: laps >= 90% | " for n in budgets)
-            + "stays lapped | lap rate after first lap | "
+            + "stays lapped | " + ("lap rate after first lap | " if aware else "")
             + "".join(f"stays lapped from {n:,} | " for n in budgets)
             + "collapses | final / best lap time | Q(s0) / G |")
-    lines = [head, "|" + "---|" * (10 + 2 * len(budgets))]
+    lines = [head, "|" + "---|" * (9 + aware + 2 * len(budgets))]
 
     def count(t: dict) -> str:
         w = t.get("final_success_wilson")
@@ -773,7 +778,8 @@ def stability_table(summary: dict, env: str = "racing") -> str:
                        else "- | " for n in budgets)
         lines.append(f"| {algo} | {len(m['seeds'])} | {_cell(m['final']['success_rate'], 2)} | "
                      f"{_cell(m['final']['time_per_success'], 2)} | {count(st_)} | "
-                     f"{snaps}{stays(st_)} | {after(st_)} | {late}{sum(m.get('collapses', []))} | "
+                     f"{snaps}{stays(st_)} | " + (f"{after(st_)} | " if aware else "")
+                     + f"{late}{sum(m.get('collapses', []))} | "
                      f"{_fmt(st_.get('final_over_best_time'), 3)} | {_fmt(st_.get('value_ratio'))} |")
     return "\n".join(lines)
 

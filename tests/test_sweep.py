@@ -206,13 +206,13 @@ def test_readme_block_is_filled_from_the_summary(tmp_path):
     update_readme(tmp_path / "summary.json", readme)
     text = readme.read_text()
     assert "old" not in text and "| moseac | 2 | final | 1.00 [0.50, 1.50] (n=2)" in text
-    assert "| time to finish (s) | decisions per lap of progress |" in text  # "-" for a summary without them
+    assert "time to finish" not in text  # a summary without the failure-aware figures gets no such columns
     assert text.startswith("intro\n") and text.endswith("after\n")
     from lyap_rl.report import headline_table
 
     summary["envs"]["racing"]["lap_time_limit"] = {"t_star": 20.0, "best_lap_over_t_star": {"moseac": 1.0 / 20.0}}
     table = headline_table(summary)
-    assert "| lap-time limit T* (car model, casadi) | - | standing start | - | - | 20.00 | - | - | - |" in table
+    assert "| lap-time limit T* (car model, casadi) | - | standing start | - | - | 20.00 | - |" in table
     assert "1.00 [0.50, 1.50] (n=2) = 0.05 T*" in table
     # the stability table into a second block, with a snapshot budget column
     m = summary["envs"]["racing"]["methods"]["moseac"]
@@ -225,9 +225,9 @@ def test_readme_block_is_filled_from_the_summary(tmp_path):
     update_readme(tmp_path / "summary.json", readme, block="stab", table="stability")
     text = readme.read_text()
     assert "at 40,000: laps >= 90%" in text and "stays lapped from 40,000" in text
-    # a summary from before the Wilson intervals and the lap rate after the first lap: those cells stay plain / "-"
-    assert ("| moseac | 2 | 1.00 [0.50, 1.50] (n=2) | 1.00 [0.50, 1.50] (n=2) | 1 of 2 | 2 of 2 | 0.75 | - | 0.90 "
-            "| 3 | 1.040 | 0.25 |") in text
+    # a summary from before the Wilson intervals and the lap rate after the first lap: plain cells, no new column
+    assert ("| moseac | 2 | 1.00 [0.50, 1.50] (n=2) | 1.00 [0.50, 1.50] (n=2) | 1 of 2 | 2 of 2 | 0.75 | 0.90 | 3 "
+            "| 1.040 | 0.25 |") in text
     with pytest.raises(ValueError, match="no <!-- other:begin -->"):
         update_readme(tmp_path / "summary.json", readme, block="other")
 

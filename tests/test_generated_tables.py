@@ -1,0 +1,46 @@
+"""Every generated table in the README and the docs is what ``lyap-rl report --readme`` writes from its
+committed summary: no figure in a table was copied or edited by hand, and none went stale."""
+
+import re
+from pathlib import Path
+
+import pytest
+
+from lyap_rl.report import TABLES, read_summary
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "examples" / "results"
+STABILITY = ["changes:tried_changes", "baseline-changes:baseline_changes", "layernorm:layernorm",
+             "moseac-layernorm:moseac_layernorm", "step-size:step_size_decay", "ctco-layernorm:ctco_layernorm_decay",
+             "moseac-stability:moseac_stability", "grad-clip:grad_clip", "ctco-n-basis:ctco_n_basis",
+             "ctco-hold:ctco_hold", "batch-size:batch_size", "huber-delta:huber_delta",
+             "huber-delta-small:huber_delta_small", "ctco-huber:ctco_huber", "target-entropy:target_entropy",
+             "sac-entropy:sac_entropy", "eps-coef-small:eps_coef_small", "policy-average:policy_average",
+             "policy-reg:policy_reg", "seac-rerun:seac_rerun", "width:width", "stability:paper"]
+# (page, block) -> (results folder, table)
+BLOCKS = {("README.md", "sweep-table"): ("paper", "headline"),
+          ("docs/results/paper.md", "sweep-table"): ("paper", "headline"),
+          ("docs/studies/discount.md", "discount-table"): ("discount", "headline"),
+          ("docs/studies/bfloat16.md", "bfloat16-table"): ("bfloat16", "stability"),
+          ("docs/studies/stability.md", "policy-average-paired-table"): ("policy_average", "paired"),
+          ("docs/studies/stability.md", "policy-reg-paired-table"): ("policy_reg", "paired"),
+          **{("docs/studies/stability.md", f"{b.split(':')[0]}-table"): (b.split(":")[1], "stability")
+             for b in STABILITY}}
+
+
+def _blocks(page: Path) -> dict[str, str]:
+    return {m.group(1): m.group(2) for m in
+            re.finditer(r"<!-- ([a-z0-9-]+):begin -->\n(.*?)\n<!-- \1:end -->", page.read_text(), re.S)}
+
+
+def test_every_generated_block_is_bound_to_its_summary():
+    found = {(str(p.relative_to(ROOT)), b) for p in [ROOT / "README.md", *(ROOT / "docs").rglob("*.md")]
+             for b in _blocks(p)}
+    assert found == set(BLOCKS)
+
+
+@pytest.mark.parametrize("page, block", sorted(BLOCKS), ids=lambda x: str(x))
+def test_a_generated_block_equals_the_table_of_its_summary(page, block):
+    folder, table = BLOCKS[(page, block)]
+    summary = read_summary(RESULTS / folder / "summary.json")
+    assert _blocks(ROOT / page)[block] == TABLES[table](summary, "racing")
