@@ -314,7 +314,7 @@ def stability(runs: list[RunRecord], threshold: float = 0.9) -> dict[str, Any]:
                 ratios.append(f / b)
     values = [x for x in (value_ratio(r.metrics) for r in runs) if math.isfinite(x)]
     k = int(sum(f >= threshold - 1e-12 for f in finals))
-    never = [not math.isfinite(first_success(r.evals, "success_rate")) for r in runs]
+    never = [not any(float(row["success_rate"]) > 0 for row in r.evals) for r in runs]
     # a seed that never succeeded in training counts as 0; one that succeeded only at its last evaluation has
     # no later evaluation and is left out (the n says so)
     after = [0.0 if nv else lap_rate_after_first_lap(r.evals) for r, nv in zip(runs, never)]

@@ -262,6 +262,13 @@ def test_stability_figures_by_hand():
     st_ = stability(runs)
     assert st_["final_success_seeds"] == 2 and st_["seeds"] == 3 and st_["stays_lapped"] == pytest.approx(0.5)
     assert st_["value_ratio"] is None  # logs without the critic columns
+    # per-episode lap rate after the first lap: 1 (run 0), 0 (run 1), never lapped counted 0 (run 2)
+    assert st_["lap_rate_after_first_lap"]["mean"] == pytest.approx(1 / 3) and st_["lap_rate_after_first_lap"]["n"] == 3
+    assert st_["never_lapped_in_training"] == 1 and st_["stays_lapped_seeds"] == 2
+    lo, hi = st_["final_success_wilson"]  # 2 of 3, by the Wilson formula
+    z = 1.959963984540054
+    c, h = (2 / 3 + z * z / 6) / (1 + z * z / 3), z / (1 + z * z / 3) * math.sqrt(2 / 9 / 3 + z * z / 36)
+    assert (lo, hi) == (pytest.approx(c - h), pytest.approx(c + h))
     # value ratios 0.5, 2.0 and NaN (G <= 0): the median of the two that exist
     logs = [[{"decision": "10", "q_start": str(q), "discounted_return": str(g)}] for q, g in [(1, 2), (4, 2), (1, 0)]]
     for r, m in zip(runs, logs):
