@@ -167,7 +167,7 @@ from lyap_rl.schedules import (Constant, Cosine, Exponential, LinearDecay, Piece
 from lyap_rl.verify.stepsizes import (STATEMENT, _exact, _power_divergence_index,  # noqa: E402
                                       check_robbins_monro, check_two_timescale, family_of)
 
-PS = "p-series: sum (k+k0)^-p diverges iff p <= 1"
+PS = "p-series: sum (k+k0)^-p diverges iff p <= 1, sum (k+k0)^-2p converges iff 2p > 1"
 
 
 @pytest.mark.parametrize("schedule, status, violated, cert, why", [

@@ -107,7 +107,8 @@ def _exact(schedule: StepSize) -> tuple[bool, bool, dict, str]:
         if not sq_conv:  # 2p <= 1: the squares a p-series with exponent 2p
             cert["sum_a2_exceeds"] = LEVEL
             cert["by_index"] = _power_divergence_index(c * c, 2 * p, k0, LEVEL)
-        return sum_div, sq_conv, cert, "p-series: sum (k+k0)^-p diverges iff p <= 1"
+        return sum_div, sq_conv, cert, ("p-series: sum (k+k0)^-p diverges iff p <= 1, "
+                                        "sum (k+k0)^-2p converges iff 2p > 1")
     if isinstance(schedule, Exponential):
         if schedule.r == 1:
             return _exact(Constant(schedule.a0))
