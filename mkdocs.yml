@@ -7,6 +7,7 @@ nav:
   - Algorithms: algorithms.md
   - The racing testbed: racing.md
   - The comparison: comparison.md
+  - Self-triggered control: triggering.md
   - Results:
       - The paper's comparison: results/paper.md
   - Studies:

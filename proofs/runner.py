@@ -23,6 +23,7 @@ CLAIMS = [
     "claim5_gradient_direction",
     "claim6_robbins_monro",
     "claim7_closed_loop_lq",
+    "claim8_self_triggered",
 ]
 
 

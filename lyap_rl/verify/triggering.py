@@ -1,0 +1,80 @@
+"""Check a self-triggered loop: ``V(x(t)) <= e^{-lambda t} V(x_0)`` along simulated sampled-data trajectories.
+
+The plant is integrated independently of the controller's own hold map (``scipy.integrate.solve_ivp``,
+rtol 1e-10, dense output), and each hold is checked at many instants inside it and at its end, against
+the envelope from the hold's start, ``V(x(t_k + s)) <= e^{-lambda s} V(x_k)``; the envelopes chain to the
+whole trajectory. The verdict follows the library's rules: *refuted* with the state, hold and instant of a
+violation; *holds* when no violation is found **and** the controller's periodic bound is at least
+``d_min``: then every direction's hold is certified by the curvature bound (``tau(x) >= periodic bound``), so
+the guarantee is analytic for every initial state and the simulation checks that the code does what the
+bound says; *inconclusive* otherwise (some directions cannot be certified down to ``d_min``).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Callable
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from .result import VerificationResult
+
+
+def _hold_trajectory(A: np.ndarray, B: np.ndarray, x0: np.ndarray, u: np.ndarray, s: float, points: int):
+    sol = solve_ivp(lambda t, x: A @ x + B @ u, (0.0, s), x0, rtol=1e-10, atol=1e-12, dense_output=True)
+    ts = np.linspace(0.0, s, points + 1)[1:]
+    return ts, sol.sol(ts).T
+
+
+def check_sampled_data_decay(ctrl, *, n_states: int = 50, horizon: float = 5.0, seed: int = 0,
+                             hold: Callable[[np.ndarray], float] | None = None, points_per_hold: int = 40,
+                             name: str = "self-triggered LQR", rtol: float = 1e-9) -> VerificationResult:
+    """Simulate the loop of ``ctrl`` (a :class:`~lyap_rl.triggering.SelfTriggeredLQR`) from ``n_states`` random
+    initial states for ``horizon`` seconds and check the decay at ``points_per_hold`` instants of every hold.
+
+    ``hold``: a hold rule to check instead of ``ctrl.hold`` (e.g. a planted fault); ``rtol``: relative slack
+    for the integration error."""
+    t0 = time.perf_counter()
+    rng = np.random.default_rng(seed)
+    A, B, K, P, lam = ctrl.A, ctrl.B, ctrl.K, ctrl.P, ctrl.decay
+    rule = hold or ctrl.hold
+    n_checked, uncertified, worst = 0, 0, math.inf
+    found = None
+    for i in range(n_states):
+        x = rng.normal(size=A.shape[0])
+        t = 0.0
+        while t < horizon and found is None:
+            s = float(rule(x))
+            if hold is None and not ctrl.certify(x).certified:
+                uncertified += 1
+            u = -K @ x  # the guarantee is for the unsaturated law
+            ts, xs = _hold_trajectory(A, B, x, u, s, points_per_hold)
+            v0 = float(x @ P @ x)
+            v = np.einsum("ki,ij,kj->k", xs, P, xs)
+            env = np.exp(-lam * ts) * v0
+            margin = (env - v) / max(v0, 1e-300)
+            n_checked += len(ts)
+            j = int(np.argmin(margin))
+            worst = min(worst, float(margin[j]))
+            if margin[j] < -rtol:
+                found = {"initial_state_index": i, "state": x.tolist(), "hold": s, "instant": float(ts[j]),
+                         "V": float(v[j]), "envelope": float(env[j]), "time": t}
+            x, t = xs[-1], t + s
+        if found is not None:
+            break
+    statement = (f"V(x(t)) <= exp(-lambda t) V(x_0) along the sampled-data loop ({name}, lambda = {lam:.4g}, "
+                 f"holds in [{ctrl.d_min}, {ctrl.d_max}] s)")
+    method = ("simulation of the loop by solve_ivp (independent of the controller's hold map), "
+              f"{points_per_hold} instants per hold, {n_states} random initial states, {horizon} s each; "
+              "holds certified by the controller's curvature bound")
+    runtime = time.perf_counter() - t0
+    if found is not None:
+        return VerificationResult(f"triggering:{name}", statement, "refuted", worst, method, n_checked, seed, found,
+                                  runtime)
+    bound = ctrl.periodic_bound()
+    status = "holds" if hold is None and bound >= ctrl.d_min - 1e-12 else "inconclusive"
+    return VerificationResult(f"triggering:{name}", statement, status, worst, method, n_checked, seed, None, runtime,
+                              {"uncertified_holds": uncertified, "periodic_bound": bound,
+                               "checked_rule": "controller" if hold is None else "given hold rule"})

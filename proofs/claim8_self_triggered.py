@@ -1,0 +1,38 @@
+"""Claim 8 (the library's own, not the paper's): the self-triggered hold of :mod:`lyap_rl.triggering` keeps
+``V(x(t)) <= exp(-lambda t) V(x_0)`` along the sampled-data loop.
+
+Checked on Tabuada's example (``A = [[0, 1], [-2, 3]]``, ``B = [[0], [1]]``, gain ``[1, -4]`` in his sign
+convention) and on the double integrator of the elastic point mass (LQR gain, holds in [0.05, 0.25] s), by
+:func:`lyap_rl.verify.triggering.check_sampled_data_decay`: an independent simulation of the loop, decided
+by the controller's certified curvature bound.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from lyap_rl.triggering import SelfTriggeredLQR
+from lyap_rl.verify import VerificationResult
+from lyap_rl.verify.triggering import check_sampled_data_decay
+
+PAPER = "(not in the paper) a certified self-triggered hold keeps the Lyapunov function under its exponential envelope"
+
+
+def tabuada() -> SelfTriggeredLQR:
+    return SelfTriggeredLQR([[0.0, 1.0], [-2.0, 3.0]], [[0.0], [1.0]], K=[[-1.0, 4.0]], decay_fraction=0.5,
+                            d_min=0.01, d_max=2.0, dt=0.01)
+
+
+def point_mass() -> SelfTriggeredLQR:
+    return SelfTriggeredLQR([[0.0, 1.0], [0.0, 0.0]], [[0.0], [1.0]], Q=np.eye(2), R=[[0.1]], decay_fraction=0.5,
+                            d_min=0.05, d_max=0.25, dt=0.05, u_max=1.0)
+
+
+def run(quick: bool = False, seed: int = 0) -> list[VerificationResult]:
+    n = 20 if quick else 200
+    out = []
+    for cid, name, ctrl in (("8a", "Tabuada's example", tabuada()), ("8b", "point-mass double integrator", point_mass())):
+        r = check_sampled_data_decay(ctrl, n_states=n, horizon=3.0, seed=seed, name=name)
+        r.claim_id = cid
+        out.append(r)
+    return out
