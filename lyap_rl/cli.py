@@ -13,10 +13,10 @@ import math
 import sys
 from pathlib import Path
 
-from .config import ALGO_CONFIGS, NAMED_PRESETS, load_config_file
+from .config import ALGO_CONFIGS, NAMED_PRESETS, TrainConfig, load_config_file
 from .environments import ENV_NAMES
 
-DEFAULT_STEPS = 60_000
+DEFAULT_STEPS = TrainConfig.steps  # one default for the CLI and the Python API
 
 
 def _fmt(v) -> str:

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from .io import read_json
-from .rewards import DISCOUNT_MODES
+from .rewards import DISCOUNT_MODES, PAPER_EPS_COEF
 
 
 MAX_SEED = 2**32 - 1  # numpy's and torch's seeding take 64-bit ints; 32 bits is the portable range
@@ -295,7 +295,7 @@ class MOSEACConfig(SACConfig):
     psi: float = 0.01
     alpha_max: float = 10.0
     window: int = 20
-    eps_coef: float = 0.2
+    eps_coef: float = PAPER_EPS_COEF
     relabel: bool = False
 
     def __post_init__(self) -> None:
@@ -433,7 +433,7 @@ class TrainConfig(ConfigBase):
         paired measure of what the average changes.
     """
 
-    steps: int = 50_000
+    steps: int = 60_000  # lyap-rl train's default too (cli.DEFAULT_STEPS)
     seed: int = 0
     eval_every: int = 10_000
     eval_episodes: int = 3

@@ -13,6 +13,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.special import expit
 
+# the paper's c of alpha_eps = c (1 - sigmoid(alpha_m - 1)); the one home of that number (defaults below, the
+# MOSEAC config's, the finite semi-MDP's)
+PAPER_EPS_COEF = 0.2
+
 
 def r_tau(duration: ArrayLike, d_min: float) -> np.ndarray:
     """Time term ``R_tau = D_min / D`` in (0, 1] (short holds score 1).
@@ -32,7 +36,7 @@ def r_tau(duration: ArrayLike, d_min: float) -> np.ndarray:
     return d_min / d
 
 
-def alpha_eps(alpha_m: ArrayLike, coef: float = 0.2) -> np.ndarray:
+def alpha_eps(alpha_m: ArrayLike, coef: float = PAPER_EPS_COEF) -> np.ndarray:
     """Per-decision penalty ``alpha_eps = c (1 - sigmoid(alpha_m - 1))``.
 
     With the paper's ``c = 0.2`` it is 0.1 at ``alpha_m = 1`` and decreases
@@ -44,7 +48,7 @@ def alpha_eps(alpha_m: ArrayLike, coef: float = 0.2) -> np.ndarray:
 
 
 def moseac_reward(
-    r_task: ArrayLike, duration: ArrayLike, *, alpha_m: ArrayLike, d_min: float, eps_coef: float = 0.2
+    r_task: ArrayLike, duration: ArrayLike, *, alpha_m: ArrayLike, d_min: float, eps_coef: float = PAPER_EPS_COEF
 ) -> np.ndarray:
     """MOSEAC reward ``R = alpha_m R_t (D_min / D) - alpha_eps(alpha_m)``.
 

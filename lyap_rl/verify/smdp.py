@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import logsumexp
 
-from ..rewards import decision_discount, moseac_reward
+from ..rewards import PAPER_EPS_COEF, decision_discount, moseac_reward
 
 @dataclass
 class FiniteSMDP:
@@ -81,7 +81,7 @@ class FiniteSMDP:
         return cls(P, r, d)
 
     # -- MOSEAC quantities -------------------------------------------------------
-    def reward(self, alpha_m: float, eps_coef: float = 0.2) -> np.ndarray:
+    def reward(self, alpha_m: float, eps_coef: float = PAPER_EPS_COEF) -> np.ndarray:
         """MOSEAC decision rewards ``R(s, a, d)`` (the library's moseac_reward)."""
         d = np.broadcast_to(self.durations, self.r_task.shape)
         return moseac_reward(self.r_task, d, alpha_m=alpha_m, d_min=self.d_min, eps_coef=eps_coef)
@@ -124,7 +124,7 @@ class SoftQStar:
 
 
 def soft_q_star(mdp: FiniteSMDP, *, alpha_m: float, temperature: float, gamma: float,
-                discount: str = "per-decision", eps_coef: float = 0.2, tol: float = 1e-10,
+                discount: str = "per-decision", eps_coef: float = PAPER_EPS_COEF, tol: float = 1e-10,
                 max_iter: int = 100_000, reward: np.ndarray | None = None) -> SoftQStar:
     """Soft value iteration to a certified sup-norm tolerance ``tol``.
 
