@@ -61,16 +61,25 @@ def atomic_write_text(path: str | Path, text: str) -> None:
     atomic_write(path, lambda f: f.write(text.encode("utf-8")))
 
 
-def strict_json(obj: Any) -> Any:
-    """``obj`` with every non-finite float replaced by None (recursively through dicts, lists, tuples)."""
+def strict_json(obj: Any, nonfinite: str = "null") -> Any:
+    """``obj`` as strict-JSON values, recursively through dicts (keys as strings), lists, tuples and arrays:
+    numpy/torch scalars and arrays become Python numbers and lists, and a non-finite float becomes ``None``
+    (``nonfinite="null"``, the run folders' and reports' rule) or its name ``"nan"``, ``"inf"``, ``"-inf"``
+    (``nonfinite="string"``, the verification reports', which tell an infinite bound from a missing one)."""
+    if nonfinite not in ("null", "string"):
+        raise ValueError(f"nonfinite must be 'null' or 'string', got {nonfinite!r}")
+    if isinstance(obj, bool) or obj is None or isinstance(obj, (str, int)):
+        return obj
     if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
+        return obj if math.isfinite(obj) else (None if nonfinite == "null" else str(obj))
     if isinstance(obj, dict):
-        return {k: strict_json(v) for k, v in obj.items()}
+        return {str(k): strict_json(v, nonfinite) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [strict_json(v) for v in obj]
+        return [strict_json(v, nonfinite) for v in obj]
+    if hasattr(obj, "tolist") and getattr(obj, "ndim", 0) > 0:  # numpy / torch arrays
+        return strict_json(obj.tolist(), nonfinite)
     if hasattr(obj, "item") and callable(obj.item) and getattr(obj, "ndim", 1) == 0:  # numpy/torch scalars
-        return strict_json(obj.item())
+        return strict_json(obj.item(), nonfinite)
     return obj
 
 

@@ -18,24 +18,14 @@ from typing import Any, Iterator
 
 import numpy as np
 
+from ..io import strict_json
+
 STATUSES = ("holds", "refuted", "inconclusive")
 
 
 def _jsonable(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    if isinstance(x, (np.floating, float)):
-        v = float(x)
-        return v if math.isfinite(v) else str(v)
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, (np.bool_,)):
-        return bool(x)
-    return x
+    """JSON values for a verification report: :func:`lyap_rl.io.strict_json` with non-finite floats named."""
+    return strict_json(x, nonfinite="string")
 
 
 @dataclass
