@@ -258,8 +258,7 @@ class RacingTask(base.Task):
 
         ``progress`` is not in TMRL's LIDAR observation; without it the +100 lap bonus is
         unpredictable from LIDAR alone and the critics' targets jump by 100 at an
-        unobservable point of the track (measured here: the critic loss then grows and
-        SAC's policy collapses after its first laps).
+        unobservable point of the track (the evidence: docs/racing.md).
         """
         obs = {
             "speed": np.array([physics.forward_speed() / SPEED_SCALE]),

@@ -166,9 +166,8 @@ class SACConfig(ConfigBase):
         Uniformly random warm-up decisions before learning [5000].
     critic_loss : str
         ``"huber"`` (default: twice the smooth L1 loss with threshold ``huber_delta``, equal to the
-        squared error for |TD error| <= huber_delta, linear beyond) or ``"mse"`` (the SAC paper). Measured on
-        the racing task: with MSE the +100 lap bonus made the critic loss grow from 2e-4 to ~1
-        and SAC's policy collapse after its first laps; with Huber it stayed ~1e-3 and kept lapping.
+        squared error for |TD error| <= huber_delta, linear beyond) or ``"mse"`` (the SAC paper); why Huber
+        is the default: docs/studies/stability.md.
     huber_delta : float
         Threshold of the Huber critic loss (> 0; default 1): squared below it, linear beyond. Only for
         ``critic_loss="huber"``. With rewards scaled by ``s`` the same fit needs ``huber_delta`` scaled by
@@ -202,8 +201,7 @@ class SACConfig(ConfigBase):
         ``"float32"`` (default) or ``"bfloat16"``: the hidden layers' matrix products of actor
         and critics under ``torch.autocast`` in bfloat16 (Intel AMX on a CPU that has it, tensor
         cores on a GPU). Parameters, gradients, optimiser state, output layers, losses and
-        targets stay float32. Pays only for wide networks: measured on this project's CPU
-        (docs/benchmarks.md), an update at 256x256 is faster and one at 64x64 slower.
+        targets stay float32. It pays only for wide networks (docs/benchmarks.md).
     lr_decay_power_actor, lr_decay_power_critic, lr_decay_k0 : float
         Step sizes ``lr_k = lr (k0 / (k + k0))^p`` over updates k; ``p = 0``
         (default, as all public SAC code) is a constant rate, which violates
@@ -470,27 +468,8 @@ ALGO_CONFIGS: dict[str, type[SACConfig]] = {"moseac": MOSEACConfig, "seac": SEAC
 # lr (k0 / (k + k0))^p over updates k: the actor's rate falls to about 0.15x and the critic's to 0.32x by 60k decisions
 _DECAY = {"lr_decay_power_actor": 1.0, "lr_decay_power_critic": 0.6, "lr_decay_k0": 10_000}
 ENV_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
-    # TMRL's progress reward makes a MOSEAC decision worth alpha_m v D_min / 10 - alpha_eps whatever D, so a
-    # decision pays only above v = 10 alpha_eps / (alpha_m D_min): 30 m/s with the paper's c = 0.2 (every
-    # decision a loss), 3 m/s with the authors' Trackmania c = 0.02, 1.5 m/s with c = 0.01. With c = 0.02 the
-    # critic underestimated the start (Q(s0) ~ 0 against realised discounted returns of 2-3) and standing
-    # still until the no-progress end competed with driving: final policies collapsed on 2 of 3 seeds
-    # (docs/studies/stability.md); c = 0.01 kept them lapping (tuned on seeds 0-2, confirmed on 0-4).
-    # CTCO: our laps take 30-45 s, not the original's 10 s episodes; rho = 0.1/s is the per-second
-    # discount that gamma = 0.99 per decision implies at ~0.1 s decisions (the other methods'), and
-    # c_D = 0.01 is MOSEAC's per-decision penalty here (alpha_eps at alpha_m = 1).
-    # SEAC and SAC-20Hz: their final policies crashed at corner exits from some starts; critic LayerNorm
-    # made them lap (final policy >= 9 of 10 laps on 4 of 5 seeds at 40k and 60k, against 2-4 of 5; chosen on
-    # seeds 0-2, confirmed on 3-4; docs/studies/stability.md). For CTCO it made the critic diverge, and
-    # MOSEAC (c = 0.01) collapsed more with it (10 collapses against 3 on seeds 0-2).
-    # Step-size decay (_DECAY, the verification suite's Robbins-Monro schedules) made SEAC's training stay
-    # lapped (0.94 of the evaluations after the first lap, against 0.79, no collapse) and CTCO's final policy
-    # lap on 4 of 5 seeds, against 1 (SEAC chosen on seeds 0-2, confirmed on 3-4; CTCO measured on 0-4).
-    # MOSEAC deploys a running average of its actor (policy_average_rate = 5e-4, time constant 2000 updates):
-    # paired with its own trained actor on the same runs (TrainConfig.eval_actor), its training stayed lapped in
-    # 0.73 of the evaluations against 0.63 (better on 4 of 5 seeds, none worse), with 4 collapses against 9
-    # (chosen on seeds 0-2, confirmed on 3-4). For SAC-20Hz and CTCO it changed nothing that the goal weighs
-    # (0.73 against 0.73, 0.53 against 0.54), so they deploy their actor.
+    # why each racing default is what it is, with the seeds it was chosen on and the evidence:
+    # docs/studies/stability.md, "Why the racing defaults are what they are"
     "racing": {"moseac": {"eps_coef": 0.01, "policy_average_rate": 5e-4},
                "ctco": {"rho": 0.1, "duration_penalty": 0.01, **_DECAY},
                "seac": {"critic_layer_norm": True, **_DECAY}, "sac": {"critic_layer_norm": True}},

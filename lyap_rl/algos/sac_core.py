@@ -232,8 +232,7 @@ class SoftActorCritic:
         (e.g. the actor's own deterministic action under a policy average).
 
         Always float32, whatever ``cfg.precision``: the policy is its float32 weights, bfloat16 only
-        speeds up the batched training passes (for one row it is slower: measured 0.19 against 0.10 ms
-        at 256x256)."""
+        speeds up the batched training passes (for one row it is slower; docs/benchmarks.md)."""
         net = network if network is not None else self.policy if deterministic else self.actor
         a = net.sample(torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0),
                        deterministic, self.generator)
