@@ -10,6 +10,7 @@ nav:
   - Self-triggered control: triggering.md
   - Results:
       - The paper's comparison: results/paper.md
+      - Held-out seeds 5-9: results/paper-heldout.md
   - Studies:
       - Training stability: studies/stability.md
       - Per-decision or per-second discount: studies/discount.md

@@ -503,14 +503,16 @@ def build_report(out: str | Path, seed: int = 0, limit: bool = True, reference: 
                 by_algo.setdefault(r.method, []).append(r)
         env_out: dict[str, Any] = {"methods": {}, "probability_of_improvement": {}, "episodes": {}}
         for algo, rs in by_algo.items():
-            m = {"seeds": sorted(r.seed for r in rs if r.final is not None),
-                 "first_success_train": [first_success(r.metrics, "success") for r in rs],
-                 "first_success_eval": [first_success(r.evals, "success_rate") for r in rs]}
+            # the training figures count the finished (evaluated) runs: a run still training is not a failure
+            done = [r for r in rs if r.final is not None]
+            m = {"seeds": sorted(r.seed for r in done),
+                 "first_success_train": [first_success(r.metrics, "success") for r in done],
+                 "first_success_eval": [first_success(r.evals, "success_rate") for r in done]}
             for which in ("final", "best"):
                 m[which] = {}
-            m["stability"] = stability(rs)
-            m["snapshots"] = {str(n): v for n, v in snapshot_table(rs, seed).items()}
-            m["collapses"] = [len(collapses(r.evals)) for r in rs]
+            m["stability"] = stability(done)
+            m["snapshots"] = {str(n): v for n, v in snapshot_table(done, seed).items()}
+            m["collapses"] = [len(collapses(r.evals)) for r in done]
             m["final_failures_at"] = failure_points(rs)
             if algo + ACTOR in by_algo and (pair := paired_with_actor(rs, by_algo[algo + ACTOR])) is not None:
                 m["paired_with_actor"] = pair
