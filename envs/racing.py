@@ -182,11 +182,11 @@ class RacingTask(base.Task):
     def physics_step_done(self, physics: RacingPhysics, dt: float) -> None:
         """After one physics step of a watched segment: the crossing time, linear between the two steps."""
         t0, f0 = self._watch
-        t1, f1 = t0 + dt, self._line(physics.car_xy())
-        ahead = self.track.nearest_ahead(physics.car_xy(), self.idx, self._window)
-        if self.crossing_time is None and ahead >= self.track.n_points:
+        xy = physics.car_xy()
+        t1, f1 = t0 + dt, self._line(xy)
+        if self.crossing_time is None and self.track.nearest_ahead(xy, self.idx, self._window) >= self.track.n_points:
             # f changes sign between the steps (f0 < 0 <= f1); interpolate its zero, or take the step's end
-            self.crossing_time = t0 + dt * (-f0 / (f1 - f0)) if f0 < 0 <= f1 and f1 > f0 else t1
+            self.crossing_time = t0 + dt * (-f0 / (f1 - f0)) if f0 < 0 <= f1 else t1
         self._watch = (t1, f1)
 
     def advance(self, physics: RacingPhysics, dt: float) -> float:

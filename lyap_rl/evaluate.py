@@ -40,6 +40,14 @@ class EpisodeStats:
     success_time: float = float("nan")  # time of the success (racing: at the line); NaN without one
 
 
+def success_time(e: Mapping[str, Any]) -> float:
+    """The time of a stored episode's success (an :class:`EpisodeStats` dict; racing: the lap time at the
+    line), NaN without one. Evaluations stored before ``success_time`` existed give the episode's end."""
+    if not e["success"]:
+        return float("nan")
+    return float(e["success_time"]) if "success_time" in e else float(e["sim_time"])
+
+
 def _mean(x: list[float]) -> float:
     return float(np.mean(x)) if x else float("nan")
 

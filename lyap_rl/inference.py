@@ -26,6 +26,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from scipy import stats
 
+from .evaluate import success_time
+
 EXACT_LIMIT = 200_000  # relabellings enumerated exactly up to this many (10 vs 10 seeds: 184,756)
 RESAMPLES = 20_000  # Monte Carlo relabellings and bootstrap resamples otherwise
 
@@ -140,7 +142,7 @@ def time_to_finish(episodes: Sequence[dict], time_limit: float) -> float:
     evaluations ``sim_time``)."""
     if not episodes:
         return math.nan
-    times = [(float(e.get("success_time", e["sim_time"])) if e["success"] else float(time_limit)) for e in episodes]
+    times = [success_time(e) if e["success"] else float(time_limit) for e in episodes]
     return float(np.mean(times))
 
 

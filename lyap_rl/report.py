@@ -29,6 +29,7 @@ import numpy as np
 
 from . import inference
 from .diagnostics import collapses, plot_diagnostics, value_ratio
+from .evaluate import success_time
 from .io import atomic_write, atomic_write_text, read_json, remove_stale_temporaries, write_json
 from .runlog import EVALS, EVALS_ACTOR, METRICS, read_rows
 from .stats import describe, paired_test
@@ -58,6 +59,7 @@ class RunRecord:
     best: dict | None
     snapshots: dict[int, dict] = field(default_factory=dict)  # decision -> EvalResult.to_dict() of its snapshot
     folder: Path | None = None  # the run folder (checkpoints), where it was loaded from
+    time_limit: float = math.nan  # the episode time limit of its environment (NaN if it has none)
 
 
 @dataclass
@@ -69,10 +71,6 @@ class Inventory:
     broken: dict[str, str] = field(default_factory=dict)  # a file cannot be read -> why (left out)
     unplanned: dict[str, str] = field(default_factory=dict)  # under runs/ but outside the plan -> why (left out)
     incomplete: dict[str, str] = field(default_factory=dict)  # used without some figures -> why
-
-    def merge(self, other: "Inventory") -> None:
-        for key in ("missing", "broken", "unplanned", "incomplete"):
-            getattr(self, key).update(getattr(other, key))
 
     def to_dict(self) -> dict[str, Any]:
         return {"used": sorted({r.name for r in self.runs if r.final is not None and not r.name.endswith(ACTOR)}),
@@ -129,13 +127,14 @@ def _load_run(d: Path, name: str, method: str | None) -> tuple[list[RunRecord], 
     lost = [f for f in (METRICS, EVALS) if not (d / f).is_file()]
     incomplete = (f"{' and '.join(lost)} missing: its training figures (curves, stability, collapses, first "
                   "success) leave this run out") if lost and ev is not None else None
+    limit = time_limit_of(env, cfg.get("env", {}))
     records = [RunRecord(name, method, algo, env, seed, metrics, evals, ev["final"] if ev else None,
                          ev["best"] if ev else None,
-                         {int(k): v for k, v in ev.get("snapshots", {}).items()} if ev else {}, d)]
+                         {int(k): v for k, v in ev.get("snapshots", {}).items()} if ev else {}, d, limit)]
     if ev and "final_actor" in ev:  # an eval_actor run: its trained actor, paired with the average above
         records.append(RunRecord(name + ACTOR, method + ACTOR, algo, env, seed, metrics, actor_evals,
                                  ev["final_actor"], None,
-                                 {int(k): v for k, v in ev.get("snapshots_actor", {}).items()}, d))
+                                 {int(k): v for k, v in ev.get("snapshots_actor", {}).items()}, d, limit))
     missing = None if ev is not None else "trained in part or not evaluated yet (no sweep_eval.json)"
     return records, missing, incomplete
 
@@ -396,13 +395,12 @@ def _per_seed(runs: list[RunRecord], which: str, metric: str) -> np.ndarray:
     return v[np.isfinite(v)]
 
 
-def time_limit_of(run: RunRecord) -> float:
-    """The episode time limit of a run's environment (from its config.json; NaN if it has none)."""
+def time_limit_of(env: str, settings: dict) -> float:
+    """The episode time limit of environment ``env`` with a run's ``env`` settings (NaN if it has none)."""
     from .environments import ENVS, resolve
 
-    cfg = read_json(run.folder / "config.json", "run config") if run.folder is not None else {}
     try:
-        env_cfg = resolve(ENVS[run.env].config).from_dict(cfg.get("env", {}), "env")
+        env_cfg = resolve(ENVS[env].config).from_dict(settings, "env")
     except (KeyError, ValueError):
         return math.nan
     return float(getattr(env_cfg, "time_limit", math.nan))
@@ -415,22 +413,13 @@ def _per_seed_all(runs: list[RunRecord], which: str, metric: str) -> np.ndarray:
         if ev is None:
             continue
         if metric == "time_to_finish":
-            v = inference.time_to_finish(ev["episodes"], time_limit_of(r))
+            v = inference.time_to_finish(ev["episodes"], r.time_limit)
         elif metric == "decisions_per_progress":
             v = inference.decisions_per_progress(ev["episodes"])
         else:
             v = ev["summary"][metric]
         out.append(math.nan if v is None else float(v))
     return np.array(out, dtype=np.float64)
-
-
-def success_time(e: dict) -> float:
-    """The time of an evaluation episode's success (racing: the lap time at the line), NaN without one.
-
-    Evaluations stored before ``success_time`` existed give the episode's end (``sim_time``)."""
-    if not e["success"]:
-        return math.nan
-    return float(e["success_time"]) if "success_time" in e else float(e["sim_time"])
 
 
 def _episodes(runs: list[RunRecord]) -> dict[tuple[int, int], dict]:
@@ -517,9 +506,11 @@ def build_report(out: str | Path, seed: int = 0, limit: bool = True, reference: 
             if algo + ACTOR in by_algo and (pair := paired_with_actor(rs, by_algo[algo + ACTOR])) is not None:
                 m["paired_with_actor"] = pair
             env_out["methods"][algo] = m
+        per_seed = {(which, metric): {a: _per_seed_all(rs, which, metric) for a, rs in by_algo.items()}
+                    for which in ("final", "best") for metric in (*METRICS_REPORTED, *FAILURE_AWARE)}
         for which in ("final", "best"):
             for metric in (*METRICS_REPORTED, *FAILURE_AWARE):
-                everyone = {a: _per_seed_all(rs, which, metric) for a, rs in by_algo.items()}
+                everyone = per_seed[(which, metric)]
                 scores = {a: v[np.isfinite(v)] for a, v in everyone.items()}
                 est = interval_estimates(scores, seed)
                 for a in by_algo:
@@ -533,8 +524,7 @@ def build_report(out: str | Path, seed: int = 0, limit: bool = True, reference: 
                     continue
                 poi, tests = {}, {}
                 for metric in (*METRICS_REPORTED, *FAILURE_AWARE):
-                    x = _per_seed_all(by_algo[reference], "final", metric)
-                    y = _per_seed_all(by_algo[algo], "final", metric)
+                    x, y = per_seed[("final", metric)][reference], per_seed[("final", metric)][algo]
                     # every seed counts: a seed that never succeeded is the worst outcome
                     low = metric in LOWER_IS_BETTER
                     poi[metric] = probability_of_improvement(inference.with_failures_worst(x, low),

@@ -252,10 +252,16 @@ def run_state(run_dir: Path, config: RunConfig, plan: EvalPlan | None = None) ->
     ValueError
         A file of the run cannot be read (the run is broken; the sweep reports it and goes on).
     """
+    return run_status(run_dir, config, plan)[0]
+
+
+def run_status(run_dir: Path, config: RunConfig, plan: EvalPlan | None = None) -> tuple[str, int, list[str]]:
+    """:func:`run_state` with the decisions its checkpoint has done and, for a finished run evaluated again,
+    the evaluation fields that changed (:func:`plan_changes`); each file is read once."""
     from .checkpoint import CHECKPOINT, load
 
     if not (run_dir / "config.json").is_file():
-        return "new"
+        return "new", 0, []
     try:
         existing = RunConfig.from_dict(read_json(run_dir / "config.json", "run config")).to_dict()
     except (ValueError, KeyError, TypeError, AttributeError) as exc:
@@ -272,19 +278,18 @@ def run_state(run_dir: Path, config: RunConfig, plan: EvalPlan | None = None) ->
         raise RunFolderMismatch(f"{run_dir}: holds a run with a different configuration ({', '.join(diff) or 'algo/env'}); "
                                 "a run folder holds one run: use another --out or remove it")
     if not (run_dir / CHECKPOINT).is_file():
-        return "new"
+        return "new", 0, []
     try:
         done = load(run_dir / CHECKPOINT)["loop"]["decision"]
     except Exception as exc:  # noqa: BLE001 - a truncated or foreign file: this run is broken, not the sweep
         raise ValueError(f"{run_dir / CHECKPOINT}: unreadable checkpoint ({type(exc).__name__}: {exc}); remove the run "
                          "folder to train it anew") from None
     if done < config.train.steps:
-        return "partial"
+        return "partial", done, []
     if not (run_dir / EVAL_FILE).is_file():
-        return "trained"
-    if plan is not None and plan_changes(run_dir, config, plan):
-        return "trained"
-    return "done"
+        return "trained", done, []
+    changed = plan_changes(run_dir, config, plan) if plan is not None else []
+    return ("trained" if changed else "done"), done, changed
 
 
 def plan_changes(run_dir: Path, config: RunConfig, plan: EvalPlan) -> list[str]:
@@ -332,9 +337,8 @@ def _run_one(run_dir: Path, rc: RunConfig, plan: EvalPlan) -> dict[str, Any]:
     from .algos.agent import TrainedActor
     from .checkpoint import BEST, load
     from .evaluate import evaluate
-    from .train import Trainer, load_agent, snapshot_path
-
     from .runlog import plot_curves
+    from .train import Trainer, load_agent, snapshot_path
 
     t0 = time.perf_counter()
     state = run_state(run_dir, rc, plan)
@@ -456,7 +460,7 @@ class SweepPlan:
         return "\n".join(lines)
 
 
-def sweep_plan(cfg: SweepConfig, out: str | Path) -> SweepPlan:
+def sweep_plan(cfg: SweepConfig, out: str | Path, specs: list[RunSpec] | None = None) -> SweepPlan:
     """Inspect ``out`` for ``cfg``'s runs without changing anything.
 
     Raises
@@ -464,25 +468,23 @@ def sweep_plan(cfg: SweepConfig, out: str | Path) -> SweepPlan:
     RunFolderMismatch
         A run folder holds a run with a different configuration (nothing starts).
     """
-    from .checkpoint import CHECKPOINT, load
     from .runlog import METRICS, read_rows
 
     out = Path(out)
     states, broken, reevaluate = {}, {}, {}
     decisions, rates = 0, []
-    for sp in cfg.runs():
+    for sp in cfg.runs() if specs is None else specs:
         run_dir = out / "runs" / sp.name
         try:
-            st = run_state(run_dir, sp.config, cfg.evaluation)
-            if st == "trained" and (changed := plan_changes(run_dir, sp.config, cfg.evaluation)):
-                reevaluate[sp.name] = changed
+            st, done, changed = run_status(run_dir, sp.config, cfg.evaluation)
         except RunFolderMismatch:
             raise
         except ValueError as exc:
             broken[sp.name] = str(exc)
             continue
         states[sp.name] = st
-        done = load(run_dir / CHECKPOINT)["loop"]["decision"] if st == "partial" else 0
+        if changed:
+            reevaluate[sp.name] = changed
         decisions += sp.config.train.steps - done if st in ("new", "partial") else 0
         try:
             rows = read_rows(run_dir / METRICS)
@@ -495,9 +497,10 @@ def sweep_plan(cfg: SweepConfig, out: str | Path) -> SweepPlan:
 
 def _run_sweep(cfg: SweepConfig, out: Path, backend: str, address: str | None, cpus: int | None,
                poll_seconds: float, echo: Callable[[str], None]) -> SweepResult:
-    plan = sweep_plan(cfg, out)  # a folder holding another run is refused before anything starts
+    specs = cfg.runs()
+    plan = sweep_plan(cfg, out, specs)  # a folder holding another run is refused before anything starts
     echo(plan.describe())
-    specs = [sp for sp in cfg.runs() if sp.name not in plan.broken]
+    specs = [sp for sp in specs if sp.name not in plan.broken]
     (out / "runs").mkdir(parents=True, exist_ok=True)
     remove_stale_temporaries(out)  # a report killed while writing its figures
     write_json(out / "sweep.json", {"algos": cfg.algos, "envs": cfg.envs, "seeds": list(cfg.seeds),

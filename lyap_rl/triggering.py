@@ -50,13 +50,19 @@ def _matrix(name: str, value, shape: tuple[int | None, int | None]) -> np.ndarra
     return m
 
 
-def hold_map(A: np.ndarray, B: np.ndarray, K: np.ndarray, s: float) -> np.ndarray:
-    """``Lambda(s) = e^{As} - (int_0^s e^{Ar} dr) B K``: the state after holding ``u = -K x`` for ``s`` seconds."""
+def _hold_blocks(A: np.ndarray, B: np.ndarray, s: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(e^{As}, Gamma(s) = int_0^s e^{Ar} dr B)``, the blocks of one matrix exponential."""
     n, m = B.shape
     aug = np.zeros((n + m, n + m))
     aug[:n, :n], aug[:n, n:] = A, B
     E = linalg.expm(aug * s)
-    return E[:n, :n] - E[:n, n:] @ K
+    return E[:n, :n], E[:n, n:]
+
+
+def hold_map(A: np.ndarray, B: np.ndarray, K: np.ndarray, s: float) -> np.ndarray:
+    """``Lambda(s) = e^{As} - (int_0^s e^{Ar} dr) B K``: the state after holding ``u = -K x`` for ``s`` seconds."""
+    eas, gamma = _hold_blocks(A, B, s)
+    return eas - gamma @ K
 
 
 @dataclass(frozen=True)
@@ -126,13 +132,11 @@ class SelfTriggeredLQR:
                 raise ValueError("Q must be symmetric positive semi-definite")
             if not np.allclose(Rm, Rm.T) or np.linalg.eigvalsh(Rm).min() <= 0:
                 raise ValueError("R must be symmetric positive definite")
-            if np.linalg.matrix_rank(control.ctrb(self.A, self.B)) < n and \
-                    np.any(np.linalg.eigvals(self.A).real >= 0):
-                # an uncontrollable unstable mode cannot be stabilised (lqr would fail less clearly)
-                unstab = [ev for ev in np.linalg.eigvals(self.A) if ev.real >= 0
-                          and np.linalg.matrix_rank(np.hstack([self.A - ev * np.eye(n), self.B])) < n]
-                if unstab:
-                    raise ValueError(f"(A, B) must be stabilisable; uncontrollable modes {unstab}")
+            # an uncontrollable unstable mode (PBH test) cannot be stabilised; lqr would fail less clearly
+            unstab = [ev for ev in np.linalg.eigvals(self.A) if ev.real >= 0
+                      and np.linalg.matrix_rank(np.hstack([self.A - ev * np.eye(n), self.B])) < n]
+            if unstab:
+                raise ValueError(f"(A, B) must be stabilisable; uncontrollable modes {unstab}")
             K, _, _ = control.lqr(self.A, self.B, Qm, Rm)
             q_default = Qm
         else:
@@ -153,16 +157,17 @@ class SelfTriggeredLQR:
         self.u_max = None if u_max is None else float(u_max)
         self._h = dt / int(substeps)
         self._s = np.arange(int(round(self.d_max / self._h)) + 1) * self._h
-        self._M = np.array([self._m(s) for s in self._s])
-        self.curvature = self._curvature_bounds()
+        blocks = [_hold_blocks(self.A, self.B, s) for s in self._s]  # one matrix exponential a grid point
+        lams = [eas - gamma @ self.K for eas, gamma in blocks]
+        self._M = np.array([self._m_of(L, s) for L, s in zip(lams, self._s)])
+        self.curvature = self._curvature_bounds([eas for eas, _ in blocks], lams)
         self._slope0 = self.Q_V - self.decay * self.P  # -f'(0) = x' (Q_V - lambda P) x > 0
 
-    def _m(self, s: float) -> np.ndarray:
-        L = hold_map(self.A, self.B, self.K, s)
+    def _m_of(self, L: np.ndarray, s: float) -> np.ndarray:
         M = L.T @ self.P @ L - math.exp(-self.decay * s) * self.P
         return (M + M.T) / 2
 
-    def _curvature_bounds(self) -> np.ndarray:
+    def _curvature_bounds(self, exps: list[np.ndarray], lams: list[np.ndarray]) -> np.ndarray:
         """``C_j >= sup |f''(s)|`` over ``s in [s_j, s_j + h]`` for every unit ``x``, from the grid point.
 
         With ``s = s_j + r``: ``Lambda' = e^{Ar} e^{A s_j} A_cl``, ``Lambda'' = e^{Ar} A e^{A s_j} A_cl`` and
@@ -171,17 +176,16 @@ class SelfTriggeredLQR:
         h, grow = self._h, math.exp(np.linalg.norm(self.A, 2) * self._h)
         npn = np.linalg.norm(self.P, 2)
         out = []
-        for sj in self._s[:-1]:
-            E = linalg.expm(self.A * sj)
+        for sj, E, L in zip(self._s[:-1], exps, lams):
             l1 = grow * np.linalg.norm(E @ self.A_cl, 2)
             l2 = grow * np.linalg.norm(self.A @ E @ self.A_cl, 2)
-            l0 = np.linalg.norm(hold_map(self.A, self.B, self.K, sj), 2) + h * l1
+            l0 = np.linalg.norm(L, 2) + h * l1
             out.append(npn * (2 * l2 * l0 + 2 * l1**2) + self.decay**2 * math.exp(-self.decay * sj) * npn)
         return np.array(out)
 
     def M(self, s: float) -> np.ndarray:
         """``M(s) = Lambda(s)' P Lambda(s) - e^{-lambda s} P`` (the hold condition is ``x' M(s) x <= 0``)."""
-        return self._m(float(s))
+        return self._m_of(hold_map(self.A, self.B, self.K, float(s)), float(s))
 
     def _certified_end(self, f: np.ndarray, slope0: float) -> float:
         """End of the certified stretch from 0 for the values ``f`` on the grid (a unit state) and the initial

@@ -39,16 +39,17 @@ def check_sampled_data_decay(ctrl, *, n_states: int = 50, horizon: float = 5.0, 
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
     A, B, K, P, lam = ctrl.A, ctrl.B, ctrl.K, ctrl.P, ctrl.decay
-    rule = hold or ctrl.hold
     n_checked, uncertified, worst = 0, 0, math.inf
     found = None
     for i in range(n_states):
         x = rng.normal(size=A.shape[0])
         t = 0.0
         while t < horizon and found is None:
-            s = float(rule(x))
-            if hold is None and not ctrl.certify(x).certified:
-                uncertified += 1
+            if hold is None:
+                cert = ctrl.certify(x)
+                s, uncertified = cert.hold, uncertified + (not cert.certified)
+            else:
+                s = float(hold(x))
             u = -K @ x  # the guarantee is for the unsaturated law
             ts, xs = _hold_trajectory(A, B, x, u, s, points_per_hold)
             v0 = float(x @ P @ x)
