@@ -196,10 +196,11 @@ class SweepConfig:
 
     def runs(self) -> list[RunSpec]:
         out = []
+        # seed-major: a sweep cut short holds every method on its first seeds, a balanced comparison
         for env, env_cfg in self.envs.items():
-            for method, algo_cfg in self.algos.items():
-                algo = method_algo(method)
-                for seed in self.seeds:
+            for seed in self.seeds:
+                for method, algo_cfg in self.algos.items():
+                    algo = method_algo(method)
                     try:
                         rc = RunConfig.build(algo, env, {"algo": algo_cfg, "env": env_cfg,
                                                          "train": {"progress": False, **self.train, "seed": seed}},

@@ -358,6 +358,14 @@ def test_the_committed_sweep_configs_validate(name):
     assert len(cfg.runs()) == len(cfg.algos) * len(cfg.envs) * len(cfg.seeds)
 
 
+def test_runs_are_seed_major():
+    """A sweep cut short holds every method on its first seeds: the plan runs seed by seed."""
+    cfg = SweepConfig.from_dict({"algos": {"seac": {}, "sac": {}}, "envs": {"point_mass": {}}, "seeds": [3, 1],
+                                 "train": {"steps": 100}}, "t")
+    assert [r.name for r in cfg.runs()] == ["seac-point_mass-s3", "sac-point_mass-s3",
+                                            "seac-point_mass-s1", "sac-point_mass-s1"]
+
+
 def test_snapshot_table_by_hand():
     """Per budget: seeds whose snapshot laps >= 90%, the IQM of the snapshot lap rates, and stays lapped from
     that budget on (mean over seeds)."""
