@@ -20,7 +20,8 @@ from lyap_rl.durations import DurationSpec  # noqa: E402
 from lyap_rl.environments import register_gym_ids  # noqa: E402
 
 _LAZY = {
-    "ElasticEnvironment": "elastic", "SuiteConfig": "elastic", "elastic_suite": "elastic",
+    "ElasticEnvironment": "elastic", "SuiteConfig": "elastic", "elastic_suite": "elastic", "suite_task": "elastic",
+    "ElasticTimeStep": "wrapper", "ElasticTimeStepConfig": "wrapper",
     "RacingConfig": "racing", "RacingEnvironment": "racing", "make_racing": "racing",
     "Track": "track",
     "GymElasticEnv": "gym_adapter", "make_racing_gym": "gym_adapter", "make_suite_gym": "gym_adapter",

@@ -273,8 +273,28 @@ class SuiteConfig(ConfigBase):
 
 
 
+def suite_task(domain: str, task: str | None = None) -> tuple[str, str]:
+    """The dm_control suite pair ``(domain, task)``: given as such, or one registered name of
+    ``SUITE_TASKS`` (e.g. ``"cartpole_swingup"``) as ``domain`` alone."""
+    from dm_control import suite
+
+    if task is None:
+        if domain not in SUITE_TASKS:
+            raise ValueError(f"name must be one of {sorted(SUITE_TASKS)}, or give a dm_control (domain, task) pair, "
+                             f"got {domain!r}")
+        return SUITE_TASKS[domain]
+    if (domain, task) not in suite.ALL_TASKS:
+        domains = sorted({d for d, _ in suite.ALL_TASKS})
+        if domain not in domains:
+            raise ValueError(f"domain must be a dm_control suite domain ({', '.join(domains)}), got {domain!r}")
+        tasks = sorted(t for d, t in suite.ALL_TASKS if d == domain)
+        raise ValueError(f"task must be one of the {domain} tasks ({', '.join(tasks)}), got {task!r}")
+    return domain, task
+
+
 def elastic_suite(
-    name: str,
+    domain: str,
+    task: str | None = None,
     *,
     d_min: float | None = None,
     d_max: float | None = None,
@@ -282,12 +302,13 @@ def elastic_suite(
     time_limit: float | None = None,
     seed: int | None = None,
 ) -> ElasticEnvironment:
-    """Turn a dm_control suite task into an elastic-time-step environment.
+    """Turn any dm_control suite task into an elastic-time-step environment.
 
     Parameters
     ----------
-    name
-        One of ``SUITE_TASKS`` (e.g. ``"cartpole_swingup"``).
+    domain, task
+        A pair of ``dm_control.suite.ALL_TASKS`` (e.g. ``"finger", "spin"``), or one registered name of
+        ``SUITE_TASKS`` (e.g. ``"cartpole_swingup"``) alone.
     d_min, d_max
         Duration bounds in seconds; default the suite's control timestep and ten
         times it.
@@ -300,12 +321,10 @@ def elastic_suite(
     """
     from dm_control import suite
 
-    if name not in SUITE_TASKS:
-        raise ValueError(f"name must be one of {sorted(SUITE_TASKS)}, got {name!r}")
+    domain, task = suite_task(domain, task)
     SuiteConfig(d_min, d_max, time_limit)  # types and ranges, before the suite is loaded
     if fixed_rate_hz is not None:
         check_range("fixed_rate_hz", fixed_rate_hz, gt=0)
-    domain, task = SUITE_TASKS[name]
     base = suite.load(domain, task, task_kwargs={"random": seed})
     physics, t = base.physics, base.task
     dt = physics.timestep()

@@ -152,11 +152,11 @@ def _racing_factory(**cfg: Any) -> Callable[[int | None], ElasticEnvironment]:
     return make
 
 
-def _suite_factory(name: str, **kw: Any) -> Callable[[int | None], ElasticEnvironment]:
+def _suite_factory(domain: str, task: str | None, **kw: Any) -> Callable[[int | None], ElasticEnvironment]:
     from .elastic import elastic_suite
 
     def make(seed: int | None) -> ElasticEnvironment:
-        return elastic_suite(name, seed=seed, **kw)
+        return elastic_suite(domain, task, seed=seed, **kw)
 
     return make
 
@@ -167,7 +167,8 @@ def make_racing_gym(duration_action: str = "normalised", render_mode: str | None
     return GymElasticEnv(_racing_factory(**config), duration_action, render_mode, option)
 
 
-def make_suite_gym(name: str, duration_action: str = "normalised", render_mode: str | None = None,
-                   option: OptionSpec | dict | None = None, **kw: Any) -> GymElasticEnv:
-    """Gymnasium view of an elastic dm_control suite task; ``kw`` goes to :func:`elastic_suite`."""
-    return GymElasticEnv(_suite_factory(name, **kw), duration_action, render_mode, option)
+def make_suite_gym(domain: str, task: str | None = None, duration_action: str = "normalised",
+                   render_mode: str | None = None, option: OptionSpec | dict | None = None, **kw: Any) -> GymElasticEnv:
+    """Gymnasium view of an elastic dm_control suite task (a ``(domain, task)`` pair, or a registered name as
+    ``domain``); ``kw`` goes to :func:`elastic_suite`."""
+    return GymElasticEnv(_suite_factory(domain, task, **kw), duration_action, render_mode, option)

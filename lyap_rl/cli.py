@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 from .config import ALGO_CONFIGS, NAMED_PRESETS, TrainConfig, load_config_file
-from .environments import ENV_NAMES
+from .environments import ENV_NAMES, env_slug
 
 DEFAULT_STEPS = TrainConfig.steps  # one default for the CLI and the Python API
 
@@ -64,7 +64,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         if args.no_progress:
             train["progress"] = False
         rc = RunConfig.build(algo, env, {**sections, "train": train}, preset=args.preset)
-        out = args.out or f"runs/{algo}-{env}-s{rc.train.seed}"
+        out = args.out or f"runs/{algo}-{env_slug(rc.env_name)}-s{rc.train.seed}"
         trainer = Trainer(rc.algo_name, rc.env_name, out, rc.algo, rc.train, rc.env)
         result = trainer.run(overwrite=args.overwrite)
     print(f"trained {result.decisions} decisions, {result.episodes} episodes, {result.updates} updates "
@@ -231,7 +231,10 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command")
     t = sub.add_parser("train", help="train an agent (default: MOSEAC on the racing task, then evaluate)")
     t.add_argument("--algo", choices=sorted(ALGO_CONFIGS), default=None, help="algorithm (default moseac)")
-    t.add_argument("--env", choices=ENV_NAMES, default=None, help="environment (default racing)")
+    t.add_argument("--env", default=None, metavar="ENV",
+                   help=f"environment (default racing): {', '.join(ENV_NAMES)}, gym:ID (a Gymnasium id), "
+                   "dmc:DOMAIN-TASK (a dm_control suite task) or package.module:function (a factory of a "
+                   "fixed-step Gymnasium env); its settings go in the config file's env section")
     t.add_argument("--steps", type=_int_at_least(1), default=None, help=f"decisions (default {DEFAULT_STEPS})")
     t.add_argument("--seed", type=_int_at_least(0), default=None)
     t.add_argument("--out", default=None, help="run folder (default runs/ALGO-ENV-sSEED)")

@@ -475,6 +475,9 @@ ENV_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
                "seac": {"critic_layer_norm": True, **_DECAY}, "sac": {"critic_layer_norm": True}},
     # the point mass's time quantum is 0.05 s: re-evaluate the option's control every quantum
     "point_mass": {"ctco": {"option_substep": 1}},
+    # a task made elastic by ElasticTimeStep (a Gymnasium id, a factory): its quantum is the base env's period,
+    # a control step already, so the option's control is re-evaluated at every base step
+    "elastic_time_step": {"ctco": {"option_substep": 1}},
 }
 
 
@@ -495,15 +498,18 @@ NAMED_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
 }
 
 
-def default_algo_config(algo: str, env_name: str, preset: str | None = None, **overrides: Any) -> SACConfig:
-    """The configuration used when none is given: dataclass defaults + ``ENV_PRESETS`` + the named
-    ``preset`` (:data:`NAMED_PRESETS`, e.g. ``"paper"``) + ``overrides``."""
+def default_algo_config(algo: str, env_name: Any, preset: str | None = None, **overrides: Any) -> SACConfig:
+    """The configuration used when none is given: dataclass defaults + ``ENV_PRESETS`` (of the registered
+    name, or of every task made elastic by the wrapper) + the named ``preset`` (:data:`NAMED_PRESETS`, e.g.
+    ``"paper"``) + ``overrides``. ``env_name`` is any environment name of :mod:`lyap_rl.environments`."""
+    from .environments import env_source
+
     if algo not in ALGO_CONFIGS:
         raise ValueError(f"algo must be one of {sorted(ALGO_CONFIGS)}, got {algo!r}")
     if preset is not None and preset not in NAMED_PRESETS:
         raise ValueError(f"preset must be one of {sorted(NAMED_PRESETS)} or None, got {preset!r}")
     named = NAMED_PRESETS[preset][algo] if preset is not None else {}
-    env_preset = ENV_PRESETS.get(env_name, {}).get(algo, {})
+    env_preset = ENV_PRESETS.get(env_source(env_name).preset, {}).get(algo, {})
     return ALGO_CONFIGS[algo].from_dict({**env_preset, **named, **overrides}, "algo")
 
 
@@ -539,11 +545,12 @@ class RunConfig:
     env: dict[str, Any]
 
     @classmethod
-    def build(cls, algo_name: str, env_name: str, sections: dict[str, Any] | None = None,
+    def build(cls, algo_name: str, env_name: Any, sections: dict[str, Any] | None = None,
               preset: str | None = None) -> "RunConfig":
         """Validate ``sections`` (``algo`` / ``train`` / ``env``, as in a config file) for ``algo_name`` on
-        ``env_name``; the algorithm section goes on top of :func:`default_algo_config` (with ``preset``)."""
-        from .environments import validate_env_config
+        ``env_name`` (any name of :mod:`lyap_rl.environments`, or a callable); the algorithm section goes on
+        top of :func:`default_algo_config` (with ``preset``)."""
+        from .environments import env_source
 
         sections = dict(sections or {})
         unknown = set(sections) - set(SECTIONS)
@@ -552,10 +559,12 @@ class RunConfig:
         for name in SECTIONS:
             if not isinstance(sections.get(name, {}), dict):
                 raise ValueError(f"config section {name!r} must be an object, got {sections[name]!r}")
-        env = validate_env_config(env_name, sections.get("env", {}))
-        algo = default_algo_config(algo_name, env_name, preset, **sections.get("algo", {}))
+        source = env_source(env_name)
+        algo = default_algo_config(algo_name, source, preset, **sections.get("algo", {}))
+        # a fixed rate must be a whole number of a wrapped env's periods: checked here, before anything trains
+        env = source.validate(sections.get("env", {}), fixed_rate_hz=getattr(algo, "fixed_rate_hz", None))
         train = TrainConfig.from_dict(sections.get("train", {}), "train")
-        return cls(algo_name, env_name, algo, train, env)
+        return cls(algo_name, source.name, algo, train, env)
 
     def to_dict(self) -> dict[str, Any]:
         return {"algo_name": self.algo_name, "env_name": self.env_name, "algo": self.algo.to_dict(),

@@ -1,17 +1,42 @@
-"""The one registry of environments: names for the trainer and the CLI, Gymnasium ids, env configs.
+"""Environments: the registry of named testbeds, and one way to name any other task.
+
+An environment is named the same way everywhere (Python, the CLI's ``--env``, a config file, a
+sweep config) by one of
+
+* a registered name of :data:`ENVS` (``"racing"``, ``"point_mass"``, ``"cartpole_swingup"``...);
+* ``"gym:ID"``: a Gymnasium id (``"gym:HalfCheetah-v5"``), made elastic by
+  :class:`lyap_rl.envs.ElasticTimeStep`;
+* ``"dmc:DOMAIN-TASK"``: any pair of ``dm_control.suite.ALL_TASKS`` (``"dmc:finger-spin"``), made
+  elastic by :func:`lyap_rl.envs.elastic_suite`;
+* ``"package.module:function"``: a factory returning a fixed-step Gymnasium env, made elastic
+  by :class:`~lyap_rl.envs.ElasticTimeStep`;
+* in Python, a callable returning a fixed-step Gymnasium env. An importable top-level function
+  is recorded as its ``"module:function"``; any other callable (a lambda, a local function)
+  trains in this process, but a run folder cannot record it, so resuming or evaluating that run
+  later is refused.
+
+The ``env`` config section holds the environment's settings: a registered env's typed
+configuration, :class:`~lyap_rl.envs.elastic.SuiteConfig` for a dm_control pair, and for a
+Gymnasium id or a factory the wrapper's ``d_min``, ``d_max``, ``dt``
+(:class:`~lyap_rl.envs.wrapper.ElasticTimeStepConfig`) beside the keyword arguments of
+``gymnasium.make`` or of the factory (e.g. ``{"d_max": 0.25, "frame_skip": 1}``).
 
 Each :class:`EnvEntry` names a factory (``"module:callable"``, imported only when the env is
-built, so listing or validating environments needs no simulator) that returns a Gymnasium env
-whose action is the control followed, in elastic mode, by the duration, and whose
+built, so listing or validating registered environments needs no simulator) that returns a
+Gymnasium env whose action is the control followed, in elastic mode, by the duration, and whose
 ``env.unwrapped.durations`` is a :class:`~lyap_rl.durations.DurationSpec`. The CLI's
-``--env`` choices, :func:`make_env` and the Gymnasium registration all read :data:`ENVS`.
+registered names, :func:`make_env` and the Gymnasium registration all read :data:`ENVS`.
 """
 
 from __future__ import annotations
 
 import importlib
+import itertools
+import json
+import math
+import re
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Callable
 
 import gymnasium as gym
 
@@ -76,7 +101,7 @@ ENVS: dict[str, EnvEntry] = {
                  "lyap_rl.verify.smdp_env:SMDPEnvConfig", gym_kwargs={"duration_action": "normalised"},
                  mujoco=False),
         *(EnvEntry(name, _suite_gym_id(name), f"{_GYM}:make_suite_gym", "lyap_rl.envs.elastic:SuiteConfig",
-                   kwargs={"name": name}) for name in SUITE_TASKS),
+                   kwargs={"domain": name}) for name in SUITE_TASKS),
     ]
 }
 ENV_NAMES = tuple(ENVS)
@@ -94,29 +119,248 @@ def env_entry(name: str) -> EnvEntry:
     return ENVS[name]
 
 
-def validate_env_config(name: str, config: Any) -> dict[str, Any]:
+GYM, DMC, CALLABLE = "gym:", "dmc:", "callable:"
+SOURCE_KINDS = ("registered", "gym", "dmc", "factory", "callable")
+# ENV_PRESETS key of every task made elastic by ElasticTimeStep (a Gymnasium id, a factory, a callable)
+WRAPPED = "elastic_time_step"
+_CALLABLES: dict[str, Callable[..., gym.Env]] = {}  # this process's unrecordable callables, by their names
+_CALLABLE_IDS = itertools.count()
+_NAMING = ("a registered name (" + ", ".join(ENV_NAMES) + "), 'gym:ID' (a Gymnasium id), 'dmc:DOMAIN-TASK' "
+           "(a dm_control suite task), 'package.module:function' (a factory) or, in Python, a callable")
+
+
+@dataclass(frozen=True)
+class EnvSource:
+    """Where an environment comes from (see the module docstring for the naming).
+
+    Attributes
+    ----------
+    name
+        How a run folder records it (``config.json``'s ``env_name``).
+    kind
+        One of :data:`SOURCE_KINDS`.
+    target
+        The registered name, the Gymnasium id, the ``(domain, task)`` pair, the ``"module:function"``
+        path, or the callable.
+    """
+
+    name: str
+    kind: str
+    target: Any
+
+    @property
+    def recordable(self) -> bool:
+        """Whether a later process can rebuild it from :attr:`name` (not a lambda or a local function)."""
+        return self.kind != "callable"
+
+    @property
+    def preset(self) -> str:
+        """The :data:`lyap_rl.config.ENV_PRESETS` key of its algorithm defaults."""
+        return self.target if self.kind == "registered" else (WRAPPED if self.kind != "dmc" else "")
+
+    def _split(self, config: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+        from .envs.wrapper import WRAPPER_KEYS
+
+        return ({k: v for k, v in config.items() if k in WRAPPER_KEYS},
+                {k: v for k, v in config.items() if k not in WRAPPER_KEYS})
+
+    def _base(self, kwargs: dict[str, Any]) -> gym.Env:
+        """The fixed-step base env of a wrapped kind (gym, factory, callable)."""
+        if self.kind == "gym":
+            import lyap_rl.envs  # noqa: F401  (the library's own ids, for the refusal below)
+
+            try:
+                base = gym.make(self.target, **kwargs)
+            except gym.error.Error as exc:  # unknown id, namespace or version, a bad keyword
+                raise ValueError(f"env {self.name}: {type(exc).__name__}: {str(exc).splitlines()[0]}") from None
+            except TypeError as exc:
+                raise ValueError(f"env {self.name}: gymnasium.make({self.target!r}, ...): {exc}") from None
+        else:
+            fn = self.target if self.kind == "callable" else _import_factory(self.name)
+            try:
+                base = fn(**kwargs)
+            except TypeError as exc:
+                raise ValueError(f"env {self.name}: the factory refused its keyword arguments {sorted(kwargs)}: "
+                                 f"{exc}") from None
+            if not isinstance(base, gym.Env):
+                raise ValueError(f"env {self.name}: the factory must return a gymnasium.Env, got "
+                                 f"{type(base).__name__}")
+        return base
+
+    def validate(self, config: Any, *, fixed_rate_hz: float | None = None) -> dict[str, Any]:
+        """Check an ``env`` config section for this environment; returns its validated values.
+
+        A registered env or a dm_control pair is checked by its typed configuration without a
+        simulator; a wrapped kind is built once (with ``fixed_rate_hz``, when given) and closed, so a bad
+        keyword, a non-Box action space or a duration that is not a whole number of periods fails here,
+        before anything trains.
+        """
+        if not isinstance(config, dict):
+            raise ValueError(f"env must be an object of {self.name} settings, got {config!r}")
+        if "fixed_rate_hz" in config:
+            raise ValueError("env.fixed_rate_hz: the control rate belongs to the algorithm (algo.fixed_rate_hz of "
+                             "'sac'); elastic algorithms choose their durations")
+        if self.kind == "registered":
+            cfg = resolve(ENVS[self.target].config).from_dict(config, "env").to_dict()
+            return {k: cfg[k] for k in config}
+        if self.kind == "dmc":
+            from .envs.elastic import SuiteConfig, suite_task
+
+            suite_task(*self.target)
+            cfg = SuiteConfig.from_dict(config, "env").to_dict()
+            return {k: cfg[k] for k in config}
+        from .envs.wrapper import ElasticTimeStepConfig
+
+        wrapper, kwargs = self._split(config)
+        for k, v in kwargs.items():
+            try:
+                json.dumps(v, allow_nan=False)
+            except (TypeError, ValueError):
+                raise ValueError(f"env.{k}: a run folder records its settings as JSON, got {v!r}") from None
+        wrapper = {k: v for k, v in ElasticTimeStepConfig.from_dict(wrapper, "env").to_dict().items() if k in wrapper}
+        self.make(fixed_rate_hz=fixed_rate_hz, **wrapper, **kwargs).close()
+        return {**wrapper, **kwargs}
+
+    def make(self, *, duration_action: str = "seconds", fixed_rate_hz: float | None = None, option: Any = None,
+             **config: Any) -> gym.Env:
+        """Build it: see :func:`make_env`."""
+        extra = {} if option is None else {"option": option}
+        if self.kind == "registered":
+            entry = ENVS[self.target]
+            return resolve(entry.factory)(duration_action=duration_action, fixed_rate_hz=fixed_rate_hz, **extra,
+                                          **entry.kwargs, **config)
+        if self.kind == "dmc":
+            from .envs.gym_adapter import make_suite_gym
+
+            return make_suite_gym(*self.target, duration_action=duration_action, fixed_rate_hz=fixed_rate_hz,
+                                  **extra, **config)
+        from .envs.wrapper import ElasticTimeStep
+
+        wrapper, kwargs = self._split(config)
+        base = self._base(kwargs)
+        try:
+            return ElasticTimeStep(base, fixed_rate_hz=fixed_rate_hz, duration_action=duration_action, **extra,
+                                   **wrapper)
+        except ValueError as exc:
+            base.close()
+            raise ValueError(f"env {self.name}: {exc}") from None
+
+    def time_limit(self, config: dict[str, Any]) -> float:
+        """The episode limit (s) its settings give, NaN where the settings do not say (a wrapped env's limit
+        is its base env's, in steps)."""
+        if self.kind == "registered":
+            cls = resolve(ENVS[self.target].config)
+        elif self.kind == "dmc":
+            from .envs.elastic import SuiteConfig as cls
+        else:
+            return math.nan
+        try:
+            limit = getattr(cls.from_dict(config, "env"), "time_limit", None)
+        except ValueError:
+            return math.nan
+        return math.nan if limit is None else float(limit)
+
+
+def _import_factory(path: str) -> Callable[..., gym.Env]:
+    module, _, attr = path.partition(":")
+    if not module or not attr:
+        raise ValueError(f"env must be {_NAMING}, got {path!r}")
+    try:
+        fn = getattr(importlib.import_module(module), attr)
+    except (ImportError, AttributeError) as exc:
+        raise ValueError(f"env {path}: cannot import the factory ({type(exc).__name__}: {exc})") from None
+    if not callable(fn):
+        raise ValueError(f"env {path}: {attr} is not callable")
+    return fn
+
+
+def _recorded_path(fn: Callable) -> str | None:
+    """``"module:qualname"`` when importing it gives ``fn`` back (a top-level function or class)."""
+    module, qual = getattr(fn, "__module__", None), getattr(fn, "__qualname__", None)
+    if not module or not qual or "<" in qual or module == "__main__":
+        return None
+    try:
+        obj: Any = importlib.import_module(module)
+        for part in qual.split("."):
+            obj = getattr(obj, part)
+    except (ImportError, AttributeError):
+        return None
+    return f"{module}:{qual}" if obj is fn else None
+
+
+def env_source(env: "str | Callable[..., gym.Env] | EnvSource") -> EnvSource:
+    """Parse an environment's name (or a callable) into its :class:`EnvSource`; one-line errors."""
+    if isinstance(env, EnvSource):
+        return env
+    if callable(env):
+        path = _recorded_path(env)
+        if path is not None:
+            return EnvSource(path, "factory", path)
+        for name, fn in _CALLABLES.items():
+            if fn is env:
+                return EnvSource(name, "callable", fn)
+        name = f"{CALLABLE}{getattr(env, '__qualname__', type(env).__name__)}#{next(_CALLABLE_IDS)}"
+        _CALLABLES[name] = env
+        return EnvSource(name, "callable", env)
+    if not isinstance(env, str):
+        raise ValueError(f"env must be {_NAMING}, got {env!r}")
+    if env in ENVS:
+        return EnvSource(env, "registered", env)
+    if env.startswith(GYM):
+        gid = env[len(GYM):]
+        if not gid:
+            raise ValueError(f"env {env!r}: give a Gymnasium id after 'gym:', e.g. 'gym:Pendulum-v1'")
+        return EnvSource(env, "gym", gid)
+    if env.startswith(DMC):
+        domain, sep, task = env[len(DMC):].partition("-")
+        if not domain or not sep or not task:
+            raise ValueError(f"env {env!r}: give a dm_control pair as 'dmc:DOMAIN-TASK', e.g. 'dmc:finger-spin'")
+        from .envs.elastic import suite_task
+
+        try:
+            suite_task(domain, task)
+        except ValueError as exc:
+            raise ValueError(f"env {env}: {exc}") from None
+        return EnvSource(env, "dmc", (domain, task))
+    if env.startswith(CALLABLE):
+        if env in _CALLABLES:
+            return EnvSource(env, "callable", _CALLABLES[env])
+        raise ValueError(f"env {env}: the run trained on a Python callable (a lambda or a local function) of an "
+                         "earlier process, which a run folder cannot record; to resume or evaluate it, train with "
+                         "a factory 'package.module:function' instead")
+    if ":" in env:
+        _import_factory(env)
+        return EnvSource(env, "factory", env)
+    raise ValueError(f"env must be {_NAMING}, got {env!r}")
+
+
+def env_slug(name: str) -> str:
+    """An environment's name as it enters a folder name (``runs/ALGO-ENV-sSEED``, a sweep's run names):
+    every run of characters other than letters, digits, ``_ . -`` becomes ``_`` (``gym:Pendulum-v1`` ->
+    ``gym_Pendulum-v1``); registered names are unchanged."""
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", name)
+
+
+def validate_env_config(name: "str | Callable | EnvSource", config: Any, *,
+                        fixed_rate_hz: float | None = None) -> dict[str, Any]:
     """Check an ``env`` config section for environment ``name``; returns its validated values.
 
     The control rate is not an environment setting here: a fixed-rate agent sets it
-    (``algo.fixed_rate_hz``), an elastic agent chooses durations, so ``fixed_rate_hz`` is refused.
+    (``algo.fixed_rate_hz``, checked against a wrapped env's period when given), an elastic agent
+    chooses durations, so ``fixed_rate_hz`` in the section is refused. See :meth:`EnvSource.validate`.
     """
-    entry = env_entry(name)
-    if not isinstance(config, dict):
-        raise ValueError(f"env must be an object of {name} settings, got {config!r}")
-    if "fixed_rate_hz" in config:
-        raise ValueError("env.fixed_rate_hz: the control rate belongs to the algorithm (algo.fixed_rate_hz of "
-                         "'sac'); elastic algorithms choose their durations")
-    cfg = resolve(entry.config).from_dict(config, "env").to_dict()
-    return {k: cfg[k] for k in config}
+    return env_source(name).validate(config, fixed_rate_hz=fixed_rate_hz)
 
 
-def make_env(name: str, *, fixed_rate_hz: float | None = None, option: Any = None, **config: Any) -> gym.Env:
+def make_env(name: "str | Callable | EnvSource", *, fixed_rate_hz: float | None = None, option: Any = None,
+             **config: Any) -> gym.Env:
     """Build environment ``name`` for the trainer (duration in seconds).
 
     Parameters
     ----------
     name
-        One of ``ENV_NAMES``.
+        Any name of the module docstring (a registered name, ``"gym:ID"``, ``"dmc:DOMAIN-TASK"``,
+        ``"module:function"``), a callable, or an :class:`EnvSource`.
     fixed_rate_hz
         Fixed control rate (Hz) for fixed-rate agents; None for elastic durations.
     option
@@ -132,10 +376,7 @@ def make_env(name: str, *, fixed_rate_hz: float | None = None, option: Any = Non
         ``env.unwrapped.durations`` is the :class:`~lyap_rl.durations.DurationSpec`;
         ``info["duration"]`` is the executed duration.
     """
-    entry = env_entry(name)
-    extra = {} if option is None else {"option": option}
-    return resolve(entry.factory)(duration_action="seconds", fixed_rate_hz=fixed_rate_hz, **extra, **entry.kwargs,
-                                  **config)
+    return env_source(name).make(fixed_rate_hz=fixed_rate_hz, option=option, **config)
 
 
 def env_durations(env: gym.Env) -> DurationSpec:

@@ -30,6 +30,7 @@ import numpy as np
 from . import inference
 from .diagnostics import collapses, plot_diagnostics, value_ratio
 from .evaluate import success_time
+from .environments import env_slug
 from .io import atomic_write, atomic_write_text, read_json, remove_stale_temporaries, write_json
 from .runlog import EVALS, EVALS_ACTOR, METRICS, read_rows
 from .stats import describe, paired_test
@@ -98,7 +99,7 @@ def _planned(out: Path) -> dict[str, str] | None:
         return None
     sw = read_json(out / "sweep.json", "sweep record")
     try:
-        return {f"{a}-{e}-s{s}": a for e in sw["envs"] for a in sw["algos"] for s in sw["seeds"]}
+        return {f"{a}-{env_slug(e)}-s{s}": a for e in sw["envs"] for a in sw["algos"] for s in sw["seeds"]}
     except (KeyError, TypeError) as exc:
         raise ValueError(f"sweep record {out / 'sweep.json'}: not a sweep record ({type(exc).__name__}: {exc})") from None
 
@@ -117,7 +118,7 @@ def _load_run(d: Path, name: str, method: str | None) -> tuple[list[RunRecord], 
                                              for k in ("final", "best"))):
             raise ValueError(f"{d / 'sweep_eval.json'}: not a sweep evaluation (no final/best episodes)")
     if method is None:
-        suffix = f"-{env}-s{seed}"
+        suffix = f"-{env_slug(env)}-s{seed}"
         method = name[:-len(suffix)] if name.endswith(suffix) else algo
     try:
         metrics, evals = read_rows(d / METRICS), read_rows(d / EVALS)
@@ -396,14 +397,13 @@ def _per_seed(runs: list[RunRecord], which: str, metric: str) -> np.ndarray:
 
 
 def time_limit_of(env: str, settings: dict) -> float:
-    """The episode time limit of environment ``env`` with a run's ``env`` settings (NaN if it has none)."""
-    from .environments import ENVS, resolve
+    """The episode time limit of environment ``env`` with a run's ``env`` settings (NaN if they do not say)."""
+    from .environments import env_source
 
     try:
-        env_cfg = resolve(ENVS[env].config).from_dict(settings, "env")
-    except (KeyError, ValueError):
+        return env_source(env).time_limit(settings)
+    except ValueError:  # a callable of an earlier process, a factory that no longer imports
         return math.nan
-    return float(getattr(env_cfg, "time_limit", math.nan))
 
 
 def _per_seed_all(runs: list[RunRecord], which: str, metric: str) -> np.ndarray:

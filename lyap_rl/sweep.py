@@ -40,7 +40,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from .config import ALGO_CONFIGS, MAX_SEED, NAMED_PRESETS, ConfigBase, RunConfig, TrainConfig, check_range
-from .environments import ENVS
+from .environments import env_slug, env_source
 from .io import read_json, remove_stale_temporaries, write_json
 from .locks import folder_lock
 
@@ -125,7 +125,7 @@ class SweepConfig:
             if key not in d:
                 raise ValueError(f"{source}: {key} is required")
         algos = cls._named(d["algos"], "algos", ALGO_CONFIGS, source)
-        envs = cls._named(d["envs"], "envs", ENVS, source)
+        envs = cls._named(d["envs"], "envs", None, source)
         seeds = d["seeds"]
         if not isinstance(seeds, list) or not seeds:
             raise ValueError(f"{source}: seeds must be a non-empty list of integers >= 0, got {seeds!r}")
@@ -173,10 +173,22 @@ class SweepConfig:
                     raise ValueError(f"{source}: algos: {name!r}: a variant label (after @) must be letters, digits "
                                      "or _.=+-")
                 name = method_algo(name)
-            if name not in allowed:
+            if allowed is None:  # envs: any environment name (a registered one, gym:ID, dmc:DOMAIN-TASK, a factory)
+                try:
+                    env_source(str(name))
+                except ValueError as exc:
+                    raise ValueError(f"{source}: envs: {exc}") from None
+            elif name not in allowed:
                 raise ValueError(f"{source}: {key}: unknown name {name!r}; allowed: {sorted(allowed)}")
             if not isinstance(settings, dict):
                 raise ValueError(f"{source}: {key}.{name} must be an object of settings, got {settings!r}")
+        if allowed is None:
+            slugs: dict[str, str] = {}
+            for name in value:
+                other = slugs.setdefault(env_slug(str(name)), str(name))
+                if other != name:
+                    raise ValueError(f"{source}: envs: {other!r} and {name!r} would share run folder names "
+                                     f"({env_slug(str(name))!r})")
         return dict(value)
 
     @classmethod
@@ -211,7 +223,7 @@ class SweepConfig:
                         # a method without an average deploys its actor: the paired evaluation would be the
                         # plain one twice, so a sweep that mixes averaged and plain methods asks it of the former
                         rc = dataclasses.replace(rc, train=dataclasses.replace(rc.train, eval_actor=False))
-                    out.append(RunSpec(f"{method}-{env}-s{seed}", method, algo, env, seed, rc))
+                    out.append(RunSpec(f"{method}-{env_slug(env)}-s{seed}", method, algo, env, seed, rc))
         return out
 
 

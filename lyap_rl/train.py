@@ -31,7 +31,7 @@ from .algos.agent import Agent, TrainedActor
 from .checkpoint import BEST, CHECKPOINT, CheckpointError, CheckpointManager, load, save_atomic
 from .config import ALGO_CONFIGS, RunConfig, SACConfig, TrainConfig, default_algo_config
 from .env_worker import EnvWorker
-from .environments import env_durations, make_env, validate_env_config
+from .environments import env_durations, env_source, make_env
 from .evaluate import EvalResult, episode_outcome, evaluate
 from .io import read_json, remove_stale_temporaries, write_json
 from .locks import folder_lock
@@ -145,8 +145,9 @@ def build_agent(algo: str, env, config: SACConfig, seed: int) -> Agent:
     return ALGORITHMS[algo](obs_dim, act_dim, None, config, seed, fixed_duration=durations.fixed_duration)
 
 
-def make_algo_env(algo: str, env_name: str, config: SACConfig, env_kwargs: dict | None = None):
-    """The environment ``algo`` trains on (at its fixed rate, with its options, or plain elastic)."""
+def make_algo_env(algo: str, env_name: Any, config: SACConfig, env_kwargs: dict | None = None):
+    """The environment ``algo`` trains on (at its fixed rate, with its options, or plain elastic); ``env_name``
+    is any name of :mod:`lyap_rl.environments`, a callable or an :class:`~lyap_rl.environments.EnvSource`."""
     return make_env(env_name, **ALGORITHMS[algo].env_options(config), **(env_kwargs or {}))
 
 
@@ -228,7 +229,9 @@ class Trainer:
     algo
         ``"moseac"``, ``"seac"`` or ``"sac"``.
     env_name
-        Environment name (see :data:`lyap_rl.environments.ENVS`).
+        The environment: a registered name (:data:`lyap_rl.environments.ENVS`), ``"gym:ID"``,
+        ``"dmc:DOMAIN-TASK"``, ``"package.module:function"`` or a callable returning a fixed-step
+        Gymnasium env (see :mod:`lyap_rl.environments`).
     out_dir
         Run folder: config.json, metrics.csv, eval_metrics.csv, checkpoint.pt,
         best_checkpoint.pt, curves.png, TensorBoard events under tb/.
@@ -239,18 +242,23 @@ class Trainer:
         The environment's configuration (validated here).
     """
 
-    def __init__(self, algo: str, env_name: str, out_dir: str | Path, algo_config: SACConfig | None = None,
+    def __init__(self, algo: str, env_name: Any, out_dir: str | Path, algo_config: SACConfig | None = None,
                  train_config: TrainConfig | None = None, env_kwargs: dict[str, Any] | None = None) -> None:
         if algo not in ALGO_CONFIGS:
             raise ValueError(f"algo must be one of {sorted(ALGO_CONFIGS)}, got {algo!r}")
         self.algo = algo
-        self.env_name = env_name
-        self.env_kwargs = validate_env_config(env_name, dict(env_kwargs or {}))
-        self.algo_config = algo_config if algo_config is not None else default_algo_config(algo, env_name)
+        self.env_source = env_source(env_name)
+        self.env_name = self.env_source.name  # as the run folder records it
+        self.algo_config = algo_config if algo_config is not None else default_algo_config(algo, self.env_source)
         if not isinstance(self.algo_config, ALGO_CONFIGS[algo]):
             raise ValueError(f"algo_config must be a {ALGO_CONFIGS[algo].__name__} for {algo!r}, "
                              f"got {type(self.algo_config).__name__}")
+        self.env_kwargs = self.env_source.validate(dict(env_kwargs or {}),
+                                                   fixed_rate_hz=getattr(self.algo_config, "fixed_rate_hz", None))
         self.train_config = train_config or TrainConfig()
+        if self.train_config.async_env and not self.env_source.recordable:
+            raise ValueError(f"train.async_env: the env {self.env_name} is a Python callable of this process, which "
+                             "a worker process cannot rebuild; give a factory 'package.module:function'")
         if self.train_config.eval_actor and self.algo_config.policy_average_rate == 0:
             raise ValueError("eval_actor needs a policy average to compare with (policy_average_rate > 0), got "
                              "policy_average_rate=0")
@@ -352,7 +360,7 @@ class Trainer:
         torch.set_num_threads(tc.torch_threads)
         self._prepare_folder(resume, overwrite)
         ckpts = CheckpointManager(self.out, tc.checkpoint_every, tc.checkpoint_seconds)
-        make = functools.partial(make_algo_env, self.algo, self.env_name, self.algo_config, self.env_kwargs)
+        make = functools.partial(make_algo_env, self.algo, self.env_source, self.algo_config, self.env_kwargs)
         eval_env = make()
         env = EnvWorker(make) if tc.async_env else make()
         try:

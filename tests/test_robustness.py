@@ -384,11 +384,13 @@ def test_eval_and_compare_json_are_strict(tmp_path):
 def test_one_registry_feeds_cli_gym_and_make_env():
     import gymnasium as gym
 
+    import lyap_rl.envs  # noqa: F401  (importing it registers the Gymnasium ids)
+
     from lyap_rl.cli import build_parser
 
-    choices = next(a for a in build_parser()._subparsers._group_actions[0].choices["train"]._actions
-                   if a.dest == "env").choices
-    assert tuple(choices) == ENV_NAMES
+    action = next(a for a in build_parser()._subparsers._group_actions[0].choices["train"]._actions
+                  if a.dest == "env")
+    assert all(name in action.help for name in ENV_NAMES)  # --env takes any name; its help lists the registry
     for e in ENVS.values():
         assert e.gym_id in gym.registry
     for name in ENV_NAMES:  # every entry is reachable and builds

@@ -1,0 +1,131 @@
+"""Deployment: a trained run's policy, to act without the trainer.
+
+:func:`load_policy` rebuilds a run folder's deployed policy (its final or best checkpoint) as a
+:class:`Policy` whose :meth:`Policy.predict` answers an observation with the control to apply
+and how long to hold it, in the units of the environment the run trained on (Stable-Baselines3
+calls this verb ``predict``). It runs on the raw task: for a run on a Gymnasium id or a factory
+the control is in the base env's action bounds and the duration a whole number of its periods,
+so a loop that steps the base env ``round(duration / dt)`` times per decision executes exactly
+what the elastic env executed in training::
+
+    policy = load_policy("runs/moseac-gym_Pendulum-v1-s0")
+    env = gymnasium.make("Pendulum-v1")
+    obs, _ = env.reset(seed=0)
+    done = False
+    while not done:
+        control, duration = policy.predict(obs)
+        for _ in range(round(duration / env.unwrapped.dt)):
+            obs, reward, terminated, truncated, _ = env.step(control)
+            done = terminated or truncated
+            if done:
+                break
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .durations import DurationSpec
+
+
+class Policy:
+    """A run's deployed policy with the environment it trained on (for its spaces and durations).
+
+    Attributes
+    ----------
+    env
+        A fresh environment of the run's kind (the library's elastic view); :meth:`act` gives its actions.
+    durations : DurationSpec
+        The admissible holds; every :meth:`predict` duration is one of them.
+    algo, env_name : str
+        The run's algorithm and environment (as its folder records them).
+    """
+
+    def __init__(self, agent: Any, env: Any, algo: str, env_name: str) -> None:
+        self.agent = agent
+        self.env = env
+        self.algo = algo
+        self.env_name = env_name
+        self.durations: DurationSpec = env.unwrapped.durations
+
+    def _observation(self, obs: Any) -> np.ndarray:
+        base = getattr(self.env.unwrapped, "observation", None)
+        if isinstance(obs, dict) and callable(base):  # a raw Dict observation of a wrapped env: flatten it
+            obs = base(obs)
+        x = np.asarray(obs, dtype=np.float32).reshape(-1)
+        shape = self.env.observation_space.shape
+        if x.shape != (int(np.prod(shape)),):
+            raise ValueError(f"obs must have {int(np.prod(shape))} entries (the run's observation space {shape}), "
+                             f"got {x.shape[0]}")
+        if not np.all(np.isfinite(x)):
+            raise ValueError("obs must be finite")
+        return x
+
+    def act(self, obs: Any, deterministic: bool = True) -> np.ndarray:
+        """The action of the library's elastic env (``self.env``): the control(s), then the duration in s."""
+        return self.agent.act(self._observation(obs), deterministic)
+
+    def predict(self, obs: Any, deterministic: bool = True) -> tuple[np.ndarray, float]:
+        """The control to apply and how long to hold it (s) for observation ``obs``.
+
+        Parameters
+        ----------
+        obs
+            An observation of the run's environment (a raw Dict observation of a wrapped env is flattened
+            as the wrapper does).
+        deterministic
+            The policy's mean action (True) or a sample.
+
+        Returns
+        -------
+        control : numpy.ndarray
+            In the environment's control bounds: shape ``(ctrl_dim,)``; for CTCO, whose decision is a
+            time-varying control, shape ``(k, ctrl_dim)``, one row per base step of the hold.
+        duration : float
+            The executed hold ``k dt`` (quantised and clipped to ``[d_min, d_max]``; a fixed-rate run's
+            period).
+        """
+        a = self.act(obs, deterministic)
+        env = self.env.unwrapped
+        if hasattr(env, "hold_controls"):  # a wrapped env: its own map from action to base controls
+            controls, requested, n = env.hold_controls(a)
+            return (controls if env.option is not None else controls[0]), n * self.durations.physics_dt
+        elastic = self.durations.fixed_duration is None
+        n, duration = self.durations.quantise(float(a[-1]) if elastic else 0.0)
+        control = np.asarray(a[:-1] if elastic else a, np.float64)
+        option = getattr(env, "option", None)
+        if option is not None:  # the option's control at each physics step of the hold, as the env applies it
+            low = getattr(env, "_ctrl_low", None)
+            n_ctrl = len(control) // (option.n_basis if option.kind == "rbf" else 1)
+            low = -np.ones(n_ctrl) if low is None else low
+            high = getattr(env, "_ctrl_high", np.ones(n_ctrl))
+            seg = option.segments(n)
+            return np.repeat(option.controls(control, low, high, seg), seg, axis=0), duration
+        space = self.env.action_space
+        return np.clip(control, space.low[:len(control)], space.high[:len(control)]), duration
+
+    def close(self) -> None:
+        """Free the environment."""
+        self.env.close()
+
+    def __enter__(self) -> "Policy":
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+
+def load_policy(run_dir: str | Path, best: bool = False) -> Policy:
+    """The deployed policy of a run folder: its final checkpoint, or its best one (``best=True``).
+
+    A run that kept a policy average deploys the average, as its evaluations did. Errors are one line:
+    no such folder, not a run folder, a missing or truncated checkpoint, a run whose environment cannot
+    be rebuilt (a Python callable of an earlier process).
+    """
+    from .train import load_agent
+
+    agent, env, trainer = load_agent(run_dir, best)
+    return Policy(agent, env, trainer.algo, trainer.env_name)
