@@ -4,7 +4,6 @@ Algorithms: :class:`MOSEAC`, :class:`SEAC`, :class:`SAC` (fixed rate) on one
 shared soft actor-critic update, and :class:`CTCO` (continuous options), trained by :class:`Trainer` on
 the testbeds of :mod:`lyap_rl.envs` or on any Gymnasium or dm_control task (:mod:`lyap_rl.environments`);
 :func:`load_policy` deploys a run. Verification: :mod:`lyap_rl.verify` and :mod:`lyap_rl.proofs`.
-Verification: :mod:`lyap_rl.verify` and :mod:`lyap_rl.proofs`.
 """
 
 from . import rewards, schedules
