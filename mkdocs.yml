@@ -4,6 +4,7 @@ docs_dir: docs
 nav:
   - Home: index.md
   - Using lyap_rl: usage.md
+  - Your own task: own-tasks.md
   - Algorithms: algorithms.md
   - The racing testbed: racing.md
   - The comparison: comparison.md

@@ -276,7 +276,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--readme", default=None,
                    help="fill a block of this Markdown file (README.md, a docs page) from summary.json")
     r.add_argument("--block", default="sweep-table", help="block to fill: <!-- BLOCK:begin --> ... <!-- BLOCK:end -->")
-    r.add_argument("--table", choices=["headline", "stability", "paired", "seed-level"], default="headline",
+    r.add_argument("--table", choices=["headline", "stability", "paired", "seed-level", "returns"], default="headline",
                    help="what --readme writes")
     r.add_argument("--no-figures", action="store_true")
     r.add_argument("--include", nargs="+", default=(), metavar="SWEEP_DIR",

@@ -38,13 +38,16 @@ from .stats import describe, paired_test
 METRICS_REPORTED = ("success_rate", "energy_per_success", "time_per_success", "mean_return")
 # defined for every episode, so a seed whose policy never succeeded is counted, not dropped
 FAILURE_AWARE = ("time_to_finish", "decisions_per_progress")
+# per-episode figures of any task (one without a goal too): their IQMs over seeds, in the returns table
+EPISODE_METRICS = ("mean_energy", "mean_sim_time")
 LOWER_IS_BETTER = {"energy_per_success", "time_per_success", *FAILURE_AWARE}
 REFERENCE = "moseac"
 BOOTSTRAP_REPS = 5_000
 LABELS = {"success_rate": "success (lap) rate", "energy_per_success": "energy per lap (decisions)",
           "time_per_success": "lap time (s)", "mean_return": "return",
           "time_to_finish": "time to finish (s; failure = time limit)",
-          "decisions_per_progress": "decisions per lap of progress"}
+          "decisions_per_progress": "decisions per lap of progress", "mean_energy": "decisions per episode",
+          "mean_sim_time": "simulated time per episode (s)"}
 
 
 @dataclass
@@ -507,9 +510,9 @@ def build_report(out: str | Path, seed: int = 0, limit: bool = True, reference: 
                 m["paired_with_actor"] = pair
             env_out["methods"][algo] = m
         per_seed = {(which, metric): {a: _per_seed_all(rs, which, metric) for a, rs in by_algo.items()}
-                    for which in ("final", "best") for metric in (*METRICS_REPORTED, *FAILURE_AWARE)}
+                    for which in ("final", "best") for metric in (*METRICS_REPORTED, *FAILURE_AWARE, *EPISODE_METRICS)}
         for which in ("final", "best"):
-            for metric in (*METRICS_REPORTED, *FAILURE_AWARE):
+            for metric in (*METRICS_REPORTED, *FAILURE_AWARE, *EPISODE_METRICS):
                 everyone = per_seed[(which, metric)]
                 scores = {a: v[np.isfinite(v)] for a, v in everyone.items()}
                 est = interval_estimates(scores, seed)
@@ -732,6 +735,21 @@ def headline_table(summary: dict, env: str = "racing") -> str:
     return "\n".join(lines)
 
 
+def returns_table(summary: dict, env: str = "racing") -> str:
+    """Markdown: per method, IQM [95% CI] over seeds of the return, the decisions and the simulated time per
+    episode of the final and best policies: the figures of any task, one without a goal too."""
+    e = summary["envs"].get(env)
+    if e is None:
+        return f"(no {env} runs)"
+    lines = ["| method | seeds | policy | return | decisions per episode | simulated time per episode (s) |",
+             "|---|---|---|---|---|---|"]
+    for algo, m in e["methods"].items():
+        for which in ("final", "best"):
+            lines.append(f"| {algo} | {len(m['seeds'])} | {which} | {_cell(m[which].get('mean_return'), 1)} | "
+                         f"{_cell(m[which].get('mean_energy'), 1)} | {_cell(m[which].get('mean_sim_time'), 2)} |")
+    return "\n".join(lines)
+
+
 def stability_table(summary: dict, env: str = "racing") -> str:
     """Markdown: per method, the final policy's lap rate and time, and the training-stability figures
     (with the seeds lapping at each shorter budget, where the runs kept policy snapshots)."""
@@ -811,7 +829,7 @@ def seed_level_table(summary: dict, env: str = "racing") -> str:
 
 
 TABLES = {"headline": headline_table, "stability": stability_table, "paired": paired_table,
-          "seed-level": seed_level_table}
+          "seed-level": seed_level_table, "returns": returns_table}
 
 
 def episodes_table(summary: dict, env: str = "racing") -> str:
@@ -857,13 +875,14 @@ def write_report(report: Report, out: str | Path | None = None, figures: bool = 
     figs: dict[str, list[str]] = {}
     if figures:
         for env in s["envs"]:
-            figs[env] = [p.name for p in (plot_learning_curves(report, env, out / f"curves_{env}.png"),
-                                          plot_boxes(report, env, out / f"boxes_{env}.png")) if p is not None]
+            slug = env_slug(env)  # gym:ID, a factory path: no ':' or '/' in a file name
+            figs[env] = [p.name for p in (plot_learning_curves(report, env, out / f"curves_{slug}.png"),
+                                          plot_boxes(report, env, out / f"boxes_{slug}.png")) if p is not None]
             for method in s["envs"][env]["methods"]:
                 rs = sorted((r for r in report.runs if r.env == env and r.method == method), key=lambda r: r.seed)
                 safe = re.sub(r"[^A-Za-z0-9_.-]", "_", method)
                 p = plot_diagnostics([(f"seed {r.seed}", r.metrics, r.evals) for r in rs],
-                                     out / f"diagnostics_{env}_{safe}.png")
+                                     out / f"diagnostics_{slug}_{safe}.png")
                 if p is not None:
                     figs[env].append(p.name)
         if "racing" in s["envs"]:
@@ -883,7 +902,9 @@ def write_report(report: Report, out: str | Path | None = None, figures: bool = 
                   + ", ".join(map(str, s["seeds"])) + ".", ""]
     lines += runs_section(report.inventory)
     for env, e in s["envs"].items():
-        lines += [f"## {env}", "", headline_table(s, env), ""]
+        lines += [f"## {env}", "", headline_table(s, env), "",
+                  "Return, decisions and simulated time per episode (IQM [95% CI] over seeds, every evaluated seed):",
+                  "", returns_table(s, env), ""]
         if e["probability_of_improvement"]:
             keys = (*METRICS_REPORTED, *FAILURE_AWARE)
             lines += [f"Probability that {s.get('reference', REFERENCE)}'s final policy improves on the other method, "

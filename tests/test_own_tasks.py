@@ -298,3 +298,60 @@ def test_every_algorithm_trains_resumes_evaluates_and_deploys(tmp_path, env, alg
                 obs, _ = raw.reset()
         if raw is not policy.env:
             raw.close()
+
+
+def _python_blocks(text):
+    import re
+
+    return re.findall(r"```python\n(.*?)```", text, re.S)
+
+
+@pytest.mark.slow
+def test_the_documented_deployment_loops_run(tmp_path, monkeypatch):
+    """The deployment loop of docs/own-tasks.md and the README's quick start, on a short run of their task."""
+    from pathlib import Path
+
+    from lyap_rl.config import TrainConfig
+
+    root = Path(__file__).resolve().parents[1]
+    tc = TrainConfig(steps=200, eval_every=200, eval_episodes=1, progress=False, seed=0)
+    Trainer("moseac", "gym:Pendulum-v1", tmp_path / "runs/moseac-gym_Pendulum-v1-s0", train_config=tc,
+            env_kwargs={"d_max": 0.25}).run()
+    monkeypatch.chdir(tmp_path)
+    (block,) = [b for b in _python_blocks((root / "docs/own-tasks.md").read_text()) if "load_policy" in b]
+    ns: dict = {}
+    exec(block, ns)  # noqa: S102  (the page's own code)
+    assert ns["done"] and ns["decisions"] > 0
+    readme = [b for b in _python_blocks((root / "README.md").read_text()) if "load_policy" in b][0]
+    deploy = readme[readme.index("# deploy"):]  # the README trains 20k decisions first; reuse the short run
+    (tmp_path / "runs/pendulum").symlink_to(tmp_path / "runs/moseac-gym_Pendulum-v1-s0")
+    ns = {"lyap_rl": __import__("lyap_rl")}
+    exec(deploy, ns)  # noqa: S102
+    assert ns["done"]
+
+
+@pytest.mark.slow
+def test_a_sweep_on_a_gymnasium_id_reports_returns_and_decisions(tmp_path):
+    """The sweep and the report on gym:Pendulum-v1: slugged folder and figure names, and the returns table's
+    decisions per episode against a hand count (200 periods of 0.05 s at 20 Hz) and the stored episodes."""
+    from lyap_rl.report import iqm, read_summary, returns_table
+
+    cfg = tmp_path / "sweep.json"
+    cfg.write_text(json.dumps({"algos": {"seac": {"k_init": 100}, "sac": {"fixed_rate_hz": 20.0, "k_init": 100}},
+                               "envs": {"gym:Pendulum-v1": {"d_max": 0.25}}, "seeds": [0, 1],
+                               "train": {"steps": 300, "eval_every": 300, "eval_episodes": 1},
+                               "evaluation": {"final_episodes": 2, "best_episodes": 2, "seed": 7}}))
+    out = tmp_path / "sw"
+    assert main(["sweep", str(cfg), "--out", str(out), "--backend", "serial"]) == 0
+    assert sorted(p.name for p in (out / "runs").iterdir()) == ["sac-gym_Pendulum-v1-s0", "sac-gym_Pendulum-v1-s1",
+                                                               "seac-gym_Pendulum-v1-s0", "seac-gym_Pendulum-v1-s1"]
+    assert (out / "curves_gym_Pendulum-v1.png").is_file() and not list(out.glob("*:*"))
+    s = read_summary(out / "summary.json")
+    sac = s["envs"]["gym:Pendulum-v1"]["methods"]["sac"]["final"]["mean_energy"]
+    assert sac["per_seed"] == [200.0, 200.0] and sac["iqm"] == 200.0
+    seac = s["envs"]["gym:Pendulum-v1"]["methods"]["seac"]["final"]["mean_energy"]
+    by_hand = [np.mean([e["energy"] for e in json.loads((out / f"runs/seac-gym_Pendulum-v1-s{k}/sweep_eval.json")
+                                                         .read_text())["final"]["episodes"]]) for k in (0, 1)]
+    assert seac["per_seed"] == pytest.approx(by_hand) and seac["iqm"] == pytest.approx(iqm(np.array(by_hand)))
+    table = returns_table(s, "gym:Pendulum-v1")
+    assert "| sac | 2 | final |" in table and "200.0 [200.0, 200.0] (n=2)" in table
