@@ -17,8 +17,41 @@ nav:
       - Per-decision or per-second discount: studies/discount.md
       - bfloat16: studies/bfloat16.md
   - Benchmarks: benchmarks.md
-  - Teaching notebooks: notebooks.md
+  - Teaching notebooks:
+      - Overview: notebooks.md
+      - 1 Elastic time steps: notebooks/01_elastic_time_steps.ipynb
+      - 2 The MOSEAC reward and alpha_m: notebooks/02_moseac_reward_and_alpha_m.ipynb
+      - 3 Lyapunov candidates: notebooks/03_lyapunov_candidates.ipynb
+      - 4 Step sizes: notebooks/04_step_sizes.ipynb
+      - 5 Control meets RL: notebooks/05_control_meets_rl.ipynb
+      - 6 Train and compare: notebooks/06_train_and_compare.ipynb
   - Verification: verification.md
+  - API reference:
+      - Training and deployment: api/training.md
+      - Configuration: api/configuration.md
+      - Algorithms and rewards: api/algorithms.md
+      - Environments: api/environments.md
+      - Comparison, inference, verification: api/analysis.md
+theme:
+  name: material
+hooks:
+  - docs/hooks.py
+exclude_docs: |
+  hooks.py
+plugins:
+  - search
+  - mkdocs-jupyter:
+      execute: false
+      include_source: true
+  - mkdocstrings:
+      handlers:
+        python:
+          paths: [.]
+          options:
+            docstring_style: numpy
+            show_source: false
+            members_order: source
+            show_root_heading: true
 markdown_extensions:
   - tables
   - toc:

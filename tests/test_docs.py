@@ -1,4 +1,4 @@
-"""The documentation: every page in the site's navigation exists, and every relative link resolves."""
+"""The documentation: every page in the site's navigation exists, every relative link resolves, the site builds."""
 
 import re
 from pathlib import Path
@@ -29,3 +29,19 @@ def test_the_readme_is_a_short_guide():
     assert len(text.splitlines()) <= 200
     for heading in ("## The two commands", "## Install", "## Quick start", "## Documentation"):
         assert heading in text
+
+
+def test_the_site_builds_strictly(tmp_path):
+    """``mkdocs build --strict``: a broken link, a page outside the navigation, an API reference that names
+    no object, a notebook that does not convert, each fails the build."""
+    import os
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir", str(tmp_path / "site")],
+                       cwd=ROOT, capture_output=True, text=True, env={**os.environ, "NO_MKDOCS_2_WARNING": "1"})
+    assert r.returncode == 0, r.stderr[-3000:]
+    site = tmp_path / "site"
+    assert "ElasticTimeStep" in (site / "api/environments/index.html").read_text()
+    assert (site / "figures/paper/boxes_racing.png").is_file()  # a report's figure, copied by docs/hooks.py
+    assert (site / "notebooks/01_elastic_time_steps/index.html").is_file()
