@@ -20,7 +20,7 @@ from lyap_rl.durations import DurationSpec  # noqa: E402
 from lyap_rl.environments import register_gym_ids  # noqa: E402
 
 _LAZY = {
-    "ElasticEnvironment": "elastic", "SuiteConfig": "elastic", "elastic_suite": "elastic", "suite_task": "elastic",
+    "ElasticEnvironment": "elastic", "ElasticTask": "elastic", "SuiteConfig": "elastic", "elastic_suite": "elastic", "suite_task": "elastic",
     "ElasticTimeStep": "wrapper", "ElasticTimeStepConfig": "wrapper",
     "RacingConfig": "racing", "RacingEnvironment": "racing", "make_racing": "racing",
     "Track": "track",

@@ -8,8 +8,9 @@ reported (``env.info["duration"]``) and what a learner must store.
 
 Two stepping modes share this class:
 
-* a task that sets ``elastic_native = True`` (the racing task) is advanced by
-  one ``physics.step(n)`` call and scores the whole hold itself;
+* an :class:`ElasticTask` (the racing task) is advanced by one ``physics.step(n)``
+  call per control segment and scores the whole hold itself, through the hooks
+  that class declares;
 * any other dm_control task (the suite) is advanced physics step by physics
   step and its reward is summed over the hold; ``info["reward_per_second"]``
   is that sum divided by ``D``.
@@ -21,6 +22,7 @@ simulation end it with discount 1 (``info["truncated"]``).
 
 from __future__ import annotations
 
+import abc
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -29,11 +31,52 @@ import dm_env
 import mujoco
 import numpy as np
 from dm_control.rl import control
+from dm_control.suite import base
 from dm_env import specs
 
 from lyap_rl.config import ConfigBase, check_range
 from lyap_rl.durations import DurationSpec
 from lyap_rl.environments import SUITE_TASKS
+
+
+class ElasticTask(base.Task, abc.ABC):
+    """A dm_control task that scores a whole hold itself, as :class:`ElasticEnvironment` steps it.
+
+    One decision holds control segments ``(u_k, m_k)`` (one segment for a plain action, several for an
+    option), ``m_k`` physics steps each. For each segment the environment calls, in this order:
+
+    1. ``before_step(u_k, physics)`` (dm_control's hook): apply the control;
+    2. ``watch_physics_steps(physics)``: True to follow the segment step by step, and then
+       ``physics_step_done(physics, dt)`` after each of its physics steps (the racing task watches the
+       finish line); otherwise the segment is one ``physics.step(m_k)``, bitwise the same;
+    3. for every segment but the last, ``advance(physics, m_k dt)``, whose return is the segment's reward;
+    4. after the last segment, ``end_hold(physics, hold, last)``, with the hold's executed duration and
+       the last segment's, in seconds; ``get_reward(physics)`` then gives the last segment's reward.
+
+    ``episode_info()`` adds entries to the environment's ``info`` after each reset and each hold.
+    """
+
+    def watch_physics_steps(self, physics: Any) -> bool:
+        """Whether to follow the coming segment physics step by step (default: never)."""
+        return False
+
+    def physics_step_done(self, physics: Any, dt: float) -> None:
+        """After one physics step of a watched segment."""
+
+    @abc.abstractmethod
+    def advance(self, physics: Any, seconds: float) -> float:
+        """Account ``seconds`` of the hold just simulated; returns the reward they earned."""
+
+    @abc.abstractmethod
+    def end_hold(self, physics: Any, hold: float, last: float) -> None:
+        """The end of a hold of ``hold`` seconds whose last segment lasted ``last`` seconds."""
+
+    def after_step(self, physics: Any) -> None:  # dm_control's per-physics-step hook: not how a hold ends
+        raise TypeError(f"{type(self).__name__} is an ElasticTask: ElasticEnvironment ends a hold with end_hold")
+
+    def episode_info(self) -> dict[str, Any]:
+        """Entries of ``info`` (e.g. the lap, for racing); none by default."""
+        return {}
 
 
 class ElasticEnvironment(dm_env.Environment):
@@ -71,7 +114,7 @@ class ElasticEnvironment(dm_env.Environment):
         self._task = task
         self.durations = durations
         self.time_limit = float(time_limit)
-        self._native = bool(getattr(task, "elastic_native", False))
+        self._native = isinstance(task, ElasticTask)
         if random_state is not None:
             self.seed(random_state)
         self._ctrl_spec = task.action_spec(physics)
@@ -180,12 +223,10 @@ class ElasticEnvironment(dm_env.Environment):
         dt = self.durations.physics_dt
         try:
             if self._native:
-                # the task scores itself: after each segment but the last (advance), and at the end (after_step)
-                self._task.hold_duration = duration
-                watch = getattr(self._task, "watch_physics_steps", None)
+                # the task scores itself: after each segment but the last (advance), and at the end (end_hold)
                 for k, (ctrl, m) in enumerate(zip(controls, segments)):
                     self._task.before_step(ctrl, self._physics)
-                    if watch is not None and watch(self._physics):
+                    if self._task.watch_physics_steps(self._physics):
                         # the task follows this segment step by step (racing: the finish line may be crossed
                         # here); m single steps are bitwise the same as one step(m), so the run is unchanged
                         for _ in range(int(m)):
@@ -195,8 +236,7 @@ class ElasticEnvironment(dm_env.Environment):
                         self._physics.step(int(m))
                     if k < len(segments) - 1:
                         rewards[k] = self._task.advance(self._physics, m * dt)
-                self._task.segment_duration = float(segments[-1] * dt)
-                self._task.after_step(self._physics)
+                self._task.end_hold(self._physics, duration, float(segments[-1] * dt))
                 rewards[-1] = float(self._task.get_reward(self._physics))
             else:
                 for k, (ctrl, m) in enumerate(zip(controls, segments)):

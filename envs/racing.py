@@ -15,13 +15,12 @@ from dataclasses import dataclass
 
 import numpy as np
 from dm_control import mujoco as dm_mujoco
-from dm_control.suite import base
 from dm_env import specs
 
 from lyap_rl.config import ConfigBase, check_range
 from lyap_rl.durations import DurationSpec
 
-from .elastic import ElasticEnvironment, disable_sensors
+from .elastic import ElasticEnvironment, ElasticTask, disable_sensors
 from .racing_model import LIDAR_RANGE, N_BEAMS, CarParams, build_mjcf
 from .track import Track
 
@@ -115,10 +114,8 @@ class RacingPhysics(dm_mujoco.Physics):
         return float(np.arctan2(xmat[1, 0], xmat[0, 0]))
 
 
-class RacingTask(base.Task):
-    """TMRL-style lap task with LIDAR observations and progress reward."""
-
-    elastic_native = True  # scored once per hold; advanced by one physics.step(n)
+class RacingTask(ElasticTask):
+    """TMRL-style lap task with LIDAR observations and progress reward (scored once per hold)."""
 
     def __init__(self, track: Track, config: RacingConfig, random=None) -> None:
         super().__init__(random=random)
@@ -209,14 +206,14 @@ class RacingTask(base.Task):
         self._last_reward = (self.idx - prev) / 100.0 + (100.0 if lapped else 0.0)
         return self._last_reward
 
-    def after_step(self, physics: RacingPhysics) -> None:
-        """End of a hold: the last ``segment_duration`` seconds (set by ElasticEnvironment), then observe."""
+    def end_hold(self, physics: RacingPhysics, hold: float, last: float) -> None:
+        """End of a hold of ``hold`` seconds: the last segment's ``last`` seconds, then observe."""
         disable_sensors(physics, False)
-        self.advance(physics, self.segment_duration)
+        self.advance(physics, last)
         stalled = self.sim_time - self.last_progress_time >= self.config.no_progress_time - 1e-9
         self.no_progress = (not self.lap_completed) and stalled and self.sim_time >= self.config.grace_time - 1e-9
         self._prev_ctrl.append(self._pending_ctrl)
-        self._prev_d.append(self.hold_duration)
+        self._prev_d.append(hold)
         self._lidar.append(physics.lidar() / LIDAR_RANGE)
         if self.config.pixels:
             self._push_frame(physics)

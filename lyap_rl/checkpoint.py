@@ -11,6 +11,7 @@ from typing import Any
 import torch
 
 from .io import atomic_write
+from .runfolder import BEST, CHECKPOINT
 
 
 class CheckpointError(ValueError):
@@ -42,10 +43,6 @@ def load(path: str | Path) -> Any:
     except (RuntimeError, EOFError, pickle.UnpicklingError, zipfile.BadZipFile, OSError) as exc:
         raise CheckpointError(f"checkpoint {path}: unreadable ({type(exc).__name__}: "
                               f"{str(exc).splitlines()[0] if str(exc) else 'truncated'})") from None
-
-
-CHECKPOINT = "checkpoint.pt"
-BEST = "best_checkpoint.pt"
 
 
 class CheckpointManager:

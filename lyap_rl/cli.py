@@ -90,7 +90,9 @@ def _evaluate(run_dir: str | Path, episodes: int, best: bool = False) -> int:
         label = f"best policy (evaluated best at decision {ckpt.load(run_dir / BEST)['decision']})"
     else:
         label = "final policy"
-    out = run_dir / ("eval_best.json" if best else "eval.json")
+    from .runfolder import EVAL, EVAL_BEST
+
+    out = run_dir / (EVAL_BEST if best else EVAL)
     write_json(out, {"policy": label, **res.to_dict()})
     rows = [{"episode": i, "return": e.ret, "energy": e.energy, "sim_time": e.sim_time,
              "success": e.success, "success_time": e.success_time, "progress": e.progress}

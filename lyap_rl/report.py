@@ -31,6 +31,7 @@ from . import inference
 from .diagnostics import collapses, plot_diagnostics, value_ratio
 from .evaluate import success_time
 from .environments import env_slug
+from .runfolder import CONFIG, RECORD_FILES, SWEEP_EVAL, run_name
 from .io import atomic_write, atomic_write_text, read_json, remove_stale_temporaries, write_json
 from .runlog import EVALS, EVALS_ACTOR, METRICS, read_rows
 from .stats import describe, paired_test
@@ -102,26 +103,26 @@ def _planned(out: Path) -> dict[str, str] | None:
         return None
     sw = read_json(out / "sweep.json", "sweep record")
     try:
-        return {f"{a}-{env_slug(e)}-s{s}": a for e in sw["envs"] for a in sw["algos"] for s in sw["seeds"]}
+        return {run_name(a, e, s): a for e in sw["envs"] for a in sw["algos"] for s in sw["seeds"]}
     except (KeyError, TypeError) as exc:
         raise ValueError(f"sweep record {out / 'sweep.json'}: not a sweep record ({type(exc).__name__}: {exc})") from None
 
 
 def _load_run(d: Path, name: str, method: str | None) -> tuple[list[RunRecord], str | None, str | None]:
     """(records, missing reason, incomplete reason) of one run folder; ValueError if a file is unreadable."""
-    cfg = read_json(d / "config.json", "run config")
+    cfg = read_json(d / CONFIG, "run config")
     try:
         seed, env, algo = int(cfg["train"]["seed"]), str(cfg["env_name"]), str(cfg["algo_name"])
     except (KeyError, TypeError, ValueError) as exc:
-        raise ValueError(f"{d / 'config.json'}: not a run configuration (no {exc})") from None
+        raise ValueError(f"{d / CONFIG}: not a run configuration (no {exc})") from None
     ev = None
-    if (d / "sweep_eval.json").is_file():
-        ev = read_json(d / "sweep_eval.json", "run evaluation")
+    if (d / SWEEP_EVAL).is_file():
+        ev = read_json(d / SWEEP_EVAL, "run evaluation")
         if not (isinstance(ev, dict) and all(isinstance(ev.get(k), dict) and isinstance(ev[k].get("episodes"), list)
                                              for k in ("final", "best"))):
-            raise ValueError(f"{d / 'sweep_eval.json'}: not a sweep evaluation (no final/best episodes)")
-    if method is None:
-        suffix = f"-{env_slug(env)}-s{seed}"
+            raise ValueError(f"{d / SWEEP_EVAL}: not a sweep evaluation (no final/best episodes)")
+    if method is None:  # without a plan, the method is read back from the run's name
+        suffix = run_name("", env, seed)
         method = name[:-len(suffix)] if name.endswith(suffix) else algo
     try:
         metrics, evals = read_rows(d / METRICS), read_rows(d / EVALS)
@@ -162,11 +163,11 @@ def inventory(out: str | Path) -> Inventory:
     for name in present:
         if planned is not None and name not in planned:
             inv.unplanned[name] = "not in this folder's plan (sweep.json): a seed or method dropped from the config?"
-        elif planned is None and not (out / "runs" / name / "config.json").is_file():
+        elif planned is None and not (out / "runs" / name / CONFIG).is_file():
             inv.unplanned[name] = "not a run folder (no config.json)"
     for name in (list(planned) if planned is not None else [n for n in present if n not in inv.unplanned]):
         d = out / "runs" / name
-        if not (d / "config.json").is_file():
+        if not (d / CONFIG).is_file():
             inv.missing[name] = "not started (no run folder)" if not d.is_dir() else "not started (no config.json)"
             continue
         try:
@@ -182,7 +183,6 @@ def inventory(out: str | Path) -> Inventory:
     return inv
 
 
-RECORD_FILES = ("config.json", METRICS, EVALS, EVALS_ACTOR, "sweep_eval.json")
 
 
 def export_records(out: str | Path, dest: str | Path) -> list[Path]:

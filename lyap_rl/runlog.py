@@ -16,6 +16,7 @@ from typing import Any
 
 from .evaluate import EvalResult
 from .io import atomic_write, atomic_write_text
+from .runfolder import CURVES, EVALS, EVALS_ACTOR, METRICS, TENSORBOARD
 
 METRIC_FIELDS = ["decision", "episode", "return", "shaped_return", "energy", "sim_time", "success", "progress",
                  "alpha_m", "alpha_eps", "critic_loss", "actor_loss", "temperature", "entropy", "updates",
@@ -26,8 +27,6 @@ METRIC_FIELDS = ["decision", "episode", "return", "shaped_return", "energy", "si
                  "mean_duration", "decisions_per_s", "wall_time"]
 EVAL_FIELDS = ["decision", "episode", "mean_return", "success_rate", "energy_per_success", "time_per_success",
                "mean_energy", "mean_sim_time"]
-METRICS, EVALS = "metrics.csv", "eval_metrics.csv"
-EVALS_ACTOR = "eval_actor_metrics.csv"  # TrainConfig.eval_actor: the trained actor's evaluations beside the average's
 _TB_TRAIN = ("return", "shaped_return", "energy", "sim_time", "success", "alpha_m", "alpha_eps", "critic_loss",
              "actor_loss", "temperature", "entropy", "q_mean", "td_abs", "q_start", "discounted_return",
              "act_saturation", "dur_saturation", "mean_duration", "decisions_per_s")
@@ -109,7 +108,7 @@ class RunLog:
         self._evals = self._open(EVALS, EVAL_FIELDS)
         self._actor_evals = self._open(EVALS_ACTOR, EVAL_FIELDS) if actor_evals else None
         # on resume, TensorBoard drops the events a crashed run wrote after the checkpoint
-        self.tb = _tensorboard(out / "tb", purge_step=initial if purge_tensorboard else None)
+        self.tb = _tensorboard(out / TENSORBOARD, purge_step=initial if purge_tensorboard else None)
         self.bar = _progress(total, initial) if progress else None
 
     def _open(self, name: str, fields: list[str]) -> csv.DictWriter:
@@ -205,6 +204,6 @@ def plot_curves(run_dir: str | Path) -> Path | None:
     axes[1].set_xlabel("decisions")
     axes[1].set_ylabel("alpha_m")
     fig.tight_layout()
-    out = run_dir / "curves.png"
+    out = run_dir / CURVES
     atomic_write(out, lambda f: fig.savefig(f, format="png", dpi=90))
     return out

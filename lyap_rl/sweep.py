@@ -41,12 +41,13 @@ from typing import Any, Callable
 
 from .config import ALGO_CONFIGS, MAX_SEED, NAMED_PRESETS, ConfigBase, RunConfig, TrainConfig, check_range
 from .environments import env_slug, env_source
+from .runfolder import CHECKPOINT, CONFIG, CURVES, OUTPUT_ONLY, SWEEP_EVAL, run_name, snapshot_path, without
 from .io import read_json, remove_stale_temporaries, write_json
 from .locks import folder_lock
 
 BACKENDS = ("ray", "serial")
 _LABEL = re.compile(r"[A-Za-z0-9_.=+-]+")
-EVAL_FILE = "sweep_eval.json"
+EVAL_FILE = SWEEP_EVAL
 MAX_RUNS = 1000  # a plan with more runs is refused unless forced (a typo in seeds can ask for 700k runs)
 MAX_DECISIONS = 10**9  # likewise for the total number of decisions to train
 RUN_LOCK_WAIT = 120.0  # seconds a run waits for its folder's lock (a killed driver's worker finishing a write)
@@ -223,7 +224,7 @@ class SweepConfig:
                         # a method without an average deploys its actor: the paired evaluation would be the
                         # plain one twice, so a sweep that mixes averaged and plain methods asks it of the former
                         rc = dataclasses.replace(rc, train=dataclasses.replace(rc.train, eval_actor=False))
-                    out.append(RunSpec(f"{method}-{env_slug(env)}-s{seed}", method, algo, env, seed, rc))
+                    out.append(RunSpec(run_name(method, env, seed), method, algo, env, seed, rc))
         return out
 
 
@@ -245,7 +246,6 @@ def evaluated_plan(run_dir: Path) -> dict[str, Any]:
 
 def wanted_plan(run_dir: Path, config: RunConfig, plan: EvalPlan) -> dict[str, Any]:
     """The evaluation plan the sweep asks of this run (snapshots: those the run has saved)."""
-    from .train import snapshot_path
 
     return {"seed": plan.seed, "final_episodes": plan.final_episodes, "best_episodes": plan.best_episodes,
             "snapshots": sorted(n for n in config.train.snapshots if snapshot_path(run_dir, n).is_file()),
@@ -271,19 +271,16 @@ def run_state(run_dir: Path, config: RunConfig, plan: EvalPlan | None = None) ->
 def run_status(run_dir: Path, config: RunConfig, plan: EvalPlan | None = None) -> tuple[str, int, list[str]]:
     """:func:`run_state` with the decisions its checkpoint has done and, for a finished run evaluated again,
     the evaluation fields that changed (:func:`plan_changes`); each file is read once."""
-    from .checkpoint import CHECKPOINT, load
+    from .checkpoint import load
 
-    if not (run_dir / "config.json").is_file():
+    if not (run_dir / CONFIG).is_file():
         return "new", 0, []
     try:
-        existing = RunConfig.from_dict(read_json(run_dir / "config.json", "run config")).to_dict()
+        existing = RunConfig.from_dict(read_json(run_dir / CONFIG, "run config")).to_dict()
     except (ValueError, KeyError, TypeError, AttributeError) as exc:
-        raise ValueError(f"{run_dir / 'config.json'}: not a valid run configuration ({exc})") from None
-    wanted = config.to_dict()
-    for d in (existing, wanted):
-        d["train"].pop("progress", None)
-        d["train"].pop("snapshots", None)  # they add files, they do not change the training
-        d["train"].pop("eval_actor", None)  # nor does evaluating the trained actor beside a policy average
+        raise ValueError(f"{run_dir / CONFIG}: not a valid run configuration ({exc})") from None
+    # snapshots and the trained actor's evaluation add files, they do not change the training
+    existing, wanted = without(existing, OUTPUT_ONLY), without(config.to_dict(), OUTPUT_ONLY)
     if existing != wanted:
         diff = sorted(f"{sec}.{k}" for sec in ("algo", "train", "env") for k in
                       set(existing.get(sec, {})) | set(wanted.get(sec, {}))
@@ -351,12 +348,12 @@ def _run_one(run_dir: Path, rc: RunConfig, plan: EvalPlan) -> dict[str, Any]:
     from .checkpoint import BEST, load
     from .evaluate import evaluate
     from .runlog import plot_curves
-    from .train import Trainer, load_agent, snapshot_path
+    from .train import Trainer, load_agent
 
     t0 = time.perf_counter()
     state = run_state(run_dir, rc, plan)
     remove_stale_temporaries(run_dir)  # what a kill during an atomic write left behind
-    if state in ("trained", "done") and not (run_dir / "curves.png").is_file():
+    if state in ("trained", "done") and not (run_dir / CURVES).is_file():
         plot_curves(run_dir)  # a derived file lost to a kill is made again
     if state == "done":
         return {"status": "skipped", "wall_time": 0.0}
@@ -421,7 +418,7 @@ def _table(specs: list[RunSpec], out: Path, status: dict[str, str], started: flo
         run_dir = out / "runs" / sp.name
         st = status.get(sp.name)
         if st is None:
-            ck = run_dir / "checkpoint.pt"
+            ck = run_dir / CHECKPOINT
             st = "running" if ck.exists() and ck.stat().st_mtime >= started else "queued"
         key = st if st in counts else "done"
         counts[key] += 1

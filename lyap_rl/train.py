@@ -32,6 +32,7 @@ from .checkpoint import BEST, CHECKPOINT, CheckpointError, CheckpointManager, lo
 from .config import ALGO_CONFIGS, RunConfig, SACConfig, TrainConfig, default_algo_config
 from .env_worker import EnvWorker
 from .environments import env_durations, env_source, make_env
+from .runfolder import CONFIG, RESUMABLE, RUN_FILES, SNAPSHOTS, snapshot_path, without
 from .evaluate import EvalResult, episode_outcome, evaluate
 from .io import read_json, remove_stale_temporaries, write_json
 from .locks import folder_lock
@@ -40,11 +41,6 @@ from .seeding import episode_seed
 
 __all__ = ["BEST", "CHECKPOINT", "EVAL_FIELDS", "METRIC_FIELDS", "RunDirError", "TrainResult", "Trainer",
            "build_agent", "load_agent", "make_algo_env", "plot_curves"]
-
-CONFIG = "config.json"
-# what a run writes into its folder (--overwrite removes exactly these)
-RUN_FILES = (CONFIG, "metrics.csv", "eval_metrics.csv", "eval_actor_metrics.csv", CHECKPOINT, BEST, "curves.png",
-             "eval.json", "eval_best.json", "tb", "snapshots")
 
 
 class RunDirError(ValueError):
@@ -166,14 +162,6 @@ def is_better(mean_return: float, mean_time: float, best_return: float, best_tim
     if mean_return > best_return + tol:
         return True
     return abs(mean_return - best_return) <= tol and mean_time < best_time
-
-
-SNAPSHOTS = "snapshots"
-
-
-def snapshot_path(run_dir: str | Path, decision: int) -> Path:
-    """Where the policy snapshot at ``decision`` of a run lives (:attr:`TrainConfig.snapshots`)."""
-    return Path(run_dir) / SNAPSHOTS / f"policy-{decision}.pt"
 
 
 def load_agent(run_dir: str | Path, best: bool = False, snapshot: int | None = None):
@@ -315,10 +303,7 @@ class Trainer:
             saved = RunConfig.from_dict(saved).to_dict()
         except ValueError as exc:
             raise CheckpointError(f"checkpoint {ckpts.path}: its configuration is not valid here ({exc})") from None
-        for d in (saved, now):  # what a resume may change: the budget, the progress bar, the snapshots
-            for key in ("steps", "progress", "snapshots"):
-                d.get("train", {}).pop(key, None)
-        if saved != now:
+        if without(saved, RESUMABLE) != without(now, RESUMABLE):
             raise RunDirError(f"{self.out / CONFIG} differs from the configuration its checkpoint was trained with; "
                               "a run folder holds one run")
         if s.decision >= self.train_config.steps:

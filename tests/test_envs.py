@@ -240,3 +240,41 @@ def test_committed_mjcf_asset_matches_the_generator():
     assert asset.read_text() == build_mjcf(Track()), "regenerate: python -m lyap_rl.envs.racing_model > envs/assets/elastic_racing.xml"
     model = mujoco.MjModel.from_xml_path(str(asset))
     assert model.nu == 8 and model.nsensor == 21
+
+
+def test_elastic_task_hooks_are_declared_and_called_in_order():
+    """An ElasticTask states its hooks; ElasticEnvironment calls them per segment in the documented order,
+    with the hold's durations as arguments."""
+    from lyap_rl.envs import ElasticTask
+    from lyap_rl.envs.racing import RacingTask
+
+    class Incomplete(ElasticTask):
+        def advance(self, physics, seconds):
+            return 0.0
+
+    with pytest.raises(TypeError, match="end_hold"):
+        Incomplete()
+    env = make_racing(RacingConfig(), seed=0)
+    task = env.task
+    assert isinstance(task, RacingTask) and isinstance(task, ElasticTask)
+    with pytest.raises(TypeError, match="end_hold"):
+        task.after_step(env.physics)
+    calls = []
+    for name in ("before_step", "advance", "end_hold"):
+        original = getattr(task, name)
+
+        def record(*args, _name=name, _original=original):
+            calls.append((_name, *[a for a in args if isinstance(a, float)]))
+            return _original(*args)
+
+        setattr(task, name, record)
+    env.reset()
+    dt = env.durations.physics_dt
+    n, _ = env.durations.quantise(0.1)
+    seg = np.array([n // 3, n // 3, n - 2 * (n // 3)])
+    env.step_segments(np.zeros((3, 3)), 0.1, seg)
+    # (racing's end_hold accounts its last segment with its own advance: the seventh call)
+    assert [c[0] for c in calls] == ["before_step", "advance", "before_step", "advance", "before_step", "end_hold",
+                                     "advance"]
+    assert calls[1][1] == pytest.approx(seg[0] * dt) and calls[3][1] == pytest.approx(seg[1] * dt)
+    assert calls[5][1:] == pytest.approx((n * dt, seg[2] * dt))
