@@ -25,6 +25,7 @@ nav:
       - 4 Step sizes: notebooks/04_step_sizes.ipynb
       - 5 Control meets RL: notebooks/05_control_meets_rl.ipynb
       - 6 Train and compare: notebooks/06_train_and_compare.ipynb
+      - 7 The algorithms: notebooks/07_algorithms.ipynb
   - Verification: verification.md
   - API reference:
       - Training and deployment: api/training.md

@@ -11,8 +11,16 @@ import pytest
 NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "examples").glob("*.ipynb"))
 
 
-def test_the_six_lessons_are_there():
-    assert [p.name[:3] for p in NOTEBOOKS] == ["01_", "02_", "03_", "04_", "05_", "06_"]
+def test_the_seven_lessons_are_there():
+    assert [p.name[:3] for p in NOTEBOOKS] == ["01_", "02_", "03_", "04_", "05_", "06_", "07_"]
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
+def test_every_lesson_states_objectives_prerequisites_time_and_references(path):
+    cells = [c for c in json.loads(path.read_text())["cells"] if c["cell_type"] == "markdown"]
+    text = ["".join(c["source"]) for c in cells]
+    assert text[1].startswith("**Learning objectives.**") and "**Prerequisites**" in text[1] and "**Time**" in text[1]
+    assert text[-1].startswith("## References") and text[-1].count("\n- ") >= 1
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
