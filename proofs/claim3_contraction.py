@@ -10,19 +10,10 @@ import time
 import numpy as np
 
 from lyap_rl.verify import FiniteSMDP, VerificationResult, soft_bellman, soft_q_star
+from lyap_rl.verify.candidates import funnel_smdp  # noqa: F401  (the proof's construction, in the library)
 from lyap_rl.verify.margins import contraction_margin, decrease_margin
 
 PAPER = "the learning dynamics settle (implicitly: the sum of squared Q errors decreases)"
-
-
-def funnel_smdp(n_states: int, durations=(1, 2, 3), seed: int = 0) -> FiniteSMDP:
-    """Every action of every state moves to state 0: one state's error spreads to all states."""
-    rng = np.random.default_rng(seed)
-    K = len(durations)
-    P = np.zeros((n_states, 2, K, n_states))
-    P[..., 0] = 1.0
-    r = rng.uniform(0, 1, (n_states, 2))[:, :, None] * np.asarray(durations, float)[None, None, :]
-    return FiniteSMDP(P, r, np.asarray(durations, float))
 
 
 def run(quick: bool = False, seed: int = 0) -> list[VerificationResult]:

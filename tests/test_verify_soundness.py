@@ -49,8 +49,15 @@ def test_checker_refutes_a_raise_on_a_zero_slope_window():
                 self._rewards.clear()
             return self.alpha_m
 
-    w = [0.1, 0.3, 0.3, 0.1]
-    assert trend_slope(np.array(w)) < 0  # rounding: -3.3e-18
+    # a symmetric window has an exact slope of 0; which ones round to a negative float slope depends on the
+    # machine's BLAS (0.1, 0.3, 0.3, 0.1 does on some, not on others), so find one here
+    rng = np.random.default_rng(0)
+    for _ in range(10_000):
+        half = rng.uniform(0, 1, 2)
+        w = [float(half[0]), float(half[1]), float(half[1]), float(half[0])]
+        if trend_slope(np.array(w)) < 0:
+            break
+    assert trend_slope(np.array(w)) < 0 and exact_slope(w) == 0
     v = _violation(lambda: FloatSlope(1.0, 0.1, 1.5, 4), w, alpha_m0=1.0, psi=0.1, alpha_max=1.5, window=4,
                    bound=5, rtol=1e-12)
     assert v is not None and "falling trend" in v["property"] and v["slope"] == 0.0 and v["slope_exact"] == "0"

@@ -13,6 +13,7 @@
 """
 
 from .alpha_m import check_alpha_m_schedule
+from .candidates import funnel_at_cap, funnel_smdp, learning_run, lyapunov
 from .falsify import FalsifyResult, falsify
 from .lq import ElasticLQ, closed_loop, zoh
 from .result import STATUSES, VerificationResult, verdict_from_margins
@@ -21,7 +22,8 @@ from .stepsizes import check_robbins_monro, check_two_timescale
 
 __all__ = ["STATUSES", "ElasticLQ", "FalsifyResult", "FiniteSMDP", "SoftQStar", "VerificationResult",
            "LyapunovMonitor", "check_alpha_m_schedule", "check_robbins_monro",
-           "check_two_timescale", "closed_loop", "falsify", "soft_bellman", "soft_policy_evaluation", "soft_q_star",
+           "check_two_timescale", "closed_loop", "falsify", "funnel_at_cap", "funnel_smdp", "learning_run", "lyapunov",
+           "soft_bellman", "soft_policy_evaluation", "soft_q_star",
            "soft_value", "verdict_from_margins", "zoh"]
 
 
