@@ -182,7 +182,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     d = Path(args.dir)
     if not (d / "runs").is_dir() and (d / "summary.json").is_file() and not args.include:
         # a copied report: its summary is the source
-        summary = read_summary(d / "summary.json", "racing" if args.markdown else None)
+        summary = read_summary(d / "summary.json", args.env if args.markdown else None)
         message = f"summary {d / 'summary.json'}"
     else:
         report = build_report(d, reference=args.reference, include=args.include, seeds=args.seeds,
@@ -200,8 +200,8 @@ def cmd_report(args: argparse.Namespace) -> int:
             for name, why in getattr(inv, kind).items():
                 print(f"left out {name}: {why}", file=sys.stderr)
     if args.readme:
-        update_readme(d / "summary.json", args.readme, block=args.block, table=args.table)
-    print(headline_table(summary) if args.markdown else message)
+        update_readme(d / "summary.json", args.readme, env=args.env, block=args.block, table=args.table)
+    print(headline_table(summary, args.env) if args.markdown else message)
     return 0
 
 
@@ -278,6 +278,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--readme", default=None,
                    help="fill a block of this Markdown file (README.md, a docs page) from summary.json")
     r.add_argument("--block", default="sweep-table", help="block to fill: <!-- BLOCK:begin --> ... <!-- BLOCK:end -->")
+    r.add_argument("--env", default="racing", help="the environment whose table --readme writes and --markdown prints")
     r.add_argument("--table", choices=["headline", "stability", "paired", "seed-level", "returns"], default="headline",
                    help="what --readme writes")
     r.add_argument("--no-figures", action="store_true")

@@ -990,7 +990,7 @@ def update_readme(summary_path: str | Path, readme: str | Path, env: str = "raci
     if table not in TABLES:
         raise ValueError(f"table must be one of {sorted(TABLES)}, got {table!r}")
     begin, end = f"<!-- {block}:begin -->", f"<!-- {block}:end -->"
-    summary = read_summary(summary_path)
+    summary = read_summary(summary_path, env)
     text = Path(readme).read_text()
     if begin not in text or end not in text:
         raise ValueError(f"{readme}: no {begin} ... {end} block to fill")

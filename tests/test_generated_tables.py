@@ -17,7 +17,7 @@ STABILITY = ["changes:tried_changes", "baseline-changes:baseline_changes", "laye
              "huber-delta-small:huber_delta_small", "ctco-huber:ctco_huber", "target-entropy:target_entropy",
              "sac-entropy:sac_entropy", "eps-coef-small:eps_coef_small", "policy-average:policy_average",
              "policy-reg:policy_reg", "seac-rerun:seac_rerun", "width:width", "stability:paper"]
-# (page, block) -> (results folder, table)
+# (page, block) -> (results folder, table[, environment: racing unless given])
 BLOCKS = {("README.md", "sweep-table"): ("paper", "headline"),
           ("docs/results/paper.md", "sweep-table"): ("paper", "headline"),
           ("docs/studies/discount.md", "discount-table"): ("discount", "headline"),
@@ -44,6 +44,6 @@ def test_every_generated_block_is_bound_to_its_summary():
 
 @pytest.mark.parametrize("page, block", sorted(BLOCKS), ids=lambda x: str(x))
 def test_a_generated_block_equals_the_table_of_its_summary(page, block):
-    folder, table = BLOCKS[(page, block)]
+    folder, table, *env = BLOCKS[(page, block)]
     summary = read_summary(RESULTS / folder / "summary.json")
-    assert _blocks(ROOT / page)[block] == TABLES[table](summary, "racing")
+    assert _blocks(ROOT / page)[block] == TABLES[table](summary, env[0] if env else "racing")
