@@ -534,6 +534,9 @@ def build_report(out: str | Path, seed: int = 0, limit: bool = True, reference: 
                                                              inference.with_failures_worst(y, low), low) \
                         if len(x) and len(y) else None
                     tests[metric] = inference.seed_difference(x, y, seed=seed).to_dict()
+                for metric in EPISODE_METRICS:  # decisions and time per episode: a test, no direction to prefer
+                    x, y = per_seed[("final", metric)][reference], per_seed[("final", metric)][algo]
+                    tests[metric] = inference.seed_difference(x, y, seed=seed).to_dict()
                 env_out["probability_of_improvement"][f"{reference}>{algo}"] = poi
                 env_out["seed_level"][f"{reference}-{algo}"] = tests
             ref_eps = _episodes(by_algo[reference])

@@ -256,7 +256,9 @@ def run_state(run_dir: Path, config: RunConfig, plan: EvalPlan | None = None) ->
     """``"new"``, ``"partial"`` (resume from its checkpoint), ``"trained"`` (evaluate only) or ``"done"``.
 
     A finished run whose stored evaluation was made with another plan than ``plan`` (episode seed, episode
-    counts, snapshots) is ``"trained"``: its saved policies are evaluated again.
+    counts, snapshots) is ``"trained"``: its saved policies are evaluated again. A finished run's exported
+    records (no checkpoints, its evaluation kept) are ``"done"``, so a sweep continues from records copied
+    into its folder, in another session or on another machine.
 
     Raises
     ------
@@ -288,6 +290,14 @@ def run_status(run_dir: Path, config: RunConfig, plan: EvalPlan | None = None) -
         raise RunFolderMismatch(f"{run_dir}: holds a run with a different configuration ({', '.join(diff) or 'algo/env'}); "
                                 "a run folder holds one run: use another --out or remove it")
     if not (run_dir / CHECKPOINT).is_file():
+        if (run_dir / EVAL_FILE).is_file():
+            # a finished run's records without its checkpoints (lyap-rl report --export, copied back): its
+            # evaluation stands, but nothing is left to evaluate again
+            changed = plan_changes(run_dir, config, plan) if plan is not None else []
+            if changed:
+                raise ValueError(f"{run_dir}: a run's records without its checkpoints (exported) cannot be evaluated "
+                                 f"again for the plan's {', '.join(changed)}; remove the folder to train it anew")
+            return "done", config.train.steps, []
         return "new", 0, []
     try:
         done = load(run_dir / CHECKPOINT)["loop"]["decision"]

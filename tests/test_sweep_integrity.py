@@ -304,3 +304,27 @@ def test_exported_records_report_the_same_figures(tmp_path):
     for d in (a, b):
         d.pop("sources")
     assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+
+
+def test_a_sweep_continues_from_exported_records(tmp_path):
+    """Records exported in one session and copied into a new sweep folder count as done: the sweep trains only
+    the runs they lack, and refuses (for that run) an evaluation plan it could not carry out without checkpoints."""
+    import shutil
+
+    from lyap_rl.report import export_records
+
+    first = tmp_path / "first"
+    run_sweep(SweepConfig.from_dict(ONE), first, backend="serial", echo=None)
+    export_records(first, tmp_path / "records")
+    later = tmp_path / "later"
+    shutil.copytree(tmp_path / "records/runs", later / "runs")
+    res = run_sweep(SweepConfig.from_dict({**ONE, "seeds": [0, 1]}), later, backend="serial", echo=None)
+    name1 = RUN.replace("-s0", "-s1")
+    assert res.status == {RUN: "skipped", name1: "trained"}
+    assert not (later / "runs" / RUN / "checkpoint.pt").exists()
+    summary = build_report(later, limit=False).summary
+    assert sorted(summary["runs"]["used"]) == sorted([RUN, name1])
+    more = {**ONE, "seeds": [0, 1], "evaluation": {**ONE.get("evaluation", {}), "final_episodes": 3}}
+    res = run_sweep(SweepConfig.from_dict(more), later, backend="serial", echo=None)
+    assert res.status[RUN] == "failed" and res.status[name1] == "evaluated"  # the run with checkpoints: again
+    assert "cannot be evaluated again for the plan's final_episodes" in res.logs[RUN].read_text()
