@@ -12,6 +12,7 @@ nav:
   - Results:
       - The paper's comparison: results/paper.md
       - Held-out seeds 5-9: results/paper-heldout.md
+      - Beyond racing, two Gymnasium tasks: results/own-tasks.md
   - Studies:
       - Training stability: studies/stability.md
       - Per-decision or per-second discount: studies/discount.md

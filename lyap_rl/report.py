@@ -823,6 +823,8 @@ def seed_level_table(summary: dict, env: str = "racing") -> str:
              "|---|---|---|---|---|"]
     for pair, tests in e["seed_level"].items():
         for metric, t in tests.items():
+            if t["n_x"] == 0 and t["n_y"] == 0:  # a metric neither method has (energy per lap on a task without laps)
+                continue
             ci = f" [{t['ci'][0]:.2f}, {t['ci'][1]:.2f}]" if t.get("ci") else ""
             kind = "" if t["exact"] else " (Monte Carlo)"
             left = (f" ({t['excluded_x']} / {t['excluded_y']})" if t["excluded_x"] or t["excluded_y"] else "")

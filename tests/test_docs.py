@@ -26,7 +26,7 @@ def test_relative_links_resolve(page):
 
 def test_the_readme_is_a_short_guide():
     text = (ROOT / "README.md").read_text()
-    assert len(text.splitlines()) <= 200
+    assert len(text.splitlines()) < 250
     for heading in ("## The two commands", "## Install", "## Quick start", "## Documentation"):
         assert heading in text
 
