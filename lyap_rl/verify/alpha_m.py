@@ -146,7 +146,8 @@ def check_alpha_m_schedule(make_schedule: Callable[[], AlphaMLike], *, alpha_m0:
 
         try:
             stream = find(reward_streams(window, max_length=max_length), bad,
-                          settings=settings(max_examples=max_examples, database=None, derandomize=False,
+                          # no deadline: a verdict must not depend on how busy the machine is
+                          settings=settings(max_examples=max_examples, database=None, derandomize=False, deadline=None,
                                             phases=[Phase.generate, Phase.shrink],
                                             suppress_health_check=list(HealthCheck)),
                           random=random.Random(seed))
