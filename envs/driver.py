@@ -121,7 +121,7 @@ class ReferenceDriver:
         ahead = int(round(max(v, 2.0) * self.p.preview / tr.spacing))
         e_y = tr.lateral_error(xy, i) - self.e_ref[i]
         e_psi = (yaw - tr.headings[i] - self.psi_ref[i] + np.pi) % (2 * np.pi) - np.pi
-        k_gain = np.array([np.interp(v, self.speed_grid, self.gains[:, c]) for c in range(2)])
+        k_gain = self._lateral_gain(v)
         kappa = float(np.mean(self.k_ref[(np.arange(i, i + ahead + 1)) % tr.n_points]))
         delta = self.p.wheelbase * kappa - float(k_gain @ np.array([e_y, e_psi]))
         steer = np.clip(delta / self.max_steer, -1.0, 1.0)
@@ -136,13 +136,80 @@ class ReferenceDriver:
         brake = np.clip(-self.p.speed_gain * err, 0.0, 1.0) * 2 - 1
         action = [gas, brake, steer]
         if self.env.durations.fixed_duration is None:
-            if self.elastic:
-                straight = np.all(np.abs(tr.curvature[window]) < 1e-6) and abs(e_y) < 0.5 and abs(e_psi) < 0.1
-                d = self.p.elastic_d_straight if straight else self.p.elastic_d_corner
-            else:
-                d = 1 / 20
-            action.append(d)
+            action.append(self._duration(np.array([e_y, e_psi]), v, window))
         return np.asarray(action, dtype=np.float64)
+
+    def _lateral_gain(self, v: float) -> np.ndarray:
+        return np.array([np.interp(v, self.speed_grid, self.gains[:, c]) for c in range(2)])
+
+    def _duration(self, e: np.ndarray, v: float, window: np.ndarray) -> float:
+        """The hold (s) requested at lateral error ``e = [e_y, e_psi]`` and speed ``v``: the hand rule."""
+        if not self.elastic:
+            return 1 / 20
+        tr = self.track
+        straight = np.all(np.abs(tr.curvature[window]) < 1e-6) and abs(e[0]) < 0.5 and abs(e[1]) < 0.1
+        return self.p.elastic_d_straight if straight else self.p.elastic_d_corner
+
+
+class SelfTriggeredDriver(ReferenceDriver):
+    """The reference driver with a continuous-time lateral LQR whose hold is self-triggered.
+
+    The lateral error model at speed ``v`` (module docstring) is ``A(v) = v A_1``, ``B(v) = v B_1`` once the
+    curvature feed-forward ``L kappa`` is taken out of the steering. Its continuous LQR gain (weights
+    ``Q = diag(1, 2)``, ``R = 4``, the reference driver's) is then the same at every speed: with ``P = P_1 / v``
+    the Riccati equation at ``v`` is the one at 1 divided by ``v``. So are the Lyapunov matrix and decay
+    (``P(v) = P_1 / v``, ``lambda(v) = v lambda_1``), and the hold condition of
+    :class:`~lyap_rl.triggering.SelfTriggeredLQR` satisfies ``M(s; v) = M_1(v s) / v``: the certified hold at
+    speed ``v`` is ``tau_1(e) / v`` before clipping and quantisation. The hold is read from controllers built on a
+    grid of speeds, at the grid speed at or above the car's (a shorter hold, so still certified; above the grid's
+    top speed the top controller's certified end is scaled by ``v_top / v``).
+
+    What the guarantee covers: ``V_1 = e' P_1 e`` decays by ``exp(-lambda_1 d)`` over every ``d`` metres
+    travelled (``lambda_1 = decay_fraction lambda_0(1)``) for the linearised lateral-error model with the speed
+    and the track's curvature frozen over each hold and the steering unsaturated; because ``P_1`` does not depend
+    on the speed, the per-hold envelopes chain across speed changes between holds. What it does not cover: the
+    speed changing within a hold, the curvature changing within a hold (the feed-forward is held, so a change
+    acts as a disturbance), the tyres' slip and the nonlinear kinematics, steering saturation, and the speed loop
+    (gas and brake are held as well).
+
+    Parameters
+    ----------
+    env
+        An elastic racing environment (``fixed_rate_hz=None``).
+    decay_fraction
+        ``lambda = decay_fraction lambda_0`` of :class:`~lyap_rl.triggering.SelfTriggeredLQR`, in (0, 1).
+    speed_grid
+        Speeds (m/s) at which the controllers are built, increasing and > 0 (default 1, 1.5, ..., 12).
+    params, line, speed_scale, speed_lead
+        As for :class:`ReferenceDriver`.
+    """
+
+    def __init__(self, env: RacingEnvironment, params: DriverParams = DriverParams(), decay_fraction: float = 0.5,
+                 speed_grid=None, line=None, speed_scale: float = 1.0, speed_lead: float | None = None) -> None:
+        from lyap_rl.triggering import SelfTriggeredLQR
+
+        spec = env.durations
+        if spec.fixed_duration is not None:
+            raise ValueError("env must be elastic (fixed_rate_hz=None) for a self-triggered hold")
+        super().__init__(env, params, elastic=True, line=line, speed_scale=speed_scale, speed_lead=speed_lead)
+        grid = np.arange(1.0, 12.0 + 1e-9, 0.5) if speed_grid is None else np.asarray(speed_grid, dtype=float)
+        if grid.ndim != 1 or len(grid) < 1 or not np.all(np.isfinite(grid)) or grid[0] <= 0 \
+                or np.any(np.diff(grid) <= 0):
+            raise ValueError(f"speed_grid must be increasing speeds > 0 (m/s), got {speed_grid!r}")
+        self.speed_grid = grid
+        L = params.wheelbase
+        self.triggers = [SelfTriggeredLQR([[0.0, v], [0.0, 0.0]], [[0.0], [v / L]], Q=np.diag([1.0, 2.0]),
+                                          R=[[4.0]], decay_fraction=decay_fraction, d_min=spec.d_min,
+                                          d_max=spec.d_max, dt=spec.physics_dt) for v in grid]
+        self.gains = np.array([t.K.reshape(-1) for t in self.triggers])  # equal at every speed (above)
+
+    def _duration(self, e: np.ndarray, v: float, window: np.ndarray) -> float:
+        j = int(np.searchsorted(self.speed_grid, v, side="left"))
+        if j < len(self.triggers):
+            return self.triggers[j].hold(e)
+        top = self.triggers[-1]
+        end = top.certify(e).certified_to * self.speed_grid[-1] / v
+        return float(min(max(top._quantise(end), top.d_min), top.d_max))
 
 
 @dataclass(frozen=True)

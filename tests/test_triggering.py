@@ -128,3 +128,83 @@ def test_bad_input_is_one_line_naming_the_parameter(kw, name):
     with pytest.raises(ValueError, match=name) as err:
         SelfTriggeredLQR(A, B, **base)
     assert "\n" not in str(err.value)
+
+
+# --- the racing car's speed-scheduled self-triggered driver -------------------------------------------------
+
+@pytest.fixture(scope="module")
+def st_driver():
+    from lyap_rl.envs import make_racing
+    from lyap_rl.envs.driver import SelfTriggeredDriver
+
+    env = make_racing(seed=0)
+    return env, SelfTriggeredDriver(env, decay_fraction=0.5)
+
+
+def _lateral(v: float, wheelbase: float = 0.6):
+    return np.array([[0.0, v], [0.0, 0.0]]), np.array([[0.0], [v / wheelbase]])
+
+
+def test_lateral_gain_is_python_controls_lqr_at_every_speed(st_driver):
+    import control
+
+    _, drv = st_driver
+    for v in (0.7, 3.0, 9.5, 13.0):  # on and off the driver's grid
+        K, _, _ = control.lqr(*_lateral(v), np.diag([1.0, 2.0]), np.array([[4.0]]))
+        np.testing.assert_allclose(drv._lateral_gain(v), np.asarray(K).reshape(-1), rtol=1e-8)
+
+
+@settings(max_examples=25)
+@given(st.floats(0.3, 14.0), st.floats(0.0, 2 * math.pi), st.floats(1e-3, 2.0))
+def test_driver_hold_is_certified_at_the_cars_own_speed(st_driver, v, angle, scale):
+    # the hold read from the speed grid satisfies x' M(s; v) x <= 0 at the actual speed v, checked on a dense
+    # grid of s with scipy's expm and an independently solved Lyapunov equation
+    _, drv = st_driver
+    e = scale * np.array([math.cos(angle), math.sin(angle)])
+    hold = drv._duration(e, v, np.arange(3))
+    spec = drv.env.durations
+    assert spec.d_min - 1e-12 <= hold <= spec.d_max + 1e-12
+    assert abs(hold * 300 - round(hold * 300)) < 1e-6  # whole physics steps
+    A, B = _lateral(v)
+    K = drv._lateral_gain(v).reshape(1, 2)
+    Acl = A - B @ K
+    P = linalg.solve_continuous_lyapunov(Acl.T, -np.diag([1.0, 2.0]))
+    lam = 0.5 * linalg.eigh(np.diag([1.0, 2.0]), P, eigvals_only=True).min()
+    V0 = e @ P @ e
+    for s in np.linspace(0.0, hold, 241)[1:]:
+        aug = linalg.expm(np.block([[A, B], [np.zeros((1, 3))]]) * s)
+        x = (aug[:2, :2] - aug[:2, 2:] @ K) @ e
+        assert x @ P @ x <= math.exp(-lam * s) * V0 * (1 + 1e-9)
+
+
+def test_driver_holds_shorten_with_speed(st_driver):
+    # M(s; v) = M_1(v s) / v: above the speeds where d_max binds, a faster car holds shorter
+    _, drv = st_driver
+    e = np.array([0.3, -0.1])
+    holds = [drv._duration(e, v, np.arange(3)) for v in (6.0, 9.0, 12.0, 16.0)]
+    assert holds == sorted(holds, reverse=True) and holds[0] > holds[-1]
+
+
+def test_self_triggered_driver_laps_with_fewer_decisions_than_the_hand_rule(st_driver):
+    from lyap_rl.envs import make_racing
+    from lyap_rl.envs.driver import ReferenceDriver, drive_lap
+
+    env, drv = st_driver
+    lap = drive_lap(env, drv)
+    env_h = make_racing(seed=0)
+    hand = drive_lap(env_h, ReferenceDriver(env_h, elastic=True))
+    assert lap.lap_completed and hand.lap_completed
+    assert lap.decisions < hand.decisions
+
+
+def test_self_triggered_driver_bad_input():
+    from lyap_rl.envs import RacingConfig, make_racing
+    from lyap_rl.envs.driver import SelfTriggeredDriver
+
+    with pytest.raises(ValueError, match="env must be elastic"):
+        SelfTriggeredDriver(make_racing(RacingConfig(fixed_rate_hz=20.0), seed=0))
+    for grid in ([0.0, 1.0], [2.0, 1.0], []):
+        with pytest.raises(ValueError, match="speed_grid"):
+            SelfTriggeredDriver(make_racing(seed=0), speed_grid=grid)
+    with pytest.raises(ValueError, match="decay_fraction"):
+        SelfTriggeredDriver(make_racing(seed=0), decay_fraction=1.0)

@@ -1,0 +1,170 @@
+"""Self-triggered control against fixed-rate and learned timing: decisions and outcome on two tasks.
+
+Run: ``python examples/benchmarks/bench_self_triggered.py [--learners runs/point-mass]`` (about 2 minutes).
+
+- **Racing car** (seeds 0-4, the car's start noise): the reference driver at 20 Hz, with the hand rule (0.2 s on
+  straights, 0.05 s in corners) and with the speed-scheduled self-triggered hold
+  (:class:`lyap_rl.envs.driver.SelfTriggeredDriver`, decay fractions 0.5 and 0.8): lap time, decisions per lap,
+  the share of holds the Lyapunov condition shortened below ``d_max``, and how often the measured lateral error
+  rose above the model's envelope over a hold (the guarantee's assumptions checked on the simulated car).
+- **Point mass** (20 evaluation episodes from seed 12345, by :func:`lyap_rl.evaluate.evaluate`, as a trained
+  policy is evaluated): the LQR with the self-triggered hold, the same LQR at a fixed 20 Hz, and, with
+  ``--learners SWEEP_FOLDER`` (``lyap-rl sweep examples/sweeps/point-mass.json``), the four learners' final
+  policies, per seed, on the same episodes.
+
+Writes ``examples/results/self-triggered/results.json`` and prints the tables (:func:`tables`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+RESULTS = Path(__file__).resolve().parents[1] / "results" / "self-triggered"
+SEEDS = (0, 1, 2, 3, 4)
+DECAYS = (0.5, 0.8)
+
+
+class _Recording:
+    """Wraps a self-triggered driver's ``_duration`` to keep ``(e, v, hold)`` of every decision."""
+
+    def __init__(self, driver) -> None:
+        self.rows: list[tuple[np.ndarray, float, float]] = []
+        inner = driver._duration
+
+        def record(e, v, window):
+            d = inner(e, v, window)
+            self.rows.append((np.array(e, dtype=float), float(v), float(d)))
+            return d
+
+        driver._duration = record
+
+
+def _envelope_exceedances(driver, rows) -> float:
+    """Share of holds after which ``V_1(e_next) > exp(-lambda_1 v D) V_1(e)`` on the simulated car, with
+    ``P_1 = v_0 P(v_0)`` and ``lambda_1 = lambda(v_0) / v_0`` from the controller at the grid's first speed."""
+    t, v0 = driver.triggers[0], float(driver.speed_grid[0])
+    P1, lam1 = t.P * v0, t.decay / v0
+    over = [(e1 @ P1 @ e1) > math.exp(-lam1 * v * d) * (e0 @ P1 @ e0) * (1 + 1e-9)
+            for (e0, v, d), (e1, _, _) in zip(rows[:-1], rows[1:])]
+    return float(np.mean(over)) if over else float("nan")
+
+
+def racing(seeds=SEEDS, decays=DECAYS) -> dict:
+    from lyap_rl.envs import RacingConfig, make_racing
+    from lyap_rl.envs.driver import ReferenceDriver, SelfTriggeredDriver, drive_lap
+
+    out: dict[str, dict] = {}
+
+    def add(name, seed, lap, extra=None):
+        row = out.setdefault(name, {"seeds": [], "lap_completed": [], "lap_time": [], "decisions": []})
+        row["seeds"].append(seed)
+        row["lap_completed"].append(bool(lap.lap_completed))
+        row["lap_time"].append(lap.lap_time)
+        row["decisions"].append(lap.decisions)
+        for k, v in (extra or {}).items():
+            row.setdefault(k, []).append(v)
+
+    for seed in seeds:
+        add("20 Hz", seed, drive_lap(make_racing(RacingConfig(fixed_rate_hz=20.0), seed=seed)))
+        env = make_racing(seed=seed)
+        add("hand rule", seed, drive_lap(env, ReferenceDriver(env, elastic=True)))
+        for frac in decays:
+            env = make_racing(seed=seed)
+            drv = SelfTriggeredDriver(env, decay_fraction=frac)
+            rec = _Recording(drv)
+            lap = drive_lap(env, drv)
+            holds = np.array([d for _, _, d in rec.rows])
+            add(f"self-triggered ({frac})", seed, lap,
+                {"shortened": float(np.mean(holds < env.durations.d_max - 1e-9)),
+                 "above_envelope": _envelope_exceedances(drv, rec.rows)})
+    return out
+
+
+def point_mass(episodes: int = 20, seed: int = 12345) -> dict:
+    from lyap_rl.environments import make_env
+    from lyap_rl.evaluate import evaluate
+    from lyap_rl.triggering import SelfTriggeredLQR
+
+    env = make_env("point_mass")
+    ctrl = SelfTriggeredLQR([[0, 1], [0, 0]], [[0], [1]], Q=np.eye(2), R=[[0.1]], decay_fraction=0.5,
+                            d_min=0.05, d_max=0.25, dt=0.05, u_max=1.0)
+
+    class Periodic:  # the same LQR at a fixed 20 Hz on the fixed-rate env (action: the control only)
+        def act(self, obs, deterministic=True):
+            return ctrl.control(np.asarray(obs)[:2])
+
+    out = {}
+    for name, agent, e in (("self-triggered LQR (0.5)", ctrl, env),
+                           ("LQR at 20 Hz", Periodic(), make_env("point_mass", fixed_rate_hz=20.0))):
+        s = evaluate(agent, e, episodes, seed).summary()
+        out[name] = {k: s[k] for k in ("success_rate", "mean_energy", "mean_return", "mean_sim_time")}
+    out["periodic_bound"] = ctrl.periodic_bound()
+    return out
+
+
+def learners(folder: Path) -> dict:
+    """The final policies' evaluation summaries per method and seed, from a point-mass sweep folder."""
+    out: dict[str, dict] = {}
+    for run in sorted((Path(folder) / "runs").iterdir()):
+        f = run / "sweep_eval.json"
+        if not f.exists():
+            continue
+        rec = json.loads(f.read_text())
+        s = rec["final"]["summary"] if "summary" in rec.get("final", {}) else rec["final"]
+        algo, seed = run.name.split("-")[0], int(run.name.rsplit("-s", 1)[1])
+        row = out.setdefault(algo, {"seeds": [], "success_rate": [], "mean_energy": [], "mean_return": [],
+                                    "mean_sim_time": []})
+        row["seeds"].append(seed)
+        for k in ("success_rate", "mean_energy", "mean_return", "mean_sim_time"):
+            row[k].append(s[k])
+    return out
+
+
+def _ms(x) -> str:
+    x = np.asarray(x, dtype=float)
+    return f"{x.mean():.2f}" if len(x) == 1 else f"{x.mean():.2f} +- {x.std(ddof=1):.2f}"
+
+
+def tables(res: dict) -> str:
+    """Markdown tables of ``res`` (the dict this script writes): mean +- standard deviation over seeds."""
+    lines = ["| racing driver | laps | lap time (s) | decisions per lap | holds shortened | above envelope |",
+             "|---|---|---|---|---|---|"]
+    for name, r in res["racing"].items():
+        n, k = len(r["seeds"]), sum(r["lap_completed"])
+        sh = _ms(r["shortened"]) if "shortened" in r else "-"
+        ab = _ms(r["above_envelope"]) if "above_envelope" in r else "-"
+        lines.append(f"| {name} | {k}/{n} | {_ms(r['lap_time'])} | {_ms(r['decisions'])} | {sh} | {ab} |")
+    lines += ["", "| point mass | n | success | decisions per episode | return | time (s) |", "|---|---|---|---|---|---|"]
+    for name, r in res["point_mass"].items():
+        if name == "periodic_bound":
+            continue
+        lines.append(f"| {name} | 1 | {r['success_rate']:.2f} | {r['mean_energy']:.2f} | {r['mean_return']:.2f} "
+                     f"| {r['mean_sim_time']:.2f} |")
+    for name, r in res.get("learners", {}).items():
+        lines.append(f"| {name} (final policy) | {len(r['seeds'])} seeds | {_ms(r['success_rate'])} | "
+                     f"{_ms(r['mean_energy'])} | {_ms(r['mean_return'])} | {_ms(r['mean_sim_time'])} |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--learners", type=Path, default=None, help="a point-mass sweep folder (its final policies)")
+    ap.add_argument("--out", type=Path, default=RESULTS)
+    args = ap.parse_args()
+    res = {"racing": racing(), "point_mass": point_mass()}
+    if args.learners is not None:
+        res["learners"] = learners(args.learners)
+    from lyap_rl.io import atomic_write_text
+
+    args.out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(args.out / "results.json", json.dumps(res, indent=1))
+    print(tables(res))
+
+
+if __name__ == "__main__":
+    main()
