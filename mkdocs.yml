@@ -27,6 +27,7 @@ nav:
       - 5 Control meets RL: notebooks/05_control_meets_rl.ipynb
       - 6 Train and compare: notebooks/06_train_and_compare.ipynb
       - 7 The algorithms: notebooks/07_algorithms.ipynb
+      - 8 Self-triggered control: notebooks/08_self_triggered_control.ipynb
   - Verification: verification.md
   - API reference:
       - Training and deployment: api/training.md

@@ -1,6 +1,6 @@
 """The teaching notebooks are committed executed: every code cell has run, in order, without an error.
 
-(The notebooks themselves are executed by the test command, ``pytest --nbmake tests examples``.)
+(The notebooks themselves are executed, and their outputs compared, by ``test_notebook_outputs.py``.)
 """
 
 import json
@@ -11,8 +11,8 @@ import pytest
 NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "examples").glob("*.ipynb"))
 
 
-def test_the_seven_lessons_are_there():
-    assert [p.name[:3] for p in NOTEBOOKS] == ["01_", "02_", "03_", "04_", "05_", "06_", "07_"]
+def test_the_eight_lessons_are_there():
+    assert [p.name[:3] for p in NOTEBOOKS] == ["01_", "02_", "03_", "04_", "05_", "06_", "07_", "08_"]
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
@@ -39,3 +39,18 @@ def test_notebook_is_committed_with_its_outputs(path):
     assert not lost, f"cells {lost} show a figure but have none in their outputs"
     markdown = "".join("".join(c["source"]) for c in nb["cells"] if c["cell_type"] == "markdown")
     assert "## Exercises" in markdown
+
+
+SOLUTIONS = Path(__file__).resolve().parents[1] / "examples" / "solutions"
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
+def test_every_lesson_has_a_solution_key_answering_each_exercise(path):
+    key = SOLUTIONS / path.name
+    assert key.exists(), f"no solution key {key.name} in examples/solutions/"
+    lesson = "".join("".join(c["source"]) for c in json.loads(path.read_text())["cells"] if c["cell_type"] == "markdown")
+    exercises = lesson.split("## Exercises", 1)[1].split("\n## ", 1)[0]
+    n = len([line for line in exercises.splitlines() if line[:3].rstrip(".").isdigit() and ". " in line[:4]])
+    cells = json.loads(key.read_text())["cells"]
+    answers = [c for c in cells if c["cell_type"] == "markdown" and "".join(c["source"]).startswith("**Answer.**")]
+    assert n >= 3 and len(answers) == n, f"{n} exercises, {len(answers)} answers"

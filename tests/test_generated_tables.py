@@ -38,6 +38,15 @@ BLOCKS = {("README.md", "sweep-table"): ("paper", "headline"),
              for b in STABILITY}}
 
 
+# (page, block) -> (benchmark script in examples/benchmarks, its results file): blocks its ``tables`` writes
+BENCH = ROOT / "examples" / "benchmarks"
+BENCH_BLOCKS = {("README.md", "self-triggered-table"): ("bench_self_triggered", "self-triggered/results.json"),
+                ("docs/racing.md", "racing-drivers-table"): ("bench_self_triggered", "self-triggered/results.json",
+                                                             "racing"),
+                ("docs/triggering.md", "self-triggered-table"): ("bench_self_triggered",
+                                                                  "self-triggered/results.json")}
+
+
 def _blocks(page: Path) -> dict[str, str]:
     return {m.group(1): m.group(2) for m in
             re.finditer(r"<!-- ([a-z0-9-]+):begin -->\n(.*?)\n<!-- \1:end -->", page.read_text(), re.S)}
@@ -46,7 +55,22 @@ def _blocks(page: Path) -> dict[str, str]:
 def test_every_generated_block_is_bound_to_its_summary():
     found = {(str(p.relative_to(ROOT)), b) for p in [ROOT / "README.md", *(ROOT / "docs").rglob("*.md")]
              for b in _blocks(p)}
-    assert found == set(BLOCKS)
+    assert found == set(BLOCKS) | set(BENCH_BLOCKS)
+
+
+@pytest.mark.parametrize("page, block", sorted(BENCH_BLOCKS), ids=lambda x: str(x))
+def test_a_benchmark_block_equals_the_tables_of_its_results(page, block):
+    import importlib
+    import json
+    import sys
+
+    script, results, *part = BENCH_BLOCKS[(page, block)]
+    sys.path.insert(0, str(BENCH))
+    try:
+        mod = importlib.import_module(script)
+    finally:
+        sys.path.remove(str(BENCH))
+    assert _blocks(ROOT / page)[block] == mod.tables(json.loads((RESULTS / results).read_text()), *part)
 
 
 @pytest.mark.parametrize("page, block", sorted(BLOCKS), ids=lambda x: str(x))

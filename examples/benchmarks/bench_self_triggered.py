@@ -12,7 +12,8 @@ Run: ``python examples/benchmarks/bench_self_triggered.py [--learners runs/point
   ``--learners SWEEP_FOLDER`` (``lyap-rl sweep examples/sweeps/point-mass.json``), the four learners' final
   policies, per seed, on the same episodes.
 
-Writes ``examples/results/self-triggered/results.json`` and prints the tables (:func:`tables`).
+Writes ``examples/results/self-triggered/results.json`` and prints the tables (:func:`tables`); ``--fill`` also
+writes them into the README and docs pages (:data:`PAGES`; a test checks that they are still these tables).
 """
 
 from __future__ import annotations
@@ -102,7 +103,7 @@ def point_mass(episodes: int = 20, seed: int = 12345) -> dict:
     for name, agent, e in (("self-triggered LQR (0.5)", ctrl, env),
                            ("LQR at 20 Hz", Periodic(), make_env("point_mass", fixed_rate_hz=20.0))):
         s = evaluate(agent, e, episodes, seed).summary()
-        out[name] = {k: s[k] for k in ("success_rate", "mean_energy", "mean_return", "mean_sim_time")}
+        out[name] = {k: s[k] for k in ("episodes", "success_rate", "mean_energy", "mean_return", "mean_sim_time")}
     out["periodic_bound"] = ctrl.periodic_bound()
     return out
 
@@ -130,31 +131,60 @@ def _ms(x) -> str:
     return f"{x.mean():.2f}" if len(x) == 1 else f"{x.mean():.2f} +- {x.std(ddof=1):.2f}"
 
 
-def tables(res: dict) -> str:
-    """Markdown tables of ``res`` (the dict this script writes): mean +- standard deviation over seeds."""
-    lines = ["| racing driver | laps | lap time (s) | decisions per lap | holds shortened | above envelope |",
+def tables(res: dict, part: str = "all") -> str:
+    """Markdown tables of ``res`` (the dict this script writes): mean +- standard deviation over seeds;
+    ``part``: ``"racing"``, ``"point_mass"`` or ``"all"``."""
+    if part not in ("all", "racing", "point_mass"):
+        raise ValueError(f"part must be 'all', 'racing' or 'point_mass', got {part!r}")
+    racing_lines = ["| racing driver | laps | lap time (s) | decisions per lap | holds shortened | above envelope |",
              "|---|---|---|---|---|---|"]
     for name, r in res["racing"].items():
         n, k = len(r["seeds"]), sum(r["lap_completed"])
         sh = _ms(r["shortened"]) if "shortened" in r else "-"
         ab = _ms(r["above_envelope"]) if "above_envelope" in r else "-"
-        lines.append(f"| {name} | {k}/{n} | {_ms(r['lap_time'])} | {_ms(r['decisions'])} | {sh} | {ab} |")
-    lines += ["", "| point mass | n | success | decisions per episode | return | time (s) |", "|---|---|---|---|---|---|"]
+        racing_lines.append(f"| {name} | {k}/{n} | {_ms(r['lap_time'])} | {_ms(r['decisions'])} | {sh} | {ab} |")
+    lines = ["| point mass | n | success | decisions per episode | return | time (s) |", "|---|---|---|---|---|---|"]
     for name, r in res["point_mass"].items():
         if name == "periodic_bound":
             continue
-        lines.append(f"| {name} | 1 | {r['success_rate']:.2f} | {r['mean_energy']:.2f} | {r['mean_return']:.2f} "
+        lines.append(f"| {name} | 1 ({r.get('episodes', 20)} episodes) | {r['success_rate']:.2f} | {r['mean_energy']:.2f} | {r['mean_return']:.2f} "
                      f"| {r['mean_sim_time']:.2f} |")
     for name, r in res.get("learners", {}).items():
         lines.append(f"| {name} (final policy) | {len(r['seeds'])} seeds | {_ms(r['success_rate'])} | "
                      f"{_ms(r['mean_energy'])} | {_ms(r['mean_return'])} | {_ms(r['mean_sim_time'])} |")
-    return "\n".join(lines)
+    if part == "racing":
+        return "\n".join(racing_lines)
+    if part == "point_mass":
+        return "\n".join(lines)
+    return "\n".join(racing_lines + [""] + lines)
+
+
+ROOT = Path(__file__).resolve().parents[2]
+# where the tables go: (page, block, part)
+PAGES = (("README.md", "self-triggered-table", "all"), ("docs/triggering.md", "self-triggered-table", "all"),
+         ("docs/racing.md", "racing-drivers-table", "racing"))
+
+
+def fill_pages(res: dict, root: Path = ROOT) -> None:
+    """Write :func:`tables` of ``res`` between the ``<!-- BLOCK:begin -->`` / ``<!-- BLOCK:end -->`` markers of
+    :data:`PAGES` (atomically)."""
+    from lyap_rl.io import atomic_write_text
+
+    for page, block, part in PAGES:
+        path = root / page
+        text = path.read_text()
+        begin, end = f"<!-- {block}:begin -->", f"<!-- {block}:end -->"
+        if begin not in text or end not in text:
+            raise ValueError(f"{page}: no {begin} ... {end} block to fill")
+        head, rest = text.split(begin, 1)
+        atomic_write_text(path, f"{head}{begin}\n{tables(res, part)}\n{end}{rest.split(end, 1)[1]}")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--learners", type=Path, default=None, help="a point-mass sweep folder (its final policies)")
     ap.add_argument("--out", type=Path, default=RESULTS)
+    ap.add_argument("--fill", action="store_true", help="write the tables into the README and docs pages")
     args = ap.parse_args()
     res = {"racing": racing(), "point_mass": point_mass()}
     if args.learners is not None:
@@ -163,6 +193,8 @@ def main() -> None:
 
     args.out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(args.out / "results.json", json.dumps(res, indent=1))
+    if args.fill:
+        fill_pages(res)
     print(tables(res))
 
 
