@@ -4,6 +4,7 @@
 """
 
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -50,7 +51,7 @@ def test_every_lesson_has_a_solution_key_answering_each_exercise(path):
     assert key.exists(), f"no solution key {key.name} in examples/solutions/"
     lesson = "".join("".join(c["source"]) for c in json.loads(path.read_text())["cells"] if c["cell_type"] == "markdown")
     exercises = lesson.split("## Exercises", 1)[1].split("\n## ", 1)[0]
-    n = len([line for line in exercises.splitlines() if line[:3].rstrip(".").isdigit() and ". " in line[:4]])
+    n = len(re.findall(r"^\d+\. ", exercises, re.M))
     cells = json.loads(key.read_text())["cells"]
     answers = [c for c in cells if c["cell_type"] == "markdown" and "".join(c["source"]).startswith("**Answer.**")]
     assert n >= 3 and len(answers) == n, f"{n} exercises, {len(answers)} answers"
