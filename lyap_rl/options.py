@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import ConfigBase, check_range
+from .configbase import ConfigBase, check_range
 from .nets import rbf_features
 
 OPTION_KINDS = ("rbf", "hold")

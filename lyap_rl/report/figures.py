@@ -1,0 +1,131 @@
+"""The report's figures: learning curves (mean and 95% t-interval over seeds), box plots of the per-seed
+figures, and for the racing task a map of each method's best lap coloured by the chosen duration. Each is drawn
+on a :class:`matplotlib.figure.Figure` of its own (the caller's pyplot backend is left alone) and written
+atomically."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..io import atomic_write
+from .aggregate import best_episodes
+from .records import Report
+
+# -- figures ------------------------------------------------------------------------------------------------
+
+def _t_band(y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    from scipy import stats
+
+    mean = np.nanmean(y, axis=0)
+    n = np.sum(np.isfinite(y), axis=0)
+    sd = np.nanstd(y, axis=0, ddof=1) if y.shape[0] > 1 else np.zeros_like(mean)
+    half = np.where(n > 1, stats.t.ppf(0.975, np.maximum(n - 1, 1)) * sd / np.sqrt(np.maximum(n, 1)), 0.0)
+    return mean, mean - half, mean + half
+
+
+def plot_learning_curves(report: Report, env: str, path: Path) -> Path:
+    # a Figure of its own, not pyplot: the caller's backend (a notebook's inline one) is left alone
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(14, 3.8))
+    axes = fig.subplots(1, 3)
+    for algo in sorted({r.method for r in report.runs if r.env == env}):
+        rs = [r for r in report.runs if r.env == env and r.method == algo and r.evals]
+        if not rs:
+            continue
+        grid = sorted({int(row["decision"]) for r in rs for row in r.evals})
+        for ax, key in zip(axes[:2], ("mean_return", "success_rate")):
+            y = np.full((len(rs), len(grid)), np.nan)
+            for i, r in enumerate(rs):
+                d = {int(row["decision"]): float(row[key]) for row in r.evals}
+                y[i] = [d.get(g, np.nan) for g in grid]
+            mean, lo, hi = _t_band(y)
+            if key == "success_rate":  # a rate: the band is clipped to [0, 1]
+                lo, hi = np.clip(lo, 0.0, 1.0), np.clip(hi, 0.0, 1.0)
+            ax.plot(grid, mean, label=f"{algo} ({len(rs)} seeds)")
+            ax.fill_between(grid, lo, hi, alpha=0.2)
+        if rs[0].algo == "moseac":
+            xs = np.linspace(0, max(float(r.metrics[-1]["decision"]) for r in rs if r.metrics), 200)
+            y = np.array([np.interp(xs, [float(m["decision"]) for m in r.metrics],
+                                    [float(m["alpha_m"]) for m in r.metrics]) for r in rs if r.metrics])
+            mean, lo, hi = _t_band(y)
+            axes[2].plot(xs, mean, label=algo)
+            axes[2].fill_between(xs, lo, hi, alpha=0.2)
+    for ax, lab in zip(axes, ("evaluation return", "evaluation success (lap) rate", "alpha_m (MOSEAC)")):
+        ax.set_xlabel("decisions")
+        ax.set_ylabel(lab)
+    axes[0].legend(fontsize=8)
+    fig.suptitle(f"{env}: mean and 95% t-interval over seeds")
+    fig.tight_layout()
+    atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=90))
+    return path
+
+
+def plot_boxes(report: Report, env: str, path: Path) -> Path | None:
+    # a Figure of its own, not pyplot: the caller's backend (a notebook's inline one) is left alone
+    from matplotlib.figure import Figure
+
+    algos = sorted({r.method for r in report.runs if r.env == env})
+    data = {a: [e for e in best_episodes([r for r in report.runs if r.env == env and r.method == a]).values()
+                if e["success"]] for a in algos}
+    algos = [a for a in algos if data[a]]
+    if not algos:
+        return None
+    fig = Figure(figsize=(10, 3.8))
+    axes = fig.subplots(1, 2)
+    for ax, key, lab in ((axes[0], "energy", "energy per lap (decisions)"), (axes[1], "lap_time", "lap time (s)")):
+        ax.boxplot([[e[key] for e in data[a]] for a in algos], tick_labels=algos)
+        ax.set_ylabel(lab)
+    fig.suptitle(f"{env}: best policies, successful evaluation episodes pooled over seeds")
+    fig.tight_layout()
+    atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=90))
+    return path
+
+
+def plot_duration_maps(report: Report, path: Path) -> Path | None:
+    """Racing: each method's best policy, one evaluation lap, the driven line coloured by D."""
+    # a Figure of its own, not pyplot: the caller's backend (a notebook's inline one) is left alone
+    from matplotlib.figure import Figure
+
+    from ..checkpoint import BEST
+    from ..train import load_agent
+
+    # runs whose checkpoints were not kept (a committed record of config, logs and evaluations) are left out
+    rs = [r for r in report.runs if r.env == "racing" and r.best is not None
+          and ((r.folder or report.out / "runs" / r.name) / BEST).is_file()]
+    algos = sorted({r.method for r in rs})
+    if not algos:
+        return None
+    fig = Figure(figsize=(4.2 * len(algos), 4))
+    axes = fig.subplots(1, len(algos), squeeze=False)
+    for ax, algo in zip(axes[0], algos):
+        # the seed whose best policy has the highest evaluation return
+        best = max((r for r in rs if r.method == algo), key=lambda r: r.best["summary"]["mean_return"])
+        agent, env, _ = load_agent(best.folder or report.out / "runs" / best.name, best=True)
+        try:
+            inner = env.unwrapped.env
+            track = inner.track
+            obs, info = env.reset(seed=0)
+            xy, ds, done = [inner.physics.car_xy()], [], False
+            while not done:
+                obs, _, term, trunc, info = env.step(agent.act(obs, True))
+                xy.append(inner.physics.car_xy())
+                ds.append(info["duration"])
+                done = term or trunc
+        finally:
+            env.close()
+        for side in (-1, 1):
+            wall = track.points + side * track.width / 2 * track.normals()
+            ax.plot(*np.vstack([wall, wall[:1]]).T, color="0.6", lw=0.8)
+        xy = np.array(xy)
+        sc = ax.scatter(xy[1:, 0], xy[1:, 1], c=ds, cmap="viridis", s=6, vmin=1 / 30, vmax=0.2)
+        ax.set_title(f"{algo} (seed {best.seed}): {len(ds)} decisions, "
+                     f"{info['lap_time'] if info.get('success') else info['sim_time']:.1f} s"
+                     + ("" if info.get("success") else ", no lap"), fontsize=9)
+        ax.set_aspect("equal")
+        ax.axis("off")
+    fig.colorbar(sc, ax=axes[0].tolist(), label="D (s)", shrink=0.8)
+    atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=90))
+    return path

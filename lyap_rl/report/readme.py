@@ -1,0 +1,35 @@
+"""Reading a committed summary and writing its tables into a page between block markers."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from ..io import atomic_write_text, read_json
+from .tables import TABLES
+
+def read_summary(path: str | Path, env: str | None = None) -> dict[str, Any]:
+    """A ``summary.json`` written by :func:`write_report`; ValueError (one line) for any other JSON."""
+    summary = read_json(path, "sweep summary")
+    if not (isinstance(summary, dict) and isinstance(summary.get("envs"), dict)
+            and all(isinstance(e, dict) and isinstance(e.get("methods"), dict) for e in summary["envs"].values())):
+        raise ValueError(f"sweep summary {path}: not a summary written by lyap-rl report (no envs/methods)")
+    if env is not None and env not in summary["envs"]:
+        raise ValueError(f"sweep summary {path}: no results for env {env!r} (it has {sorted(summary['envs'])})")
+    return summary
+
+
+def update_readme(summary_path: str | Path, readme: str | Path, env: str = "racing", block: str = "sweep-table",
+                  table: str = "headline") -> None:
+    """Replace the block between ``<!-- BLOCK:begin -->`` and ``<!-- BLOCK:end -->`` in ``readme`` by the
+    ``table`` (:data:`TABLES`: ``"headline"`` or ``"stability"``) of ``summary_path``."""
+    if table not in TABLES:
+        raise ValueError(f"table must be one of {sorted(TABLES)}, got {table!r}")
+    begin, end = f"<!-- {block}:begin -->", f"<!-- {block}:end -->"
+    summary = read_summary(summary_path, env)
+    text = Path(readme).read_text()
+    if begin not in text or end not in text:
+        raise ValueError(f"{readme}: no {begin} ... {end} block to fill")
+    head, rest = text.split(begin, 1)
+    _, tail = rest.split(end, 1)
+    atomic_write_text(readme, f"{head}{begin}\n{TABLES[table](summary, env)}\n{end}{tail}")

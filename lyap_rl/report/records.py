@@ -1,0 +1,227 @@
+"""Loading a sweep folder: the runs it holds (:class:`RunRecord`), which were left out and why
+(:class:`Inventory`), several folders together (:func:`gather`), and exporting a finished run's records."""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..io import read_json
+from ..runfolder import CONFIG, RECORD_FILES, SWEEP_EVAL, run_name
+from ..runlog import EVALS, EVALS_ACTOR, METRICS, read_rows
+
+@dataclass
+class RunRecord:
+    name: str
+    method: str  # the sweep's method name: the algorithm, or ALGO@LABEL for a variant
+    algo: str
+    env: str
+    seed: int
+    metrics: list[dict[str, str]]
+    evals: list[dict[str, str]]
+    final: dict | None  # EvalResult.to_dict() of the final policy, None if missing
+    best: dict | None
+    snapshots: dict[int, dict] = field(default_factory=dict)  # decision -> EvalResult.to_dict() of its snapshot
+    folder: Path | None = None  # the run folder (checkpoints), where it was loaded from
+    time_limit: float = math.nan  # the episode time limit of its environment (NaN if it has none)
+
+
+@dataclass
+class Inventory:
+    """Which runs a report used, and why each of the others was left out or used in part."""
+
+    runs: list[RunRecord] = field(default_factory=list)
+    missing: dict[str, str] = field(default_factory=dict)  # planned, no evaluation yet -> why (curves only)
+    broken: dict[str, str] = field(default_factory=dict)  # a file cannot be read -> why (left out)
+    unplanned: dict[str, str] = field(default_factory=dict)  # under runs/ but outside the plan -> why (left out)
+    incomplete: dict[str, str] = field(default_factory=dict)  # used without some figures -> why
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"used": sorted({r.name for r in self.runs if r.final is not None and not r.name.endswith(ACTOR)}),
+                "missing": dict(self.missing), "broken": dict(self.broken), "unplanned": dict(self.unplanned),
+                "incomplete": dict(self.incomplete)}
+
+
+@dataclass
+class Report:
+    out: Path
+    runs: list[RunRecord]
+    missing: list[str]
+    summary: dict[str, Any] = field(default_factory=dict)
+    inventory: Inventory = field(default_factory=Inventory)
+
+
+# -- loading ------------------------------------------------------------------------------------------
+
+ACTOR = "~actor"  # method suffix of the trained actor of a TrainConfig.eval_actor run (no best checkpoint)
+
+
+def _planned(out: Path) -> dict[str, str] | None:
+    """Run name -> method of the plan in ``out/sweep.json`` (None without one)."""
+    if not (out / "sweep.json").is_file():
+        return None
+    sw = read_json(out / "sweep.json", "sweep record")
+    try:
+        return {run_name(a, e, s): a for e in sw["envs"] for a in sw["algos"] for s in sw["seeds"]}
+    except (KeyError, TypeError) as exc:
+        raise ValueError(f"sweep record {out / 'sweep.json'}: not a sweep record ({type(exc).__name__}: {exc})") from None
+
+
+def _load_run(d: Path, name: str, method: str | None) -> tuple[list[RunRecord], str | None, str | None]:
+    """(records, missing reason, incomplete reason) of one run folder; ValueError if a file is unreadable."""
+    cfg = read_json(d / CONFIG, "run config")
+    try:
+        seed, env, algo = int(cfg["train"]["seed"]), str(cfg["env_name"]), str(cfg["algo_name"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f"{d / CONFIG}: not a run configuration (no {exc})") from None
+    ev = None
+    if (d / SWEEP_EVAL).is_file():
+        ev = read_json(d / SWEEP_EVAL, "run evaluation")
+        if not (isinstance(ev, dict) and all(isinstance(ev.get(k), dict) and isinstance(ev[k].get("episodes"), list)
+                                             for k in ("final", "best"))):
+            raise ValueError(f"{d / SWEEP_EVAL}: not a sweep evaluation (no final/best episodes)")
+    if method is None:  # without a plan, the method is read back from the run's name
+        suffix = run_name("", env, seed)
+        method = name[:-len(suffix)] if name.endswith(suffix) else algo
+    try:
+        metrics, evals = read_rows(d / METRICS), read_rows(d / EVALS)
+        actor_evals = read_rows(d / EVALS_ACTOR) if ev and "final_actor" in ev else []
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise ValueError(f"{d}: a training log cannot be read ({exc})") from None
+    lost = [f for f in (METRICS, EVALS) if not (d / f).is_file()]
+    incomplete = (f"{' and '.join(lost)} missing: its training figures (curves, stability, collapses, first "
+                  "success) leave this run out") if lost and ev is not None else None
+    limit = time_limit_of(env, cfg.get("env", {}))
+    records = [RunRecord(name, method, algo, env, seed, metrics, evals, ev["final"] if ev else None,
+                         ev["best"] if ev else None,
+                         {int(k): v for k, v in ev.get("snapshots", {}).items()} if ev else {}, d, limit)]
+    if ev and "final_actor" in ev:  # an eval_actor run: its trained actor, paired with the average above
+        records.append(RunRecord(name + ACTOR, method + ACTOR, algo, env, seed, metrics, actor_evals,
+                                 ev["final_actor"], None,
+                                 {int(k): v for k, v in ev.get("snapshots_actor", {}).items()}, d, limit))
+    missing = None if ev is not None else "trained in part or not evaluated yet (no sweep_eval.json)"
+    return records, missing, incomplete
+
+
+def inventory(out: str | Path) -> Inventory:
+    """Every run of the sweep folder ``out``, with the reason for each run left out or used in part.
+
+    The plan is ``out/sweep.json`` (every folder under ``out/runs`` when there is none). A planned run
+    without its evaluation is *missing* (its training logs still enter the learning curves); a run whose
+    files cannot be read is *broken* and left out; a folder outside the plan (a seed or method dropped
+    from the config, an unrelated folder) is *unplanned* and left out. A run that evaluated its trained
+    actor beside a policy average (``TrainConfig.eval_actor``) gives two records: the deployed average
+    under its method's name, and the actor under the name + ``"~actor"``, with the same training logs,
+    its own evaluations on the same episodes, and no best checkpoint."""
+    out = Path(out)
+    if not (out / "runs").is_dir():
+        raise ValueError(f"{out}: not a sweep folder (no runs/)")
+    planned = _planned(out)
+    present = sorted(p.name for p in (out / "runs").iterdir() if p.is_dir())
+    inv = Inventory()
+    for name in present:
+        if planned is not None and name not in planned:
+            inv.unplanned[name] = "not in this folder's plan (sweep.json): a seed or method dropped from the config?"
+        elif planned is None and not (out / "runs" / name / CONFIG).is_file():
+            inv.unplanned[name] = "not a run folder (no config.json)"
+    for name in (list(planned) if planned is not None else [n for n in present if n not in inv.unplanned]):
+        d = out / "runs" / name
+        if not (d / CONFIG).is_file():
+            inv.missing[name] = "not started (no run folder)" if not d.is_dir() else "not started (no config.json)"
+            continue
+        try:
+            records, missing, incomplete = _load_run(d, name, planned[name] if planned is not None else None)
+        except ValueError as exc:
+            inv.broken[name] = str(exc)
+            continue
+        inv.runs += records
+        if missing:
+            inv.missing[name] = missing
+        if incomplete:
+            inv.incomplete[name] = incomplete
+    return inv
+
+
+
+
+def export_records(out: str | Path, dest: str | Path) -> list[Path]:
+    """Copy what a report reads of the sweep folder ``out`` (``sweep.json`` and, per run, ``RECORD_FILES``;
+    no checkpoints or TensorBoard events) to ``dest``, which :func:`build_report` then reads as a sweep folder.
+
+    A few hundred kilobytes a run instead of tens of megabytes: the form in which a sweep's results can be
+    committed and re-derived. Only the racing duration maps need the checkpoints. Returns the files written."""
+    import shutil
+
+    out, dest = Path(out), Path(dest)
+    inv = inventory(out)
+    written = []
+    if (out / "sweep.json").is_file():
+        dest.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(out / "sweep.json", dest / "sweep.json")
+        written.append(dest / "sweep.json")
+    for name in sorted({r.name.removesuffix(ACTOR) for r in inv.runs}):
+        (dest / "runs" / name).mkdir(parents=True, exist_ok=True)
+        for f in RECORD_FILES:
+            if (out / "runs" / name / f).is_file():
+                shutil.copy2(out / "runs" / name / f, dest / "runs" / name / f)
+                written.append(dest / "runs" / name / f)
+    return written
+
+
+def load_runs(out: str | Path) -> tuple[list[RunRecord], list[str]]:
+    """The runs of a sweep folder and the names of the planned runs without an evaluation (:func:`inventory`)."""
+    inv = inventory(out)
+    return inv.runs, list(inv.missing)
+
+
+def time_limit_of(env: str, settings: dict) -> float:
+    """The episode time limit of environment ``env`` with a run's ``env`` settings (NaN if they do not say)."""
+    from ..environments import env_source
+
+    try:
+        return env_source(env).time_limit(settings)
+    except ValueError:  # a callable of an earlier process, a factory that no longer imports
+        return math.nan
+
+
+def gather(folders: Sequence[str | Path], seeds: Sequence[int] | None = None,
+           methods: Sequence[str] | None = None) -> Inventory:
+    """The :func:`inventory` of several sweep folders together, optionally only the runs of ``seeds`` and of
+    ``methods`` (sweep method names, e.g. ``"seac"`` or ``"seac@layernorm"``).
+
+    This compares a sweep of variants with the default runs of an earlier sweep without training them again.
+    A (method, env, seed) found in two folders is an error: which of the two to report is not ours to guess.
+    """
+    if not folders:
+        raise ValueError("folders must name at least one sweep folder")
+    out, where = Inventory(), {}
+    keep = set(seeds) if seeds is not None else None
+
+    def wanted(name: str) -> bool:
+        return (keep is None or any(name.endswith(f"-s{k}") for k in keep)) and \
+            (methods is None or any(name.startswith(f"{a}-") for a in methods))
+
+    for folder in folders:
+        inv = inventory(folder)
+        for r in inv.runs:
+            if (keep is not None and r.seed not in keep) or (methods is not None and r.method not in methods):
+                continue
+            key = (r.method, r.env, r.seed)
+            if key in where:
+                raise ValueError(f"run {r.name} is in both {where[key]} and {folder}; include it once")
+            where[key] = folder
+            out.runs.append(r)
+        for kind in ("missing", "broken", "unplanned", "incomplete"):
+            getattr(out, kind).update({n: why for n, why in getattr(inv, kind).items() if wanted(n)})
+    return out
+
+
+def gather_runs(folders: Sequence[str | Path], seeds: Sequence[int] | None = None,
+                methods: Sequence[str] | None = None) -> tuple[list[RunRecord], list[str]]:
+    """The runs of several sweep folders and the missing ones' names (:func:`gather`)."""
+    inv = gather(folders, seeds, methods)
+    return inv.runs, list(inv.missing)
