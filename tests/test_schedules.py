@@ -217,3 +217,87 @@ def test_trainer_step_sizes_by_hand(power, k0, expected):
     assert [steps["actor"](0), steps["actor"](12)] == pytest.approx(expected, rel=1e-12)
     assert isinstance(steps["actor"], Constant if power == 0 else PowerDecay)
     assert steps["critic"](12) == pytest.approx(1e-3, rel=1e-12) and isinstance(steps["critic"], Constant)
+
+
+# -- exact values by hand --
+
+def test_trend_slope_by_hand():
+    assert trend_slope(np.array([1.0, 3.0, 5.0])) == pytest.approx(2.0)
+    assert trend_slope(np.array([2.0, 1.0])) == pytest.approx(-1.0)
+    assert trend_slope(np.array([0.0, 0.0, 0.0])) == 0.0
+    # scaled by max|y| so that huge finite means keep their sign
+    assert trend_slope(np.array([1.7e308, 1.6e308, 1.5e308])) == pytest.approx(-1e307, rel=1e-9)
+    assert trend_slope(np.array([-4.0, 0.0, 4.0, 8.0])) == pytest.approx(4.0)
+    assert isinstance(trend_slope(np.array([1.0, 2.0])), float)
+
+
+@pytest.mark.parametrize("kw, message", [
+    ({"alpha_m0": 0.0}, "alpha_m0 must be a finite number > 0, got 0.0"),
+    ({"psi": 0.0}, "psi must be a finite number > 0, got 0.0"),
+    ({"psi": math.inf}, "psi must be a finite number > 0, got inf"),
+    ({"alpha_max": 0.5}, "alpha_max must be a finite number >= 1.0 (alpha_m0), got 0.5"),
+    ({"alpha_max": math.inf}, "alpha_max must be a finite number >= 1.0 (alpha_m0), got inf"),
+    ({"window": 1}, "window must be an integer >= 2, got 1"),
+    ({"window": True}, "window must be an integer >= 2, got True"),
+    ({"window": 2.0}, "window must be an integer >= 2, got 2.0"),
+])
+def test_alpha_m_schedule_errors_are_exact(kw, message):
+    with pytest.raises(ValueError) as err:
+        AlphaMSchedule(**kw)
+    assert str(err.value) == message
+
+
+def test_alpha_m_schedule_defaults_steps_and_state():
+    s = AlphaMSchedule()
+    assert (s.alpha_m0, s.psi, s.alpha_max, s.window, s.alpha_m, s.increases) == (1.0, 1e-4, 10.0, 20, 1.0, 0)
+    assert type(s.window) is int and AlphaMSchedule(window=np.int64(3)).window == 3
+    s = AlphaMSchedule(1.0, 0.25, 2.0, 3)
+    assert [s.observe_episode(r) for r in (3.0, 2.0)] == [1.0, 1.0]  # window not full yet
+    assert s.observe_episode(1.0) == 1.25 and s.increases == 1 and s.state_dict()["rewards"] == []  # cleared
+    assert [s.observe_episode(r) for r in (1.0, 1.0, 1.0)] == [1.25, 1.25, 1.25]  # flat: no fall
+    assert s.state_dict() == {"alpha_m": 1.25, "increases": 1, "rewards": [1.0, 1.0, 1.0]}  # full, kept
+    assert s.observe_episode(0.0) == 1.5
+    with pytest.raises(ValueError) as err:
+        s.observe_episode(math.nan)
+    assert str(err.value) == "mean_reward must be finite, got nan"
+    assert AlphaMSchedule(1.0, 0.3, 2.0, 2).max_increases == 4  # ceil(1 / 0.3)
+    assert AlphaMSchedule(1.0, 0.5, 2.0, 2).max_increases == 2  # exactly 2: no extra increase
+    # the last increase lands exactly on the cap, not above it
+    c = AlphaMSchedule(1.0, 0.3, 2.0, 2)
+    vals = [c.observe_episode(r) for r in (1.0, 0.0) * 6]
+    assert vals[1::2] == pytest.approx([1.3, 1.6, 1.9, 2.0, 2.0, 2.0]) and vals[-1] == 2.0 and c.increases == 4
+
+
+@pytest.mark.parametrize("state, message", [
+    ({"alpha_m": 1.0, "increases": -1, "rewards": []}, "increases must be an integer in [0, 4], got -1"),
+    ({"alpha_m": 1.0, "increases": 5, "rewards": []}, "increases must be an integer in [0, 4], got 5"),
+    ({"alpha_m": 1.0, "increases": True, "rewards": []}, "increases must be an integer in [0, 4], got True"),
+    ({"alpha_m": 1.0, "increases": 1.0, "rewards": []}, "increases must be an integer in [0, 4], got 1.0"),
+    ({"alpha_m": 1.5, "increases": 1, "rewards": []},
+     "alpha_m = 1.5 does not follow from 1 increases of psi = 0.3 from alpha_m0 = 1.0 capped at alpha_max = 2.0"),
+    ({"alpha_m": 2.5, "increases": 4, "rewards": []},
+     "alpha_m = 2.5 does not follow from 4 increases of psi = 0.3 from alpha_m0 = 1.0 capped at alpha_max = 2.0"),
+    ({"alpha_m": 0.5, "increases": 0, "rewards": []},
+     "alpha_m = 0.5 does not follow from 0 increases of psi = 0.3 from alpha_m0 = 1.0 capped at alpha_max = 2.0"),
+    ({"alpha_m": 1.0, "increases": 0, "rewards": [1.0, 2.0, 3.0]},
+     "rewards must be at most window = 2 finite values, got 3"),
+    ({"alpha_m": 1.0, "increases": 0, "rewards": [math.inf]}, "rewards must be at most window = 2 finite values, got 1"),
+])
+def test_alpha_m_load_state_errors_are_exact(state, message):
+    with pytest.raises(ValueError) as err:
+        AlphaMSchedule(1.0, 0.3, 2.0, 2).load_state_dict(state)
+    assert str(err.value) == message
+
+
+def test_alpha_m_load_state_accepts_reachable_states():
+    s = AlphaMSchedule(1.0, 0.3, 2.0, 2)
+    s.load_state_dict({"alpha_m": 2.0, "increases": 4, "rewards": [0.5, 0.25]})
+    assert (s.alpha_m, s.increases, list(s._rewards)) == (2.0, 4, [0.5, 0.25])
+    assert type(s.increases) is int and s._rewards.maxlen == 2
+    s.load_state_dict({"alpha_m": 1.0 + 0.3, "increases": np.int64(1), "rewards": []})
+    assert s.alpha_m == 1.3 and s.increases == 1
+
+
+def test_linear_decay_ends_exactly_at_a_end():
+    # 0.3 + (0.05 - 0.3) * 3 / 3 is 0.04999999999999999: from T on the value is a_end itself
+    assert LinearDecay(0.3, 3, 0.05)(3) == 0.05 and LinearDecay(0.3, 3, 0.05)(5) == 0.05

@@ -7,8 +7,8 @@ import pytest
 import torch
 
 from lyap_rl.environments import make_env
-from lyap_rl.verify.smdp import soft_q_star
-from lyap_rl.verify.smdp_env import SMDPEnv, action_centres, action_index
+from lyap_rl.verify.smdp import FiniteSMDP, soft_q_star
+from lyap_rl.verify.smdp_env import SMDPEnv, SMDPEnvConfig, action_centres, action_index
 
 
 def test_action_bins_and_centres():
@@ -194,3 +194,91 @@ def test_monitor_unwraps_a_wrapped_env_and_uses_the_agents_penalty():
     want = soft_q_star(env.unwrapped.mdp, alpha_m=1.0, temperature=float(agent.sac.temperature), gamma=0.8,
                        eps_coef=0.05, tol=1e-12).q
     np.testing.assert_allclose(mon.q_star(agent, 1.0), want, atol=1e-9)
+
+
+# -- exact values by hand --
+
+@pytest.mark.parametrize("kw, message", [
+    ({"n_states": 0}, "n_states must be a finite number >= 1 and <= 1000, got 0"),
+    ({"n_states": 1001}, "n_states must be a finite number >= 1 and <= 1000, got 1001"),
+    ({"n_actions": 0}, "n_actions must be a finite number >= 1 and <= 100, got 0"),
+    ({"n_actions": 101}, "n_actions must be a finite number >= 1 and <= 100, got 101"),
+    ({"n_durations": 1}, "n_durations must be a finite number >= 2 and <= 100, got 1"),
+    ({"n_durations": 101}, "n_durations must be a finite number >= 2 and <= 100, got 101"),
+    ({"mdp_seed": -1}, "mdp_seed must be a finite number >= 0, got -1"),
+    ({"concentration": 0.0}, "concentration must be a finite number > 0, got 0.0"),
+    ({"unit": 0.0}, "unit must be a finite number > 0, got 0.0"),
+    ({"episode_decisions": 0}, "episode_decisions must be a finite number >= 1, got 0"),
+])
+def test_smdp_env_config_errors(kw, message):
+    with pytest.raises(ValueError) as err:
+        SMDPEnvConfig(**kw)
+    assert str(err.value) == message
+
+
+def test_smdp_env_config_bounds_and_defaults():
+    assert SMDPEnvConfig().to_dict() == {"n_states": 4, "n_actions": 2, "n_durations": 3, "mdp_seed": 0,
+                                         "concentration": 1.0, "unit": 0.05, "episode_decisions": 50}
+    for kw in ({"n_states": 1}, {"n_states": 1000}, {"n_actions": 1}, {"n_actions": 100}, {"n_durations": 2},
+               {"n_durations": 100}, {"episode_decisions": 1}):
+        SMDPEnvConfig(**kw)
+    m = SMDPEnvConfig(n_states=3, n_actions=2, n_durations=4, mdp_seed=9, concentration=0.3).mdp()
+    ref = FiniteSMDP.random(3, 2, (1, 2, 3, 4), seed=9, concentration=0.3)
+    np.testing.assert_array_equal(m.P, ref.P)
+    np.testing.assert_array_equal(m.r_task, ref.r_task)
+    np.testing.assert_array_equal(m.durations, [1.0, 2.0, 3.0, 4.0])
+
+
+def test_action_bins_by_hand():
+    np.testing.assert_allclose(action_centres(1), [0.0])
+    np.testing.assert_allclose(action_centres(2), [-0.5, 0.5])
+    # floor((u + 1) A / 2), capped at A - 1, after clipping u to [-1, 1]
+    assert [action_index(u, 4) for u in (-5.0, -1.0, -0.51, -0.5, -0.01, 0.0, 0.49, 0.5, 0.99, 1.0, 5.0)] == \
+        [0, 0, 0, 1, 1, 2, 2, 3, 3, 3, 3]
+    assert action_index(0.3, 1) == 0 and isinstance(action_index(0.3, 2), int)
+
+
+def test_smdp_env_spaces_and_first_steps_by_hand():
+    env = SMDPEnv(n_states=3, n_actions=2, n_durations=3, unit=0.1, mdp_seed=2, episode_decisions=3)
+    assert env.observation_space.shape == (3,) and env.observation_space.dtype == np.float32
+    assert env.observation_space.low.tolist() == [0.0] * 3 and env.observation_space.high.tolist() == [1.0] * 3
+    np.testing.assert_allclose(env.action_space.low, [-1.0, 0.1], rtol=1e-6)
+    np.testing.assert_allclose(env.action_space.high, [1.0, 0.3], rtol=1e-6)
+    with pytest.raises(RuntimeError) as err:
+        env.step(np.array([0.0, 0.1]))
+    assert str(err.value) == "step() called before reset() or after the episode ended; call reset() first"
+    obs, info = env.reset(seed=11)
+    rng = np.random.default_rng(11)  # Gymnasium's np_random for seed 11
+    s = int(rng.integers(3))
+    assert info == {"duration": 0.0, "sim_time": 0.0, "success": False, "state": s}
+    assert obs.dtype == np.float32 and obs.tolist() == np.eye(3)[s].tolist()
+    t = 0.0
+    for i, (u, d, a, k) in enumerate([(0.7, 0.2, 1, 2), (-0.2, 0.1, 0, 1), (0.0, 0.3, 1, 3)]):
+        obs, r, term, trunc, info = env.step(np.array([u, d]))
+        s_next = int(rng.choice(3, p=env.mdp.P[s, a, k - 1]))
+        t += k * 0.1
+        assert r == env.mdp.r_task[s, a, k - 1] and term is False and trunc is (i == 2)
+        assert info == pytest.approx({"duration": k * 0.1, "sim_time": t, "success": False, "state": s_next,
+                                      "action_index": a, "duration_units": k, "requested_duration": d})
+        assert obs.tolist() == np.eye(3)[s_next].tolist()
+        s = s_next
+    with pytest.raises(RuntimeError):
+        env.step(np.array([0.0, 0.1]))
+    obs, info = env.reset(seed=3)
+    assert info["sim_time"] == 0.0 and env.k == 0
+
+
+def test_smdp_env_fixed_rate_and_normalised_durations():
+    env = SMDPEnv(fixed_rate_hz=5.0, unit=0.1, n_durations=3)  # 0.2 s = 2 units
+    assert env.action_space.shape == (1,) and env.durations.fixed_duration == pytest.approx(0.2)
+    env.reset(seed=0)
+    *_, info = env.step(np.array([0.9]))
+    assert info["duration_units"] == 2 and "requested_duration" not in info and info["action_index"] == 1
+    env = SMDPEnv(duration_action="normalised", unit=0.1, n_durations=3)
+    np.testing.assert_allclose(env.action_space.low, [-1.0, -1.0])
+    env.reset(seed=0)
+    *_, info = env.step(np.array([0.0, 1.0]))  # D = 1 in [-1, 1] is D_max = 0.3 s
+    assert info["duration_units"] == 3 and info["requested_duration"] == pytest.approx(0.3)
+    with pytest.raises(ValueError) as err:
+        SMDPEnv(option={"kind": "rbf"})
+    assert str(err.value) == "option: the finite SMDP has discrete actions; options (CTCO) do not apply to it"
