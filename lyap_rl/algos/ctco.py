@@ -45,8 +45,7 @@ from ..nets import LOG_STD_MIN, LOG_STD_MAX, TwinCritic, float32_layer, gaussian
 from ..options import OptionSpec
 from ..rewards import ctco_option_reward
 from .agent import Agent
-from .sac_core import PolicyAverage, SoftActorCritic, _adam, _constant, _diagnostics, clip_gradients, critic_loss_fn, \
-    resolve_device, step_actor, step_schedulers
+from .sac_core import SoftActorCritic
 
 
 def sigmoid_log_det(d: torch.Tensor) -> torch.Tensor:
@@ -110,83 +109,60 @@ class CTCOActor(nn.Module):
         return (gauss - sigmoid_log_det(d)).sum(-1) - math.log(d_max - d_min)
 
 
-class CTCOLearner:
-    """Networks, optimisers and the update of CTCO (the ``agent.sac`` of a :class:`CTCO` agent)."""
+class CTCOLearner(SoftActorCritic):
+    """Networks, optimisers and the update of CTCO (the ``agent.sac`` of a :class:`CTCO` agent): the shared soft
+    actor-critic with CTCO's actor and target actor, two temperatures, its target and its two-head actor loss
+    (module docstring); everything else (the order of the steps, optimisers, schedules, policy average,
+    checkpoint) is :class:`~lyap_rl.algos.sac_core.SoftActorCritic`'s."""
+
+    _STATE = ("actor", "actor_target", "critic", "critic_target", "actor_opt", "critic_opt")
+    _TEMPERATURE_KEY = "log_alphas"
 
     def __init__(self, obs_dim: int, z_dim: int, cfg: CTCOConfig, seed: int) -> None:
-        self.cfg = cfg
-        self.device = resolve_device(cfg.device)
-        torch.manual_seed(seed)
-        self.actor = CTCOActor(obs_dim, z_dim, cfg.hidden).to(self.device)
-        self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
-        self.critic = TwinCritic(obs_dim, z_dim + 1, cfg.hidden, layer_norm=cfg.critic_layer_norm).to(self.device)
-        self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
-        self.auto_temperature = cfg.temperature == "auto"
-        t0 = cfg.init_temperature if self.auto_temperature else float(cfg.temperature)
-        self.log_alphas = torch.full((2,), math.log(t0), device=self.device, requires_grad=self.auto_temperature)
-        groups = [{"params": list(self.actor.parameters()), "lr": cfg.actor_lr}]
-        if self.auto_temperature:  # as in the shared SAC: one backward, one step (see sac_core)
-            groups.append({"params": [self.log_alphas], "lr": cfg.temperature_lr})
-        self.actor_opt = _adam(groups, cfg.actor_lr)
-        self.critic_opt = _adam(self.critic.parameters(), cfg.critic_lr)
-        z_target = float(-z_dim if cfg.target_entropy is None else cfg.target_entropy)
-        self.target_entropies = torch.tensor([z_target, cfg.target_entropy_duration], device=self.device)
-        self.generator = torch.Generator(device=self.device).manual_seed(seed + 1)
         self.z_dim = z_dim
-        from ..schedules import trainer_step_sizes
+        super().__init__(obs_dim, z_dim, None, cfg, seed)
 
-        steps = trainer_step_sizes(cfg)
-        self.lr_schedulers = [
-            torch.optim.lr_scheduler.LambdaLR(self.actor_opt, [steps["actor"].factor(cfg.actor_lr)]
-                                              + [_constant] * (len(groups) - 1)),
-            torch.optim.lr_scheduler.LambdaLR(self.critic_opt, steps["critic"].factor(cfg.critic_lr)),
-        ]
-        self._decaying = cfg.lr_decay_power_actor > 0 or cfg.lr_decay_power_critic > 0
-        self._critic_params = list(self.critic.parameters())
-        self._pairs = [(list(self.critic_target.parameters()), self._critic_params, cfg.tau),
-                       (list(self.actor_target.parameters()), list(self.actor.parameters()), cfg.target_actor_tau)]
-        self.policy_average = PolicyAverage(self.actor, cfg.policy_average_rate)
+    def _build_networks(self, obs_dim: int, z_dim: int, duration_bounds: None) -> None:
+        self.actor = CTCOActor(obs_dim, z_dim, self.cfg.hidden).to(self.device)
+        self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
+        self.critic = TwinCritic(obs_dim, z_dim + 1, self.cfg.hidden,
+                                 layer_norm=self.cfg.critic_layer_norm).to(self.device)
 
-    policy = SoftActorCritic.policy
+    def _init_temperatures(self, t0: float) -> None:
+        # (alpha, alpha_D): the option's and the duration's, targets -z_dim and target_entropy_duration
+        self.log_temperature = torch.full((2,), math.log(t0), device=self.device, requires_grad=self.auto_temperature)
+        z_target = float(-self.z_dim if self.cfg.target_entropy is None else self.cfg.target_entropy)
+        self.target_entropies = torch.tensor([z_target, self.cfg.target_entropy_duration], device=self.device)
+
+    def _extra_targets(self) -> list[tuple[list, list, float]]:
+        return [(list(self.actor_target.parameters()), list(self.actor.parameters()), self.cfg.target_actor_tau)]
+
+    @property
+    def log_alphas(self) -> torch.Tensor:
+        """``(log alpha, log alpha_D)`` (the shared learner's :attr:`log_temperature`)."""
+        return self.log_temperature
 
     @property
     def temperature(self) -> float:
         """The option's temperature alpha (the duration's is ``temperatures[1]``)."""
-        return float(self.log_alphas.detach()[0].exp())
+        return float(self.log_temperature.detach()[0].exp())
 
     @property
     def temperatures(self) -> tuple[float, float]:
-        a = self.log_alphas.detach().exp()
+        a = self.log_temperature.detach().exp()
         return float(a[0]), float(a[1])
 
-    mixed = SoftActorCritic.mixed
-    q_value = SoftActorCritic.q_value
+    def _soft_target(self, reward: torch.Tensor, discount: torch.Tensor, terminated: torch.Tensor,
+                     next_obs: torch.Tensor) -> torch.Tensor:
+        alphas = self.log_temperature.detach().exp()
+        next_y, next_lz, next_ly = self.actor_target(next_obs, False, self.generator)
+        q_next = self.critic_target(next_obs, next_y).min(0).values
+        soft_v = q_next - alphas[0] * next_lz - alphas[1] * next_ly
+        return reward + discount * (1.0 - terminated) * soft_v
 
-    act = SoftActorCritic.act  # normalised [z, y]: the same sampling of actor, average or given network
-
-    def update(self, obs: torch.Tensor, action: torch.Tensor, reward: torch.Tensor, discount: torch.Tensor,
-               terminated: torch.Tensor, next_obs: torch.Tensor) -> torch.Tensor:
-        """One step of critic, actor (both heads), temperatures and both targets.
-
-        Returns the shared learner's :data:`~lyap_rl.algos.sac_core.LOSS_NAMES` (detached, CPU).
-        """
-        alphas = self.log_alphas.detach().exp()
-        with self.mixed():
-            with torch.no_grad():
-                next_y, next_lz, next_ly = self.actor_target(next_obs, False, self.generator)
-                q_next = self.critic_target(next_obs, next_y).min(0).values
-                soft_v = q_next - alphas[0] * next_lz - alphas[1] * next_ly
-                target = reward + discount * (1.0 - terminated) * soft_v
-            q = self.critic(obs, action)
-        critic_loss = critic_loss_fn(q, target, self.cfg.critic_loss, self.cfg.huber_delta)
-        diag = _diagnostics(q, target)
-        self.critic_opt.zero_grad(set_to_none=True)
-        critic_loss.backward()
-        clip_gradients(self._critic_params, self.cfg.max_grad_norm)
-        self.critic_opt.step()
-
-        for p in self._critic_params:
-            p.requires_grad_(False)
+    def _actor_losses(self, obs: torch.Tensor, action: torch.Tensor
+                      ) -> tuple[torch.Tensor, torch.Tensor | None, torch.Tensor]:
+        alphas = self.log_temperature.detach().exp()
         z_dim = self.z_dim
         with self.mixed():
             if self.cfg.policy_reg > 0:
@@ -199,35 +175,9 @@ class CTCOLearner:
         if self.cfg.policy_reg > 0:
             actor_loss = actor_loss + gaussian_regulariser(*gaussian, self.cfg.policy_reg)
         logps = torch.stack([lz.detach(), ly.detach()], dim=-1)  # (batch, 2)
-        temp_loss = (-(self.log_alphas * (logps + self.target_entropies)).mean(0).sum()
+        temp_loss = (-(self.log_temperature * (logps + self.target_entropies)).mean(0).sum()
                      if self.auto_temperature else None)
-        step_actor(self.actor_opt, actor_loss, temp_loss, self._critic_params, self.cfg.max_grad_norm)
-        self.policy_average.step()
-        with torch.no_grad():
-            for targets, sources, tau in self._pairs:
-                torch._foreach_lerp_(targets, sources, tau)
-        step_schedulers(self.lr_schedulers, self._decaying)
-        if temp_loss is None:
-            temp_loss = torch.zeros((), device=self.device)
-        entropy = -(logps.sum(-1)).mean()
-        return torch.stack([critic_loss.detach(), actor_loss.detach(), temp_loss.detach(), entropy, *diag]).cpu()
-
-    def state_dict(self) -> dict:
-        return {"actor": self.actor.state_dict(), "actor_target": self.actor_target.state_dict(),
-                "critic": self.critic.state_dict(), "critic_target": self.critic_target.state_dict(),
-                "actor_opt": self.actor_opt.state_dict(), "critic_opt": self.critic_opt.state_dict(),
-                "log_alphas": self.log_alphas.detach().clone(), "generator": self.generator.get_state(),
-                "lr_schedulers": [s.state_dict() for s in self.lr_schedulers], **self.policy_average.state_dict()}
-
-    def load_state_dict(self, state: dict) -> None:
-        for name in ("actor", "actor_target", "critic", "critic_target", "actor_opt", "critic_opt"):
-            getattr(self, name).load_state_dict(state[name])
-        self.policy_average.load_state_dict(state)
-        with torch.no_grad():
-            self.log_alphas.copy_(state["log_alphas"])
-        self.generator.set_state(state["generator"])
-        for sched, st in zip(self.lr_schedulers, state["lr_schedulers"]):
-            sched.load_state_dict(st)
+        return actor_loss, temp_loss, -(logps.sum(-1)).mean()
 
 
 class CTCO(Agent):

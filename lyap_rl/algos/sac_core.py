@@ -158,6 +158,12 @@ def mixed_precision(device: torch.device, precision: str) -> contextlib.Abstract
 class SoftActorCritic:
     """Networks, optimisers and the update of soft actor-critic.
 
+    A variant (CTCO's learner, :class:`lyap_rl.algos.ctco.CTCOLearner`) overrides only what differs: its
+    networks (:meth:`_build_networks`), temperatures and entropy targets (:meth:`_init_temperatures`), extra
+    Polyak targets (:meth:`_extra_targets`), the soft Bellman target (:meth:`_soft_target`) and the actor and
+    temperature losses (:meth:`_actor_losses`); the update's order of steps, the optimisers, the schedules,
+    the policy average and the checkpoint are this class's.
+
     Parameters
     ----------
     obs_dim, ctrl_dim
@@ -170,18 +176,21 @@ class SoftActorCritic:
         Seeds network initialisation and the policy's sampling noise.
     """
 
+    #: the modules and optimisers a checkpoint holds, in its order
+    _STATE: tuple[str, ...] = ("actor", "critic", "critic_target", "actor_opt", "critic_opt")
+    #: the checkpoint's key of :attr:`log_temperature`
+    _TEMPERATURE_KEY = "log_temperature"
+
     def __init__(self, obs_dim: int, ctrl_dim: int, duration_bounds: tuple[float, float] | None,
                  cfg: SACConfig, seed: int) -> None:
         self.cfg = cfg
         self.device = resolve_device(cfg.device)
-        torch.manual_seed(seed)
-        self.actor = Actor(obs_dim, ctrl_dim, cfg.hidden, duration_bounds).to(self.device)
-        self.critic = TwinCritic(obs_dim, self.actor.act_dim, cfg.hidden,
-                                 layer_norm=cfg.critic_layer_norm).to(self.device)
+        torch.manual_seed(seed)  # network initialisation draws from the global stream, in construction order
+        self._build_networks(obs_dim, ctrl_dim, duration_bounds)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
         self.auto_temperature = cfg.temperature == "auto"
         t0 = cfg.init_temperature if self.auto_temperature else float(cfg.temperature)
-        self.log_temperature = torch.tensor(math.log(t0), device=self.device, requires_grad=self.auto_temperature)
+        self._init_temperatures(t0)
         # The temperature is a second parameter group of the actor's Adam: its loss uses log pi detached and
         # the actor loss uses the temperature detached, so one backward and one step give exactly the two
         # separate updates, at the cost of one optimiser call.
@@ -190,7 +199,6 @@ class SoftActorCritic:
             groups.append({"params": [self.log_temperature], "lr": cfg.temperature_lr})
         self.actor_opt = _adam(groups, cfg.actor_lr)
         self.critic_opt = _adam(self.critic.parameters(), cfg.critic_lr)
-        self.target_entropy = float(-self.actor.act_dim if cfg.target_entropy is None else cfg.target_entropy)
         self.generator = torch.Generator(device=self.device).manual_seed(seed + 1)
         from ..schedules import trainer_step_sizes
 
@@ -203,8 +211,58 @@ class SoftActorCritic:
         # constant rates (the default): stepping LambdaLR would only rewrite the same lr every update
         self._decaying = cfg.lr_decay_power_actor > 0 or cfg.lr_decay_power_critic > 0
         self._critic_params = list(self.critic.parameters())
-        self._target_params = list(self.critic_target.parameters())
+        # (target parameters, source parameters, Polyak rate) of every target network
+        self._targets = [(list(self.critic_target.parameters()), self._critic_params, cfg.tau),
+                         *self._extra_targets()]
         self.policy_average = PolicyAverage(self.actor, cfg.policy_average_rate)
+
+    # -- what a variant overrides ----------------------------------------------------------------------------
+
+    def _build_networks(self, obs_dim: int, ctrl_dim: int, duration_bounds: tuple[float, float] | None) -> None:
+        """Set :attr:`actor` and :attr:`critic` (the critic's target is copied from it afterwards)."""
+        self.actor = Actor(obs_dim, ctrl_dim, self.cfg.hidden, duration_bounds).to(self.device)
+        self.critic = TwinCritic(obs_dim, self.actor.act_dim, self.cfg.hidden,
+                                 layer_norm=self.cfg.critic_layer_norm).to(self.device)
+
+    def _init_temperatures(self, t0: float) -> None:
+        """Set :attr:`log_temperature` (learned if ``cfg.temperature == "auto"``) and the entropy target,
+        ``-act_dim`` unless ``cfg.target_entropy`` is given."""
+        self.log_temperature = torch.tensor(math.log(t0), device=self.device, requires_grad=self.auto_temperature)
+        act_dim = self.actor.act_dim
+        self.target_entropy = float(-act_dim if self.cfg.target_entropy is None else self.cfg.target_entropy)
+
+    def _extra_targets(self) -> list[tuple[list, list, float]]:
+        """Polyak targets besides the critic's: ``(target params, source params, rate)`` each (none here)."""
+        return []
+
+    def _soft_target(self, reward: torch.Tensor, gamma: torch.Tensor, terminated: torch.Tensor,
+                     next_obs: torch.Tensor) -> torch.Tensor:
+        """The critic's target ``r + gamma (1 - terminated) (min_j Q'_j(s', a') - T log pi(a'|s'))``,
+        ``a' ~ pi(.|s')`` (:func:`soft_target`); called without gradients, inside :meth:`mixed`."""
+        temp = self.log_temperature.detach().exp()
+        next_a, next_logp = self.actor(next_obs, False, self.generator)
+        q_next = self.critic_target(next_obs, next_a).min(0).values
+        return soft_target(reward, gamma, terminated, q_next, next_logp, temp)
+
+    def _actor_losses(self, obs: torch.Tensor, action: torch.Tensor
+                      ) -> tuple[torch.Tensor, torch.Tensor | None, torch.Tensor]:
+        """``(actor loss, temperature loss or None, entropy estimate)`` on a batch, the critic frozen:
+        ``E[T log pi(a|s) - min_j Q_j(s, a)]`` with ``a`` reparameterised, ``-log T (log pi + H)``."""
+        temp = self.log_temperature.detach().exp()
+        with self.mixed():
+            if self.cfg.policy_reg > 0:
+                a, logp, gaussian = self.actor(obs, False, self.generator, return_gaussian=True)
+            else:
+                a, logp = self.actor(obs, False, self.generator)
+            q_pi = self.critic(obs, a).min(0).values
+        actor_loss = (temp * logp - q_pi).mean()
+        if self.cfg.policy_reg > 0:
+            actor_loss = actor_loss + gaussian_regulariser(*gaussian, self.cfg.policy_reg)
+        logp_d = logp.detach()
+        temp_loss = -(self.log_temperature * (logp_d + self.target_entropy)).mean() if self.auto_temperature else None
+        return actor_loss, temp_loss, -logp_d.mean()
+
+    # -- shared ------------------------------------------------------------------------------------------------
 
     @property
     def policy(self) -> torch.nn.Module:
@@ -240,7 +298,7 @@ class SoftActorCritic:
 
     def update(self, obs: torch.Tensor, action: torch.Tensor, reward: torch.Tensor, gamma: torch.Tensor,
                terminated: torch.Tensor, next_obs: torch.Tensor) -> torch.Tensor:
-        """One gradient step of critic, actor and temperature.
+        """One gradient step of critic, actor and temperature, then the targets and the schedules.
 
         Returns
         -------
@@ -248,12 +306,9 @@ class SoftActorCritic:
             ``[critic_loss, actor_loss, temperature_loss, entropy_estimate, q_mean, td_abs]`` (detached):
             see :data:`LOSS_NAMES`.
         """
-        temp = self.log_temperature.detach().exp()
         with self.mixed():
             with torch.no_grad():
-                next_a, next_logp = self.actor(next_obs, False, self.generator)
-                q_next = self.critic_target(next_obs, next_a).min(0).values
-                y = soft_target(reward, gamma, terminated, q_next, next_logp, temp)
+                y = self._soft_target(reward, gamma, terminated, next_obs)
             q = self.critic(obs, action)
         critic_loss = critic_loss_fn(q, y, self.cfg.critic_loss, self.cfg.huber_delta)
         diag = _diagnostics(q, y)
@@ -264,48 +319,30 @@ class SoftActorCritic:
 
         for p in self._critic_params:
             p.requires_grad_(False)
-        with self.mixed():
-            if self.cfg.policy_reg > 0:
-                a, logp, gaussian = self.actor(obs, False, self.generator, return_gaussian=True)
-            else:
-                a, logp = self.actor(obs, False, self.generator)
-            q_pi = self.critic(obs, a).min(0).values
-        actor_loss = (temp * logp - q_pi).mean()
-        if self.cfg.policy_reg > 0:
-            actor_loss = actor_loss + gaussian_regulariser(*gaussian, self.cfg.policy_reg)
-        logp_d = logp.detach()
-        temp_loss = -(self.log_temperature * (logp_d + self.target_entropy)).mean() if self.auto_temperature else None
+        actor_loss, temp_loss, entropy = self._actor_losses(obs, action)
         step_actor(self.actor_opt, actor_loss, temp_loss, self._critic_params, self.cfg.max_grad_norm)
         self.policy_average.step()
         with torch.no_grad():
-            torch._foreach_lerp_(self._target_params, self._critic_params, self.cfg.tau)
+            for targets, sources, tau in self._targets:
+                torch._foreach_lerp_(targets, sources, tau)
         step_schedulers(self.lr_schedulers, self._decaying)
         if temp_loss is None:
             temp_loss = torch.zeros((), device=self.device)
-        return torch.stack([critic_loss.detach(), actor_loss.detach(), temp_loss.detach(), -logp_d.mean(), *diag]).cpu()
+        return torch.stack([critic_loss.detach(), actor_loss.detach(), temp_loss.detach(), entropy, *diag]).cpu()
 
     def state_dict(self) -> dict:
-        return {
-            "actor": self.actor.state_dict(),
-            "critic": self.critic.state_dict(),
-            "critic_target": self.critic_target.state_dict(),
-            "actor_opt": self.actor_opt.state_dict(),
-            "critic_opt": self.critic_opt.state_dict(),
-            "log_temperature": self.log_temperature.detach().clone(),
-            "generator": self.generator.get_state(),
-            "lr_schedulers": [s.state_dict() for s in self.lr_schedulers],
-            **self.policy_average.state_dict(),
-        }
+        state = {name: getattr(self, name).state_dict() for name in self._STATE}
+        state[self._TEMPERATURE_KEY] = self.log_temperature.detach().clone()
+        state["generator"] = self.generator.get_state()
+        state["lr_schedulers"] = [s.state_dict() for s in self.lr_schedulers]
+        return {**state, **self.policy_average.state_dict()}
 
     def load_state_dict(self, state: dict) -> None:
-        self.actor.load_state_dict(state["actor"])
+        for name in self._STATE:
+            getattr(self, name).load_state_dict(state[name])
         self.policy_average.load_state_dict(state)
-        self.critic.load_state_dict(state["critic"])
-        self.critic_target.load_state_dict(state["critic_target"])
-        self.actor_opt.load_state_dict(state["actor_opt"])
-        self.critic_opt.load_state_dict(state["critic_opt"])
         with torch.no_grad():
-            self.log_temperature.copy_(state["log_temperature"])
+            self.log_temperature.copy_(state[self._TEMPERATURE_KEY])
         self.generator.set_state(state["generator"])
         for sched, st in zip(self.lr_schedulers, state["lr_schedulers"]):
             sched.load_state_dict(st)
