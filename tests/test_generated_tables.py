@@ -1,7 +1,11 @@
-"""Every generated table in the README and the docs is what ``lyap-rl report --readme`` writes from its
-committed summary: no figure in a table was copied or edited by hand, and none went stale."""
+"""Every generated table in the README and the docs is what ``lyap-rl report --readme`` (or a benchmark script's
+``--fill``) writes from its committed summary: no figure in a table was copied or edited by hand, and none went
+stale."""
 
+import importlib
+import json
 import re
+import sys
 from pathlib import Path
 
 import pytest
@@ -38,13 +42,20 @@ BLOCKS = {("README.md", "sweep-table"): ("paper", "headline"),
              for b in STABILITY}}
 
 
-# (page, block) -> (benchmark script in examples/benchmarks, its results file): blocks its ``tables`` writes
-BENCH = ROOT / "examples" / "benchmarks"
-BENCH_BLOCKS = {("README.md", "self-triggered-table"): ("bench_self_triggered", "self-triggered/results.json"),
-                ("docs/racing.md", "racing-drivers-table"): ("bench_self_triggered", "self-triggered/results.json",
-                                                             "racing"),
-                ("docs/triggering.md", "self-triggered-table"): ("bench_self_triggered",
-                                                                  "self-triggered/results.json")}
+
+
+def _bench(script: str):
+    path = str(ROOT / "examples" / "benchmarks")
+    sys.path.insert(0, path)
+    try:
+        return importlib.import_module(script)
+    finally:
+        sys.path.remove(path)
+
+
+# blocks a benchmark script writes (its PAGES: page, block, part) from its committed results
+SELF_TRIGGERED = _bench("bench_self_triggered")
+BENCH_BLOCKS = {(page, block): part for page, block, part in SELF_TRIGGERED.PAGES}
 
 
 def _blocks(page: Path) -> dict[str, str]:
@@ -60,17 +71,8 @@ def test_every_generated_block_is_bound_to_its_summary():
 
 @pytest.mark.parametrize("page, block", sorted(BENCH_BLOCKS), ids=lambda x: str(x))
 def test_a_benchmark_block_equals_the_tables_of_its_results(page, block):
-    import importlib
-    import json
-    import sys
-
-    script, results, *part = BENCH_BLOCKS[(page, block)]
-    sys.path.insert(0, str(BENCH))
-    try:
-        mod = importlib.import_module(script)
-    finally:
-        sys.path.remove(str(BENCH))
-    assert _blocks(ROOT / page)[block] == mod.tables(json.loads((RESULTS / results).read_text()), *part)
+    results = json.loads((SELF_TRIGGERED.RESULTS / "results.json").read_text())
+    assert _blocks(ROOT / page)[block] == SELF_TRIGGERED.tables(results, BENCH_BLOCKS[(page, block)])
 
 
 @pytest.mark.parametrize("page, block", sorted(BLOCKS), ids=lambda x: str(x))

@@ -110,19 +110,15 @@ def point_mass(episodes: int = 20, seed: int = 12345) -> dict:
 
 def learners(folder: Path) -> dict:
     """The final policies' evaluation summaries per method and seed, from a point-mass sweep folder."""
+    from lyap_rl.report import inventory
+
     out: dict[str, dict] = {}
-    for run in sorted((Path(folder) / "runs").iterdir()):
-        f = run / "sweep_eval.json"
-        if not f.exists():
-            continue
-        rec = json.loads(f.read_text())
-        s = rec["final"]["summary"] if "summary" in rec.get("final", {}) else rec["final"]
-        algo, seed = run.name.split("-")[0], int(run.name.rsplit("-s", 1)[1])
-        row = out.setdefault(algo, {"seeds": [], "success_rate": [], "mean_energy": [], "mean_return": [],
-                                    "mean_sim_time": []})
-        row["seeds"].append(seed)
-        for k in ("success_rate", "mean_energy", "mean_return", "mean_sim_time"):
-            row[k].append(s[k])
+    keys = ("success_rate", "mean_energy", "mean_return", "mean_sim_time")
+    for r in sorted((r for r in inventory(folder).runs if r.final is not None), key=lambda r: (r.method, r.seed)):
+        row = out.setdefault(r.method, {"seeds": [], **{k: [] for k in keys}})
+        row["seeds"].append(r.seed)
+        for k in keys:
+            row[k].append(r.final["summary"][k])
     return out
 
 
@@ -137,7 +133,7 @@ def tables(res: dict, part: str = "all") -> str:
     if part not in ("all", "racing", "point_mass"):
         raise ValueError(f"part must be 'all', 'racing' or 'point_mass', got {part!r}")
     racing_lines = ["| racing driver | laps | lap time (s) | decisions per lap | holds shortened | above envelope |",
-             "|---|---|---|---|---|---|"]
+                    "|---|---|---|---|---|---|"]
     for name, r in res["racing"].items():
         n, k = len(r["seeds"]), sum(r["lap_completed"])
         sh = _ms(r["shortened"]) if "shortened" in r else "-"
@@ -147,8 +143,8 @@ def tables(res: dict, part: str = "all") -> str:
     for name, r in res["point_mass"].items():
         if name == "periodic_bound":
             continue
-        lines.append(f"| {name} | 1 ({r.get('episodes', 20)} episodes) | {r['success_rate']:.2f} | {r['mean_energy']:.2f} | {r['mean_return']:.2f} "
-                     f"| {r['mean_sim_time']:.2f} |")
+        lines.append(f"| {name} | 1 ({r['episodes']} episodes) | {r['success_rate']:.2f} | {r['mean_energy']:.2f} "
+                     f"| {r['mean_return']:.2f} | {r['mean_sim_time']:.2f} |")
     for name, r in res.get("learners", {}).items():
         lines.append(f"| {name} (final policy) | {len(r['seeds'])} seeds | {_ms(r['success_rate'])} | "
                      f"{_ms(r['mean_energy'])} | {_ms(r['mean_return'])} | {_ms(r['mean_sim_time'])} |")
@@ -166,18 +162,11 @@ PAGES = (("README.md", "self-triggered-table", "all"), ("docs/triggering.md", "s
 
 
 def fill_pages(res: dict, root: Path = ROOT) -> None:
-    """Write :func:`tables` of ``res`` between the ``<!-- BLOCK:begin -->`` / ``<!-- BLOCK:end -->`` markers of
-    :data:`PAGES` (atomically)."""
-    from lyap_rl.io import atomic_write_text
+    """Write :func:`tables` of ``res`` into the blocks of :data:`PAGES` (:func:`lyap_rl.report.fill_block`)."""
+    from lyap_rl.report import fill_block
 
     for page, block, part in PAGES:
-        path = root / page
-        text = path.read_text()
-        begin, end = f"<!-- {block}:begin -->", f"<!-- {block}:end -->"
-        if begin not in text or end not in text:
-            raise ValueError(f"{page}: no {begin} ... {end} block to fill")
-        head, rest = text.split(begin, 1)
-        atomic_write_text(path, f"{head}{begin}\n{tables(res, part)}\n{end}{rest.split(end, 1)[1]}")
+        fill_block(root / page, block, tables(res, part))
 
 
 def main() -> None:

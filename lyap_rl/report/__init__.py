@@ -37,7 +37,7 @@ from .tables import (
     headline_table, returns_table, stability_table, paired_table, seed_level_table, TABLES, episodes_table,
     runs_section, write_report,
 )
-from .readme import read_summary, update_readme
+from .readme import fill_block, read_summary, update_readme
 
 __all__ = [
     'METRICS_REPORTED', 'FAILURE_AWARE', 'EPISODE_METRICS', 'LOWER_IS_BETTER', 'REFERENCE', 'BOOTSTRAP_REPS',
@@ -46,5 +46,5 @@ __all__ = [
     'first_success', 'stays_lapped', 'lap_rate_after_first_lap', 'stability', 'paired_with_actor',
     'failure_points', 'snapshot_table', 'best_episodes', 'build_report', 'plot_learning_curves', 'plot_boxes',
     'plot_duration_maps', 'headline_table', 'returns_table', 'stability_table', 'paired_table', 'seed_level_table',
-    'TABLES', 'episodes_table', 'runs_section', 'write_report', 'read_summary', 'update_readme',
+    'TABLES', 'episodes_table', 'runs_section', 'write_report', 'fill_block', 'read_summary', 'update_readme',
 ]

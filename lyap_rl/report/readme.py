@@ -8,6 +8,19 @@ from typing import Any
 from ..io import atomic_write_text, read_json
 from .tables import TABLES
 
+
+def fill_block(page: str | Path, block: str, content: str) -> None:
+    """Replace what lies between ``<!-- BLOCK:begin -->`` and ``<!-- BLOCK:end -->`` in ``page`` by ``content``
+    (atomically); ValueError naming the page if it has no such block."""
+    begin, end = f"<!-- {block}:begin -->", f"<!-- {block}:end -->"
+    text = Path(page).read_text()
+    if begin not in text or end not in text:
+        raise ValueError(f"{page}: no {begin} ... {end} block to fill")
+    head, rest = text.split(begin, 1)
+    _, tail = rest.split(end, 1)
+    atomic_write_text(page, f"{head}{begin}\n{content}\n{end}{tail}")
+
+
 def read_summary(path: str | Path, env: str | None = None) -> dict[str, Any]:
     """A ``summary.json`` written by :func:`write_report`; ValueError (one line) for any other JSON."""
     summary = read_json(path, "sweep summary")
@@ -25,11 +38,5 @@ def update_readme(summary_path: str | Path, readme: str | Path, env: str = "raci
     ``table`` (:data:`TABLES`: ``"headline"`` or ``"stability"``) of ``summary_path``."""
     if table not in TABLES:
         raise ValueError(f"table must be one of {sorted(TABLES)}, got {table!r}")
-    begin, end = f"<!-- {block}:begin -->", f"<!-- {block}:end -->"
     summary = read_summary(summary_path, env)
-    text = Path(readme).read_text()
-    if begin not in text or end not in text:
-        raise ValueError(f"{readme}: no {begin} ... {end} block to fill")
-    head, rest = text.split(begin, 1)
-    _, tail = rest.split(end, 1)
-    atomic_write_text(readme, f"{head}{begin}\n{TABLES[table](summary, env)}\n{end}{tail}")
+    fill_block(readme, block, TABLES[table](summary, env))
