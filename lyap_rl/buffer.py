@@ -50,10 +50,9 @@ class ReplayBuffer:
         return {k: v[idx] for k, v in self.data.items()}
 
     def state_dict(self) -> dict:
-        """The filled part as torch tensors sharing the arrays' memory (no copy). ``torch.save`` writes
-        tensor storages directly, while pickling numpy arrays copies them: measured on 1M racing
-        transitions (``examples/benchmarks/bench_memory.py``), the peak RSS while saving fell from
-        5.2 GB to 1.05 GB, that of the filled buffer (719 MiB) plus the process."""
+        """The filled part as torch tensors sharing the arrays' memory (no copy): ``torch.save`` writes
+        tensor storages directly, while pickling numpy arrays copies them, so saving a full buffer does
+        not double the process's memory (``examples/benchmarks/bench_memory.py`` measures it)."""
         return {"pos": self.pos, "size": self.size,
                 **{k: torch.from_numpy(v[: self.size]) for k, v in self.data.items()}}
 

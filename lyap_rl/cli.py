@@ -124,49 +124,40 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    """Evaluate several runs on the same episode seeds; descriptives and paired tests against the first."""
-    import numpy as np
-
+    """Evaluate several runs on the same episode seeds and compare them with the first
+    (:func:`lyap_rl.report.compare_policies`)."""
     from .evaluate import evaluate
     from .io import write_json
-    from .stats import describe, paired_test
+    from .report import compare_policies
+    from .report.records import time_limit_of
     from .train import load_agent
 
     out_path = Path(args.out)
     if out_path.is_dir():
         raise ValueError(f"--out {out_path} is a folder; give a file name such as compare.json")
+    loaded = {run: load_agent(run, args.best) for run in args.run_dirs}  # a bad folder fails before any evaluation
+    limits = {run: time_limit_of(tr.env_name, tr.env_kwargs) for run, (_, _, tr) in loaded.items()}
+    stated = {t for t in limits.values() if math.isfinite(t)}
+    if len(stated) > 1:
+        for _, env, _ in loaded.values():
+            env.close()
+        raise ValueError(f"run_dirs must share one episode time limit to be compared episode by episode, got {limits}")
+    # the time to finish needs the limit a failure is counted at; a task whose settings state none has no such figure
+    limit = stated.pop() if stated and all(math.isfinite(t) for t in limits.values()) else None
     results = {}
-    for run in args.run_dirs:  # load every run first: a bad folder fails before any evaluation
-        results[run] = load_agent(run, args.best)
-    for run, (agent, env, _) in results.items():
+    for run, (agent, env, _) in loaded.items():
         try:
             results[run] = evaluate(agent, env, args.episodes, seed=args.seed)
         finally:
             env.close()
-    ref = args.run_dirs[0]
-    out = {"episodes": args.episodes, "seed": args.seed, "reference": ref, "runs": {}}
-    rows = []
-    nan = float("nan")
-    for run, res in results.items():
-        entry = {"success_rate": res.success_rate}
-        ok = res.successes()
-        for metric, get in (("energy", lambda e: e.energy), ("time", lambda e: e.success_time)):
-            if len(ok) >= 2:
-                entry[metric] = describe(np.array([get(e) for e in ok])).__dict__
-            # pairs: episodes in which both this run and the reference succeeded
-            both = [(get(x), get(y)) for x, y in zip(res.episodes, results[ref].episodes) if x.success and y.success]
-            if run != ref and len(both) >= 2:
-                a, b = np.array(both).T
-                entry[f"{metric}_vs_reference"] = paired_test(a, b).to_dict()
-        out["runs"][run] = entry
-        e, t = entry.get("energy", {}), entry.get("time", {})
-        rows.append({"run": run, "success": f"{res.success_rate * 100:.0f}%", "energy": e.get("mean", nan),
-                     "energy_sd": e.get("sd", nan), "time": t.get("mean", nan), "time_sd": t.get("sd", nan),
-                     "p_energy": entry.get("energy_vs_reference", {}).get("p_value", nan),
-                     "p_time": entry.get("time_vs_reference", {}).get("p_value", nan)})
-    write_json(out_path, out)
-    print(format_table(rows, ["run", "success", "energy", "energy_sd", "time", "time_sd", "p_energy", "p_time"]))
-    print(f"energy and time per success; paired t-tests against {ref} on episodes both succeeded in -> {out_path}")
+    comparison = compare_policies(results, args.run_dirs[0], time_limit=limit, seed=args.seed)
+    write_json(out_path, comparison.to_dict())
+    print(comparison.table())
+    finish = (f"time to finish, a failure at the {limit:g} s limit" if limit is not None
+              else "no time to finish: the task's settings state no time limit")
+    print(f"p: paired t-test / Wilcoxon signed-rank against {args.run_dirs[0]}, over every episode ({finish}) and "
+          f"over the episodes both succeeded in (energy); these {args.episodes} episodes compare these policies, "
+          f"not their methods -> {out_path}")
     return 0
 
 
@@ -256,7 +247,7 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--video", default=None, metavar="PATH",
                    help="also render one episode (racing) to PATH (.gif; .mp4 with imageio-ffmpeg), D on each frame")
     e.set_defaults(func=cmd_evaluate)
-    c = sub.add_parser("compare", help="evaluate runs on the same seeds; descriptives and paired t-tests")
+    c = sub.add_parser("compare", help="evaluate policies on the same episodes; successes, time to finish, paired tests vs the first")
     c.add_argument("run_dirs", nargs="+", help="run folders; the first is the reference")
     c.add_argument("--episodes", type=_int_at_least(1), default=30)
     c.add_argument("--seed", type=_int_at_least(0), default=12345)

@@ -31,8 +31,7 @@ LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0
 
 def relu() -> nn.Module:
     """An in-place ReLU. Each hidden layer's output is fresh and its backward does not need it, so
-    overwriting it is exact and saves one activation-sized buffer per layer (measured: 1-4% off an
-    update, docs/benchmarks.md)."""
+    overwriting it is exact and saves one activation-sized buffer per layer (timed in docs/benchmarks.md)."""
     return nn.ReLU(inplace=True)
 
 

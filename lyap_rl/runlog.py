@@ -103,7 +103,7 @@ class RunLog:
                  eval_rows: int = 0, purge_tensorboard: bool = False, actor_evals: bool = False) -> None:
         self.out = out
         self.metric_rows, self.eval_rows = metric_rows, eval_rows
-        self._files = []
+        self._files: dict[str, Any] = {}  # by file name
         self._metrics = self._open(METRICS, METRIC_FIELDS)
         self._evals = self._open(EVALS, EVAL_FIELDS)
         self._actor_evals = self._open(EVALS_ACTOR, EVAL_FIELDS) if actor_evals else None
@@ -113,7 +113,7 @@ class RunLog:
 
     def _open(self, name: str, fields: list[str]) -> csv.DictWriter:
         f = (self.out / name).open("a", newline="")
-        self._files.append(f)
+        self._files[name] = f
         w = csv.DictWriter(f, fieldnames=fields)
         if f.tell() == 0:
             w.writeheader()
@@ -123,7 +123,7 @@ class RunLog:
     def episode(self, row: dict[str, Any]) -> None:
         """One training episode (``row`` has :data:`METRIC_FIELDS`)."""
         self._metrics.writerow(row)
-        self._files[0].flush()
+        self._files[METRICS].flush()
         self.metric_rows += 1
         if self.tb is not None:
             for k in _TB_TRAIN:
@@ -136,9 +136,9 @@ class RunLog:
     def evaluation(self, res: EvalResult, decision: int, episode: int, actor: bool = False) -> None:
         """One evaluation of the deployed policy, or (``actor``) of the trained actor beside it."""
         s = res.summary()
-        writer, f = (self._actor_evals, self._files[2]) if actor else (self._evals, self._files[1])
-        if writer is None:
+        if actor and self._actor_evals is None:
             raise ValueError("actor: this RunLog keeps no actor evaluations (actor_evals=False)")
+        writer, f = (self._actor_evals, self._files[EVALS_ACTOR]) if actor else (self._evals, self._files[EVALS])
         writer.writerow({"decision": decision, "episode": episode, **{k: s[k] for k in EVAL_FIELDS[2:]}})
         f.flush()
         if not actor:
@@ -154,7 +154,7 @@ class RunLog:
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
-        for f in self._files:
+        for f in self._files.values():
             f.close()
         if self.tb is not None:
             self.tb.close()

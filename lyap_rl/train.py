@@ -448,14 +448,15 @@ class Trainer:
         for cb in self._callbacks:
             cb.on_episode_end(agent, s.episode, s.decision)
         now = time.perf_counter()
+        loss = dict(zip(LOSS_NAMES, losses.tolist()))  # by name: the update's tensor follows LOSS_NAMES
         log.episode({
             "decision": s.decision, "episode": s.episode, "return": ep.task, "shaped_return": ep.shaped,
             "energy": ep.decisions, "sim_time": info.get("sim_time", math.nan), "success": int(episode_outcome(info)),
             "progress": info.get("progress", math.nan),
             "alpha_m": sched.get("alpha_m", math.nan), "alpha_eps": sched.get("alpha_eps", math.nan),
-            "critic_loss": float(losses[0]), "actor_loss": float(losses[1]), "temperature": agent.sac.temperature,
-            "entropy": float(losses[3]), "updates": s.updates,
-            "q_mean": float(losses[4]), "td_abs": float(losses[5]),
+            "critic_loss": loss["critic_loss"], "actor_loss": loss["actor_loss"], "temperature": agent.sac.temperature,
+            "entropy": loss["entropy"], "updates": s.updates,
+            "q_mean": loss["q_mean"], "td_abs": loss["td_abs"],
             "q_start": agent.sac.q_value(*ep.first) if ep.first is not None else math.nan,
             "discounted_return": ep.discounted,
             "act_saturation": ep.act_saturated / max(ep.decisions, 1),

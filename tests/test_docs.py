@@ -43,5 +43,6 @@ def test_the_site_builds_strictly(tmp_path):
     assert r.returncode == 0, r.stderr[-3000:]
     site = tmp_path / "site"
     assert "ElasticTimeStep" in (site / "api/environments/index.html").read_text()
+    assert "compare_policies" in (site / "api/analysis/index.html").read_text()
     assert (site / "figures/paper/boxes_racing.png").is_file()  # a report's figure, copied by docs/hooks.py
     assert (site / "notebooks/01_elastic_time_steps/index.html").is_file()

@@ -1,6 +1,7 @@
 """Every notebook (the lessons and their solution keys) runs top to bottom, and its committed outputs are current.
 
-Each notebook is executed afresh in its own folder and, cell by cell, the text it prints (stdout and the text of
+Each notebook is executed afresh in a scratch copy of its folder (every entry linked except ``runs/``, so what an
+earlier execution left there cannot change what it prints) and, cell by cell, the text it prints (stdout and the text of
 its results and displays) is compared with the committed text: the words exactly, the numbers to a relative
 1e-6. A cell tagged ``machine-dependent`` (it trains, times or solves iteratively, so its figures depend on the
 CPU) is compared with its numbers masked; a cell tagged ``output-not-compared`` (a third-party solver's log) is
@@ -61,13 +62,37 @@ def test_text_difference_by_hand():
     assert "text differs" in text_difference("a\nb 1", "a\nc 1")
 
 
+def scratch_examples(root: Path) -> Path:
+    """A copy of ``examples/`` under ``root`` made of links to its entries, without the ``runs/`` folders the
+    notebooks write to, so each execution starts from a clean clone's state."""
+    def link(src: Path, dst: Path) -> None:
+        dst.mkdir(parents=True)
+        for child in src.iterdir():
+            if child.name == "runs":
+                continue
+            if child.name == "solutions" and child.is_dir():
+                link(child, dst / child.name)
+            else:
+                (dst / child.name).symlink_to(child, target_is_directory=child.is_dir())
+    link(EXAMPLES, root / "examples")
+    return root / "examples"
+
+
+def test_scratch_examples_leaves_out_runs(tmp_path):
+    scratch = scratch_examples(tmp_path)
+    assert not (scratch / "runs").exists() and not (scratch / "solutions" / "runs").exists()
+    assert (scratch / "06_train_and_compare.ipynb").resolve() == EXAMPLES / "06_train_and_compare.ipynb"
+    assert (scratch / "results").resolve() == EXAMPLES / "results"
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: str(p.relative_to(EXAMPLES)))
-def test_notebook_runs_and_its_committed_outputs_are_current(path):
+def test_notebook_runs_and_its_committed_outputs_are_current(path, tmp_path):
     committed = nbformat.read(path, as_version=4)
     fresh = nbformat.read(path, as_version=4)
+    folder = scratch_examples(tmp_path) / path.parent.relative_to(EXAMPLES)
     NotebookClient(fresh, timeout=900, kernel_name="python3",
-                   resources={"metadata": {"path": str(path.parent)}}).execute()
+                   resources={"metadata": {"path": str(folder)}}).execute()
     stale = []
     for i, (old, new) in enumerate(zip(committed.cells, fresh.cells)):
         if old.cell_type != "code":

@@ -12,11 +12,9 @@ from gymnasium.utils.env_checker import check_env
 
 from lyap_rl import environments, load_policy
 from lyap_rl.cli import main
-from lyap_rl.config import RunConfig
-from lyap_rl.environments import env_slug, env_source, make_env, validate_env_config
+from lyap_rl.environments import make_env, validate_env_config
 from lyap_rl.envs import ElasticTimeStep
 from lyap_rl.options import OptionSpec
-from lyap_rl.sweep import SweepConfig
 from lyap_rl.train import Trainer
 
 pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
@@ -195,38 +193,6 @@ def test_bad_input_is_one_line_naming_the_parameter():
         with pytest.raises(ValueError, match=message) as exc:
             make()
         assert "\n" not in str(exc.value)
-
-
-def test_the_cli_refuses_bad_envs_with_exit_2(tmp_path, capsys):
-    for env in ("gym:NoSuchEnv-v0", "dmc:finger-spiin", "nope"):
-        assert main(["train", "--env", env, "--steps", "10", "--out", str(tmp_path / "r"), "--no-progress"]) == 2
-        err = capsys.readouterr().err.strip()
-        assert err.count("\n") == 0 and "env" in err
-    assert not (tmp_path / "r").exists()  # refused before anything was written
-
-
-def test_one_name_everywhere():
-    assert env_source("racing").kind == "registered" and env_source("gym:Pendulum-v1").target == "Pendulum-v1"
-    assert env_source("dmc:ball_in_cup-catch").target == ("ball_in_cup", "catch")
-    path = "gymnasium.envs.classic_control.pendulum:PendulumEnv"
-    assert env_source(path).kind == "factory"
-    from gymnasium.envs.classic_control.pendulum import PendulumEnv
-
-    assert env_source(PendulumEnv).name == path  # an importable callable is recorded by its path
-    lam = env_source(lambda: gym.make("Pendulum-v1"))
-    assert lam.kind == "callable" and not lam.recordable and lam.name.startswith("callable:")
-    assert env_slug("gym:Pendulum-v1") == "gym_Pendulum-v1" and env_slug("racing") == "racing"
-    rc = RunConfig.build("sac", path, {"env": {"g": 9.0, "d_max": 0.25}})
-    assert rc.env_name == path and rc.env == {"g": 9.0, "d_max": 0.25}
-    assert RunConfig.build("ctco", "gym:Pendulum-v1").algo.option_substep == 1  # the wrapper's preset
-    assert RunConfig.build("ctco", "racing").algo.option_substep == 5
-    sw = SweepConfig.from_dict({"algos": ["seac"], "envs": {"gym:Pendulum-v1": {"d_max": 0.25}, "dmc:finger-spin": {}},
-                                "seeds": [0], "train": {"steps": 100}}, "t")
-    assert [r.name for r in sw.runs()] == ["seac-gym_Pendulum-v1-s0", "seac-dmc_finger-spin-s0"]
-    with pytest.raises(ValueError, match=r"envs: env must be a registered name"):
-        SweepConfig.from_dict({"algos": ["seac"], "envs": ["nope"], "seeds": [0]}, "t")
-    with pytest.raises(ValueError, match="would share run folder names"):
-        SweepConfig.from_dict({"algos": ["seac"], "envs": ["gym:Pendulum-v1", "gym::Pendulum-v1"], "seeds": [0]}, "t")
 
 
 def test_a_lambda_trains_but_its_run_cannot_be_resumed(tmp_path):

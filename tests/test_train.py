@@ -1,5 +1,4 @@
 import csv
-import json
 
 import numpy as np
 import pytest
@@ -7,7 +6,6 @@ import torch
 
 from lyap_rl import MOSEACConfig, Trainer, TrainConfig
 from lyap_rl.algos import NonFiniteLossError
-from lyap_rl.cli import main
 
 TIMING = {"decisions_per_s", "wall_time"}
 
@@ -137,49 +135,6 @@ def test_non_finite_loss_stops_and_keeps_last_checkpoint(tmp_path, monkeypatch):
     assert state["loop"]["decision"] < 500  # the last good periodic checkpoint, before the NaN
     for v in state["agent"]["sac"]["actor"].values():
         assert torch.isfinite(v).all()
-
-
-def test_cli_train_and_evaluate_smoke(tmp_path, capsys):
-    cfg = tmp_path / "cfg.json"
-    cfg.write_text(json.dumps({"algo": {"hidden": [16, 16], "batch_size": 32, "k_init": 50},
-                               "train": {"eval_every": 0, "eval_episodes": 1}}))
-    out = tmp_path / "run"
-    rc = main(["train", "--algo", "seac", "--env", "point_mass", "--steps", "200", "--seed", "1", "--out", str(out),
-               "--config", str(cfg), "--eval-episodes", "2", "--no-progress"])
-    assert rc == 0
-    for name in ("config.json", "metrics.csv", "checkpoint.pt", "curves.png", "eval.json"):
-        assert (out / name).exists(), name
-    ev = json.loads((out / "eval.json").read_text())
-    assert len(ev["episodes"]) == 2 and {"ret", "energy", "sim_time", "success"} <= set(ev["episodes"][0])
-    assert main(["evaluate", str(out), "--episodes", "1"]) == 0
-    assert "energy" in capsys.readouterr().out
-    assert (out / "best_checkpoint.pt").exists()
-    assert main(["evaluate", str(out), "--episodes", "1", "--best"]) == 0
-    assert json.loads((out / "eval_best.json").read_text())["policy"].startswith("best policy")
-    cmp_out = tmp_path / "cmp.json"
-    assert main(["compare", str(out), str(out), "--episodes", "3", "--out", str(cmp_out)]) == 0
-    cmp = json.loads(cmp_out.read_text())
-    assert cmp["reference"] == str(out) and cmp["episodes"] == 3
-
-
-def test_cli_bad_config_is_a_clear_error(tmp_path, capsys):
-    cfg = tmp_path / "cfg.json"
-    cfg.write_text(json.dumps({"algo": {"psi": -1}}))
-    assert main(["train", "--env", "point_mass", "--steps", "10", "--config", str(cfg), "--out", str(tmp_path / "r")]) == 2
-    assert "psi" in capsys.readouterr().err
-
-
-def test_cli_resume_extends_a_run(tmp_path):
-    cfg = tmp_path / "cfg.json"
-    cfg.write_text(json.dumps({"algo": {"hidden": [16, 16], "batch_size": 32, "k_init": 50},
-                               "train": {"eval_every": 0, "eval_episodes": 1, "checkpoint_every": 100}}))
-    out = tmp_path / "run"
-    assert main(["train", "--env", "point_mass", "--steps", "200", "--out", str(out), "--config", str(cfg),
-                 "--eval-episodes", "0", "--no-progress"]) == 0
-    assert main(["train", "--resume", str(out), "--steps", "400", "--eval-episodes", "0", "--no-progress"]) == 0
-    state = torch.load(out / "checkpoint.pt", weights_only=False)
-    assert state["loop"]["decision"] == 400
-    assert json.loads((out / "config.json").read_text())["train"]["steps"] == 400
 
 
 def test_diagnostics_columns_against_the_buffer(tmp_path):

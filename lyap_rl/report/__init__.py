@@ -1,23 +1,25 @@
-"""A sweep's report: ``lyap-rl report DIR`` (also written at the end of ``lyap-rl sweep``).
+"""A sweep's report (``lyap-rl report DIR``, also written at the end of ``lyap-rl sweep``) and the comparison of
+fixed policies on shared episodes (``lyap-rl compare``).
 
-Across seeds, per (env, method): the interquartile mean (IQM) and median of each run's final- and
-best-policy figures with 95% stratified-bootstrap confidence intervals, and the probability that
-MOSEAC improves on each baseline (``rliable``, Agarwal et al. 2021). Energy and time per success
-are undefined on a seed whose policy never succeeded: such seeds are left out of those two
-metrics and the count used is reported. On the evaluation episodes of the best policies (shared
-episode seeds, pooled over training seeds): N, mean, SD, SE, COV of energy and time per success,
-Shapiro-Wilk of the paired differences and paired t-tests (df) against MOSEAC on the episodes both
-succeeded in (:mod:`lyap_rl.stats`), as the paper reports them. Figures: learning curves (mean and
-95% t-interval over seeds), box plots of energy and time per success, and for the racing task a
-map of each method's best lap coloured by the chosen duration D.
+The report's unit of replication is the training seed. Per (env, method): the interquartile mean (IQM) and
+median over seeds of each run's final- and best-policy figures with 95% stratified-bootstrap intervals
+(``rliable``, Agarwal et al. 2021); the probability that the reference method (``--reference``) improves on
+each other one, a seed that never succeeded counted as the worst outcome; per pair, the difference of per-seed
+means with a bootstrap interval and a permutation test over seeds. Figures defined only for successes (energy
+and time per success) state their n; two that a failure does not remove (time to finish with a failure at the
+time limit, decisions per unit of progress) count every seed. The paper's episode-level paired t-tests are
+reported as its protocol, with Shapiro-Wilk beside them and a line on what they assume. Stability: final
+policies succeeding in >= 90% of episodes as a count with its Wilson interval, and the success rate of the
+periodic evaluations after the first success with a bootstrap interval over seeds.
 
 Writes ``report.md``, ``summary.json`` (strict JSON) and the PNGs into the sweep folder.
 
 The package by job: :mod:`~lyap_rl.report.metrics` (what is reported, its labels and directions),
 :mod:`~lyap_rl.report.records` (loading sweep folders), :mod:`~lyap_rl.report.aggregate` (statistics over seeds,
 :func:`build_report`), :mod:`~lyap_rl.report.figures`, :mod:`~lyap_rl.report.tables` (markdown,
-:func:`write_report`) and :mod:`~lyap_rl.report.readme` (filling a page's generated blocks). Their public names
-are importable from ``lyap_rl.report``.
+:func:`write_report`), :mod:`~lyap_rl.report.readme` (filling a page's generated blocks) and
+:mod:`~lyap_rl.report.compare` (policies on shared episodes). Their public names are importable from
+``lyap_rl.report``.
 """
 
 from __future__ import annotations
@@ -38,6 +40,7 @@ from .tables import (
     runs_section, write_report,
 )
 from .readme import fill_block, read_summary, update_readme
+from .compare import PolicyComparison, compare_policies, wilcoxon_p
 
 __all__ = [
     'METRICS_REPORTED', 'FAILURE_AWARE', 'EPISODE_METRICS', 'LOWER_IS_BETTER', 'REFERENCE', 'BOOTSTRAP_REPS',
@@ -47,4 +50,5 @@ __all__ = [
     'failure_points', 'snapshot_table', 'best_episodes', 'build_report', 'plot_learning_curves', 'plot_boxes',
     'plot_duration_maps', 'headline_table', 'returns_table', 'stability_table', 'paired_table', 'seed_level_table',
     'TABLES', 'episodes_table', 'runs_section', 'write_report', 'fill_block', 'read_summary', 'update_readme',
+    'PolicyComparison', 'compare_policies', 'wilcoxon_p',
 ]
