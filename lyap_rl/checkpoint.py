@@ -10,7 +10,7 @@ from typing import Any
 
 import torch
 
-from .io import atomic_write
+from .files import atomic_write
 from .runfolder import BEST, CHECKPOINT
 
 

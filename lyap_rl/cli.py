@@ -77,7 +77,7 @@ def cmd_train(args: argparse.Namespace) -> int:
 def _evaluate(run_dir: str | Path, episodes: int, best: bool = False) -> int:
     from . import checkpoint as ckpt
     from .evaluate import evaluate
-    from .io import write_json
+    from .files import write_json
     from .train import BEST, load_agent
 
     run_dir = Path(run_dir)
@@ -127,7 +127,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     """Evaluate several runs on the same episode seeds and compare them with the first
     (:func:`lyap_rl.report.compare_policies`)."""
     from .evaluate import evaluate
-    from .io import write_json
+    from .files import write_json
     from .report import compare_policies
     from .report.records import time_limit_of
     from .train import load_agent

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .io import read_json
+from .files import read_json
 from .configbase import MAX_SEED, ConfigBase, check_range
 from .options import OPTION_KINDS
 from .rewards import DISCOUNT_MODES, PAPER_EPS_COEF

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .io import atomic_write
+from .files import atomic_write
 
 DIAGNOSTICS = ("q_mean", "td_abs", "q_start", "discounted_return", "act_saturation", "dur_saturation",
                "mean_duration", "entropy", "temperature", "critic_loss", "success")

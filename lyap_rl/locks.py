@@ -20,7 +20,7 @@ from typing import Iterator
 
 from filelock import FileLock, Timeout
 
-from .io import read_json, write_json
+from .files import read_json, write_json
 
 LOCK_FILE = ".lock"
 HOLDER_FILE = ".lock.json"

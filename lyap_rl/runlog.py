@@ -2,7 +2,7 @@
 evaluation), TensorBoard events under tb/, and the progress bar.
 
 Rows are appended and flushed as they come; the only rewrite, cutting the logs back to a
-checkpoint on resume, is atomic (:mod:`lyap_rl.io`) and checked against the row counts the
+checkpoint on resume, is atomic (:mod:`lyap_rl.files`) and checked against the row counts the
 checkpoint recorded, so a resume never continues from logs that do not match its state.
 """
 
@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from .evaluate import EvalResult
-from .io import atomic_write, atomic_write_text
+from .files import atomic_write, atomic_write_text
 from .runfolder import CURVES, EVALS, EVALS_ACTOR, METRICS, TENSORBOARD
 
 METRIC_FIELDS = ["decision", "episode", "return", "shaped_return", "energy", "sim_time", "success", "progress",

@@ -42,7 +42,7 @@ from typing import Any, Callable
 from .config import ALGO_CONFIGS, MAX_SEED, NAMED_PRESETS, ConfigBase, RunConfig, TrainConfig, check_range
 from .environments import env_slug, env_source
 from .runfolder import CHECKPOINT, CONFIG, CURVES, OUTPUT_ONLY, SWEEP_EVAL, run_name, snapshot_path, without
-from .io import read_json, remove_stale_temporaries, write_json
+from .files import read_json, remove_stale_temporaries, write_json
 from .locks import folder_lock
 
 BACKENDS = ("ray", "serial")

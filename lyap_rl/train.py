@@ -32,9 +32,9 @@ from .checkpoint import BEST, CHECKPOINT, CheckpointError, CheckpointManager, lo
 from .config import ALGO_CONFIGS, RunConfig, SACConfig, TrainConfig, default_algo_config
 from .env_worker import EnvWorker
 from .environments import env_durations, env_source, make_env
-from .runfolder import CONFIG, RESUMABLE, RUN_FILES, SNAPSHOTS, snapshot_path, without
+from .runfolder import CONFIG, RESUMABLE, RUN_FILES, snapshot_path, without
 from .evaluate import EvalResult, episode_outcome, evaluate
-from .io import read_json, remove_stale_temporaries, write_json
+from .files import read_json, remove_stale_temporaries, write_json
 from .locks import folder_lock
 from .runlog import EVAL_FIELDS, METRIC_FIELDS, RunLog, plot_curves, truncate_to_checkpoint
 from .seeding import episode_seed

@@ -21,8 +21,8 @@ import time
 import numpy as np
 
 from lyap_rl.schedules import AlphaMSchedule
-from lyap_rl.verify import ElasticLQ, FiniteSMDP, VerificationResult, soft_bellman, soft_q_star, soft_value, zoh
-from lyap_rl.verify.candidates import EPS, GAMMA, TEMP, funnel_at_cap, learning_run, lyapunov  # noqa: F401
+from lyap_rl.verify import ElasticLQ, VerificationResult, zoh
+from lyap_rl.verify.candidates import EPS, GAMMA, funnel_at_cap, learning_run, lyapunov
 from lyap_rl.verify.margins import decrease_margin
 
 PAPER = ("V = 1/2 alpha_m^2 + sum (Q - Q*)^2: V grows while alpha_m grows, dV/dt = alpha_m k + sum 2 (Q - Q*) dQ/dt; "

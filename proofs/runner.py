@@ -12,7 +12,7 @@ import time
 import traceback
 from pathlib import Path
 
-from lyap_rl.io import atomic_write_text, write_json
+from lyap_rl.files import atomic_write_text, write_json
 from lyap_rl.verify import VerificationResult
 
 CLAIMS = [

@@ -98,3 +98,17 @@ def test_a_bound_set_by_another_parameter_names_both(kwargs, names):
     with pytest.raises(ValueError) as err:
         MOSEACConfig(**kwargs)
     assert all(n in str(err.value) for n in names), str(err.value)
+
+
+def test_defaults_table_reads_each_layer():
+    from lyap_rl.defaults import defaults_table
+
+    rows = {line.split(" | ")[0].strip("| `").split("`")[0]: line.split(" | ") for line in
+            defaults_table("moseac").splitlines()[2:]}
+    # default, racing preset, paper preset: eps_coef's three layers, each from its own place in the code
+    assert rows["eps_coef"][1:] == [str(MOSEACConfig().eps_coef), "0.01", "0.02 |"]
+    assert rows["hidden"][1:] == ["(64, 64)", "", "(256, 256) |"]
+    ctco = defaults_table("ctco")
+    assert "`gamma` (not used)" in ctco and "| `option_substep` | 5 |  | 1 | 1 |" in ctco
+    with pytest.raises(ValueError, match="algo must be one of"):
+        defaults_table("ppo")

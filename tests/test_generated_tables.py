@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from lyap_rl.defaults import blocks as default_blocks
 from lyap_rl.report import TABLES, read_summary
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -56,6 +57,8 @@ def _bench(script: str):
 # blocks a benchmark script writes (its PAGES: page, block, part) from its committed results
 SELF_TRIGGERED = _bench("bench_self_triggered")
 BENCH_BLOCKS = {(page, block): part for page, block, part in SELF_TRIGGERED.PAGES}
+# the defaults' tables, generated from the configuration classes
+DEFAULT_BLOCKS = {("docs/algorithms.md", block): table for block, table in default_blocks().items()}
 
 
 def _blocks(page: Path) -> dict[str, str]:
@@ -66,7 +69,12 @@ def _blocks(page: Path) -> dict[str, str]:
 def test_every_generated_block_is_bound_to_its_summary():
     found = {(str(p.relative_to(ROOT)), b) for p in [ROOT / "README.md", *(ROOT / "docs").rglob("*.md")]
              for b in _blocks(p)}
-    assert found == set(BLOCKS) | set(BENCH_BLOCKS)
+    assert found == set(BLOCKS) | set(BENCH_BLOCKS) | set(DEFAULT_BLOCKS)
+
+
+@pytest.mark.parametrize("page, block", sorted(DEFAULT_BLOCKS), ids=lambda x: str(x))
+def test_the_defaults_the_docs_print_are_the_codes(page, block):
+    assert _blocks(ROOT / page)[block] == DEFAULT_BLOCKS[(page, block)]
 
 
 @pytest.mark.parametrize("page, block", sorted(BENCH_BLOCKS), ids=lambda x: str(x))

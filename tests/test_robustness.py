@@ -18,7 +18,7 @@ from lyap_rl import MOSEACConfig, Trainer, TrainConfig
 from lyap_rl.cli import main
 from lyap_rl.config import ALGO_CONFIGS, RunConfig, SECTIONS, TrainConfig as TC
 from lyap_rl.environments import ENVS, make_env, resolve
-from lyap_rl.io import atomic_write_text, dumps_json, remove_stale_temporaries
+from lyap_rl.files import atomic_write_text, dumps_json, remove_stale_temporaries
 
 from cli_helpers import TINY, cfg_file as _cfg_file, cli as _cli, train_tiny as _train_tiny
 

@@ -18,7 +18,7 @@ import math
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from lyap_rl.io import write_json
+from lyap_rl.files import write_json
 
 ALGOS = ("moseac", "seac", "ctco", "sac")
 

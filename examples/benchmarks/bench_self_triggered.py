@@ -178,7 +178,7 @@ def main() -> None:
     res = {"racing": racing(), "point_mass": point_mass()}
     if args.learners is not None:
         res["learners"] = learners(args.learners)
-    from lyap_rl.io import atomic_write_text
+    from lyap_rl.files import atomic_write_text
 
     args.out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(args.out / "results.json", json.dumps(res, indent=1))

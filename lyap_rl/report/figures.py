@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io import atomic_write
+from ..files import atomic_write
 from .aggregate import best_episodes
 from .records import Report
 

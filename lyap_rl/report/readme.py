@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from ..io import atomic_write_text, read_json
+from ..files import atomic_write_text, read_json
 from .tables import TABLES
 
 

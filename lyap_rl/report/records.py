@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..io import read_json
+from ..files import read_json
 from ..runfolder import CONFIG, RECORD_FILES, SWEEP_EVAL, run_name
 from ..runlog import EVALS, EVALS_ACTOR, METRICS, read_rows
 

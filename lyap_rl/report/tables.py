@@ -12,7 +12,7 @@ import numpy as np
 
 from ..diagnostics import plot_diagnostics
 from ..environments import env_slug
-from ..io import atomic_write_text, remove_stale_temporaries, write_json
+from ..files import atomic_write_text, remove_stale_temporaries, write_json
 from .figures import plot_boxes, plot_duration_maps, plot_learning_curves
 from .metrics import FAILURE_AWARE, LABELS, METRICS_REPORTED, REFERENCE
 from .records import Inventory, Report

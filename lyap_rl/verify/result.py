@@ -10,7 +10,6 @@ Status rules (never overclaim):
 
 from __future__ import annotations
 
-import math
 import time
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
@@ -18,13 +17,13 @@ from typing import Any, Iterator
 
 import numpy as np
 
-from ..io import strict_json
+from ..files import strict_json
 
 STATUSES = ("holds", "refuted", "inconclusive")
 
 
 def _jsonable(x: Any) -> Any:
-    """JSON values for a verification report: :func:`lyap_rl.io.strict_json` with non-finite floats named."""
+    """JSON values for a verification report: :func:`lyap_rl.files.strict_json` with non-finite floats named."""
     return strict_json(x, nonfinite="string")
 
 

@@ -1,4 +1,4 @@
-"""lyap_rl.io: atomic writes, the one strict-JSON rule, and one-line errors."""
+"""lyap_rl.files: atomic writes, the one strict-JSON rule, and one-line errors."""
 
 import json
 import math
@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from lyap_rl.io import (TMP_SUFFIX, atomic_write, atomic_write_text, read_json, remove_stale_temporaries,
+from lyap_rl.files import (TMP_SUFFIX, atomic_write, atomic_write_text, read_json, remove_stale_temporaries,
                         strict_json, write_json)
 
 

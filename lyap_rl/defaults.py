@@ -1,0 +1,71 @@
+"""The defaults as the documentation prints them, generated from the configuration classes.
+
+One place holds each default: the dataclass field (:mod:`lyap_rl.config`), then the per-task preset table
+:data:`~lyap_rl.config.ENV_PRESETS` on top of it, then a named preset (:data:`~lyap_rl.config.NAMED_PRESETS`).
+:func:`defaults_table` writes them as one markdown table per algorithm, so the docs' tables are the code's
+(a test compares the page's generated block with this function's output).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+from .config import ALGO_CONFIGS, ENV_PRESETS, NAMED_PRESETS, TrainConfig
+
+# inherited SAC settings an algorithm does not read (its docstring says why)
+UNUSED = {"ctco": ("gamma", "discount", "dt_ref")}
+
+
+def _value(v: Any) -> str:
+    if isinstance(v, tuple):
+        return "(" + ", ".join(_value(x) for x in v) + ")"
+    if isinstance(v, float):
+        return f"{v:g}"
+    return "None" if v is None else str(v)
+
+
+def defaults_table(algo: str) -> str:
+    """Markdown: every setting of ``algo``'s configuration with its dataclass default, and the value each
+    per-task preset and each named preset sets (blank: it leaves the setting alone). The configuration used
+    is the default, then the task's preset, then the named preset, then what the user gives
+    (:func:`~lyap_rl.config.default_algo_config`).
+
+    Parameters
+    ----------
+    algo
+        One of :data:`~lyap_rl.config.ALGO_CONFIGS`.
+    """
+    if algo not in ALGO_CONFIGS:
+        raise ValueError(f"algo must be one of {sorted(ALGO_CONFIGS)}, got {algo!r}")
+    cls = ALGO_CONFIGS[algo]
+    default = cls()
+    tasks = [t for t, p in ENV_PRESETS.items() if p.get(algo)]
+    named = [n for n, p in NAMED_PRESETS.items() if p.get(algo)]
+    columns = [(f"`{t}` preset", ENV_PRESETS[t][algo]) for t in tasks] + \
+              [(f"`--preset {n}`", NAMED_PRESETS[n][algo]) for n in named]
+    lines = ["| setting | default | " + " | ".join(c for c, _ in columns) + " |",
+             "|---|---|" + "---|" * len(columns)]
+    for f in dataclasses.fields(cls):
+        base = getattr(default, f.name)
+        cells = []
+        for _, preset in columns:
+            # through the dataclass, so a preset's list reads as the tuple the configuration holds
+            cells.append(_value(getattr(cls.from_dict({f.name: preset[f.name]}, "algo"), f.name))
+                         if f.name in preset else "")
+        note = " (not used)" if f.name in UNUSED.get(algo, ()) else ""
+        lines.append(f"| `{f.name}`{note} | {_value(base)} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def train_defaults_table() -> str:
+    """Markdown: every :class:`~lyap_rl.config.TrainConfig` setting with its default."""
+    default = TrainConfig()
+    lines = ["| setting | default |", "|---|---|"]
+    lines += [f"| `{f.name}` | {_value(getattr(default, f.name))} |" for f in dataclasses.fields(TrainConfig)]
+    return "\n".join(lines)
+
+
+def blocks() -> dict[str, str]:
+    """The generated blocks of ``docs/algorithms.md``: ``defaults-ALGO`` per algorithm and ``defaults-train``."""
+    return {**{f"defaults-{a}": defaults_table(a) for a in ALGO_CONFIGS}, "defaults-train": train_defaults_table()}
