@@ -204,7 +204,18 @@ class MOSEACConfig(SACConfig):
 
 @dataclass
 class SEACConfig(SACConfig):
-    """SEAC: ``R = w_task R_t - w_energy - w_time D`` (Trackmania weights by default)."""
+    """SEAC: ``R = w_task R_t - w_energy - w_time D`` (Trackmania weights by default).
+
+    Parameters
+    ----------
+    w_task : float
+        Weight of the task reward, >= 0 [3]. The weights scale with the task's reward: on a task of
+        another reward scale, scale ``w_energy`` and ``w_time`` with it.
+    w_energy : float
+        Cost of one decision, >= 0 [0.001].
+    w_time : float
+        Cost per second of the hold, >= 0 [0.01].
+    """
 
     w_task: float = 3.0
     w_energy: float = 0.001
@@ -218,7 +229,14 @@ class SEACConfig(SACConfig):
 
 @dataclass
 class FixedSACConfig(SACConfig):
-    """SAC at a fixed control rate: no duration head; ``R = R_t``."""
+    """SAC at a fixed control rate: no duration head; ``R = R_t``.
+
+    Parameters
+    ----------
+    fixed_rate_hz : float
+        The control rate (Hz), > 0 [20, the paper's baseline]; its period must be a whole multiple of the
+        environment's time quantum.
+    """
 
     fixed_rate_hz: float = 20.0
 
