@@ -411,14 +411,20 @@ NAMED_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
 }
 
 
+def check_algo(algo: Any) -> str:
+    """``algo`` if it names an algorithm (a key of :data:`ALGO_CONFIGS`), else a one-line ValueError."""
+    if not isinstance(algo, str) or algo not in ALGO_CONFIGS:
+        raise ValueError(f"algo must be one of {sorted(ALGO_CONFIGS)}, got {algo!r}")
+    return algo
+
+
 def default_algo_config(algo: str, env_name: Any, preset: str | None = None, **overrides: Any) -> SACConfig:
     """The configuration used when none is given: dataclass defaults + ``ENV_PRESETS`` (of the registered
     name, or of every task made elastic by the wrapper) + the named ``preset`` (:data:`NAMED_PRESETS`, e.g.
     ``"paper"``) + ``overrides``. ``env_name`` is any environment name of :mod:`lyap_rl.environments`."""
     from .environments import env_source
 
-    if algo not in ALGO_CONFIGS:
-        raise ValueError(f"algo must be one of {sorted(ALGO_CONFIGS)}, got {algo!r}")
+    check_algo(algo)
     if preset is not None and preset not in NAMED_PRESETS:
         raise ValueError(f"preset must be one of {sorted(NAMED_PRESETS)} or None, got {preset!r}")
     named = NAMED_PRESETS[preset][algo] if preset is not None else {}

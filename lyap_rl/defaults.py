@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-from .config import ALGO_CONFIGS, ENV_PRESETS, NAMED_PRESETS, TrainConfig
+from .config import ALGO_CONFIGS, ENV_PRESETS, NAMED_PRESETS, TrainConfig, check_algo
 
 # inherited SAC settings an algorithm does not read (its docstring says why)
 UNUSED = {"ctco": ("gamma", "discount", "dt_ref")}
@@ -36,9 +36,7 @@ def defaults_table(algo: str) -> str:
     algo
         One of :data:`~lyap_rl.config.ALGO_CONFIGS`.
     """
-    if algo not in ALGO_CONFIGS:
-        raise ValueError(f"algo must be one of {sorted(ALGO_CONFIGS)}, got {algo!r}")
-    cls = ALGO_CONFIGS[algo]
+    cls = ALGO_CONFIGS[check_algo(algo)]
     default = cls()
     tasks = [t for t, p in ENV_PRESETS.items() if p.get(algo)]
     named = [n for n, p in NAMED_PRESETS.items() if p.get(algo)]

@@ -29,7 +29,7 @@ from .algos import ALGORITHMS, NonFiniteLossError
 from .algos.sac_core import LOSS_NAMES
 from .algos.agent import Agent, TrainedActor
 from .checkpoint import BEST, CHECKPOINT, CheckpointError, CheckpointManager, load, save_atomic
-from .config import ALGO_CONFIGS, RunConfig, SACConfig, TrainConfig, default_algo_config
+from .config import ALGO_CONFIGS, RunConfig, SACConfig, TrainConfig, check_algo, default_algo_config
 from .env_worker import EnvWorker
 from .environments import env_durations, env_source, make_env
 from .runfolder import CONFIG, RESUMABLE, RUN_FILES, snapshot_path, without
@@ -131,8 +131,7 @@ class _Episode:
 
 def build_agent(algo: str, env, config: SACConfig, seed: int) -> Agent:
     """Instantiate algorithm ``algo`` for ``env`` (sizes and duration bounds from the env)."""
-    if algo not in ALGORITHMS:
-        raise ValueError(f"algo must be one of {sorted(ALGORITHMS)}, got {algo!r}")
+    check_algo(algo)
     durations = env_durations(env)
     obs_dim = int(np.prod(env.observation_space.shape))
     act_dim = int(np.prod(env.action_space.shape))
@@ -232,9 +231,7 @@ class Trainer:
 
     def __init__(self, algo: str, env_name: Any, out_dir: str | Path, algo_config: SACConfig | None = None,
                  train_config: TrainConfig | None = None, env_kwargs: dict[str, Any] | None = None) -> None:
-        if algo not in ALGO_CONFIGS:
-            raise ValueError(f"algo must be one of {sorted(ALGO_CONFIGS)}, got {algo!r}")
-        self.algo = algo
+        self.algo = check_algo(algo)
         self.env_source = env_source(env_name)
         self.env_name = self.env_source.name  # as the run folder records it
         self.algo_config = algo_config if algo_config is not None else default_algo_config(algo, self.env_source)

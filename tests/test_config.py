@@ -112,3 +112,14 @@ def test_defaults_table_reads_each_layer():
     assert "`gamma` (not used)" in ctco and "| `option_substep` | 5 |  | 1 | 1 |" in ctco
     with pytest.raises(ValueError, match="algo must be one of"):
         defaults_table("ppo")
+
+
+@pytest.mark.parametrize("algo", ["ppo", "MOSEAC", 3, None])
+def test_one_check_of_the_algorithm_name(algo):
+    from lyap_rl.config import check_algo, default_algo_config
+    from lyap_rl.train import Trainer
+
+    for call in (lambda: check_algo(algo), lambda: default_algo_config(algo, "point_mass"),
+                 lambda: Trainer(algo, "point_mass", "unused")):
+        with pytest.raises(ValueError, match=r"algo must be one of \['ctco', 'moseac', 'sac', 'seac'\]"):
+            call()
