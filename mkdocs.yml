@@ -3,9 +3,16 @@ site_description: Variable-time-step reinforcement learning that checks its own 
 docs_dir: docs
 nav:
   - Home: index.md
+  - Getting started: getting-started.md
+  - Concepts: concepts.md
   - Using lyap_rl: usage.md
   - Your own task: own-tasks.md
-  - Algorithms: algorithms.md
+  - Algorithms:
+      - Overview and defaults: algorithms/index.md
+      - MOSEAC: algorithms/moseac.md
+      - SEAC: algorithms/seac.md
+      - CTCO: algorithms/ctco.md
+      - SAC at a fixed rate: algorithms/sac.md
   - The racing testbed: racing.md
   - The comparison: comparison.md
   - Self-triggered control: triggering.md

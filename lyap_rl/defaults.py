@@ -64,6 +64,8 @@ def train_defaults_table() -> str:
     return "\n".join(lines)
 
 
-def blocks() -> dict[str, str]:
-    """The generated blocks of ``docs/algorithms.md``: ``defaults-ALGO`` per algorithm and ``defaults-train``."""
-    return {**{f"defaults-{a}": defaults_table(a) for a in ALGO_CONFIGS}, "defaults-train": train_defaults_table()}
+def blocks() -> dict[tuple[str, str], str]:
+    """The generated blocks of the docs, by page: ``defaults-ALGO`` on ``docs/algorithms/ALGO.md`` and
+    ``defaults-train`` on ``docs/algorithms/index.md``."""
+    return {**{(f"docs/algorithms/{a}.md", f"defaults-{a}"): defaults_table(a) for a in ALGO_CONFIGS},
+            ("docs/algorithms/index.md", "defaults-train"): train_defaults_table()}

@@ -58,7 +58,7 @@ def _bench(script: str):
 SELF_TRIGGERED = _bench("bench_self_triggered")
 BENCH_BLOCKS = {(page, block): part for page, block, part in SELF_TRIGGERED.PAGES}
 # the defaults' tables, generated from the configuration classes
-DEFAULT_BLOCKS = {("docs/algorithms.md", block): table for block, table in default_blocks().items()}
+DEFAULT_BLOCKS = default_blocks()
 
 
 def _blocks(page: Path) -> dict[str, str]:
