@@ -18,7 +18,8 @@ The package by job: :mod:`~lyap_rl.report.metrics` (what is reported, its labels
 :mod:`~lyap_rl.report.records` (loading sweep folders), :mod:`~lyap_rl.report.aggregate` (statistics over seeds,
 :func:`build_report`), :mod:`~lyap_rl.report.figures`, :mod:`~lyap_rl.report.tables` (markdown,
 :func:`write_report`), :mod:`~lyap_rl.report.readme` (filling a page's generated blocks) and
-:mod:`~lyap_rl.report.compare` (policies on shared episodes). Their public names are importable from
+:mod:`~lyap_rl.report.compare` (policies on shared episodes) and :mod:`~lyap_rl.report.prose` (a comparison's
+reading, generated from its summary). Their public names are importable from
 ``lyap_rl.report``.
 """
 
@@ -41,6 +42,7 @@ from .tables import (
 )
 from .readme import fill_block, read_summary, update_readme
 from .compare import PolicyComparison, compare_policies, wilcoxon_p
+from .prose import reading, smallest_exact_p
 
 __all__ = [
     'METRICS_REPORTED', 'FAILURE_AWARE', 'EPISODE_METRICS', 'LOWER_IS_BETTER', 'REFERENCE', 'BOOTSTRAP_REPS',
@@ -50,5 +52,5 @@ __all__ = [
     'failure_points', 'snapshot_table', 'best_episodes', 'build_report', 'plot_learning_curves', 'plot_boxes',
     'plot_duration_maps', 'headline_table', 'returns_table', 'stability_table', 'paired_table', 'seed_level_table',
     'TABLES', 'episodes_table', 'runs_section', 'write_report', 'fill_block', 'read_summary', 'update_readme',
-    'PolicyComparison', 'compare_policies', 'wilcoxon_p',
+    'PolicyComparison', 'compare_policies', 'wilcoxon_p', 'reading', 'smallest_exact_p',
 ]

@@ -15,6 +15,7 @@ from ..environments import env_slug
 from ..files import atomic_write_text, remove_stale_temporaries, write_json
 from .figures import plot_boxes, plot_duration_maps, plot_learning_curves
 from .metrics import FAILURE_AWARE, LABELS, METRICS_REPORTED, REFERENCE
+from .prose import reading
 from .records import Inventory, Report
 
 # -- output -------------------------------------------------------------------------------------------------
@@ -160,7 +161,7 @@ def seed_level_table(summary: dict, env: str = "racing") -> str:
 
 
 TABLES = {"headline": headline_table, "stability": stability_table, "paired": paired_table,
-          "seed-level": seed_level_table, "returns": returns_table}
+          "seed-level": seed_level_table, "returns": returns_table, "reading": reading}
 
 
 def episodes_table(summary: dict, env: str = "racing") -> str:

@@ -1,0 +1,124 @@
+"""The reading of a comparison, generated from its summary: every figure a page's prose states comes from here.
+
+:func:`reading` writes, from a ``summary.json`` (:func:`~lyap_rl.report.build_report`), the paragraph a results
+page puts under its tables: each method's final policies with their n, the decisions per success relative to the
+fixed-rate method, and for each pair the seed-level differences with their intervals and permutation p-values,
+each turned into words by one rule (an interval that excludes 0 names the better method; one that includes 0 says
+no difference was shown at that n). ``lyap-rl report --readme PAGE --block B --table reading`` fills a page's
+block with it, and the test that binds every generated block to its summary keeps the prose current.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from .metrics import LOWER_IS_BETTER
+
+# the pairwise figures the reading states, in this order, with the unit each difference is in
+PAIR_METRICS = {"energy_per_success": "decisions per {success}", "time_per_success": "s per {success}",
+                "time_to_finish": "s to finish (a failure at the time limit)",
+                "success_rate": "in the {success} rate"}
+
+
+def _num(v: float, d: int) -> str:
+    return f"{v:.{d}f}"
+
+
+def _ci(ci: Any, d: int) -> str:
+    return f" [{ci[0]:.{d}f}, {ci[1]:.{d}f}]" if ci else ""
+
+
+def _p(p: float | None) -> str:
+    return "p = -" if p is None or not math.isfinite(p) else f"p = {p:.2g}"
+
+
+def smallest_exact_p(n_x: int, n_y: int) -> float:
+    """The smallest two-sided p an exact permutation test of ``n_x`` against ``n_y`` values can give:
+    ``2 / C(n_x + n_y, n_x)`` (only the two most extreme relabellings are as extreme as the data)."""
+    return min(1.0, 2.0 / math.comb(n_x + n_y, n_x))
+
+
+def _fixed_rate(methods: list[str]) -> str | None:
+    fixed = [m for m in methods if m.split("@")[0].split("~")[0] == "sac"]
+    return fixed[0] if len(fixed) == 1 else None
+
+
+def _verdict(metric: str, t: dict, ref: str, other: str, alpha: float = 0.05) -> str:
+    """Words for one seed-level difference (reference minus other): a method is called better only where the
+    interval excludes 0 *and* the permutation test rejects at ``alpha``; where the two disagree, it says so."""
+    ci, p = t.get("ci"), t.get("p_value")
+    if not ci or p is None or not math.isfinite(p):
+        return "not tested"
+    lower = metric in LOWER_IS_BETTER
+    if ci[0] > 0 or ci[1] < 0:
+        ref_higher = ci[0] > 0
+        better = (other if ref_higher else ref) if lower else (ref if ref_higher else other)
+        if p < alpha:
+            return f"{better} better"
+        return f"the interval excludes 0 ({better} ahead) but the test does not reject"
+    return "no difference shown" if p >= alpha else "the test rejects but the interval includes 0"
+
+
+def reading(summary: dict, env: str = "racing") -> str:
+    """Markdown: the reading of the final policies of ``env`` in ``summary`` (see the module's docstring).
+
+    Parameters
+    ----------
+    summary
+        A report's summary (``summary.json``).
+    env
+        The environment whose methods are read.
+    """
+    e = summary["envs"].get(env)
+    if e is None:
+        return f"(no {env} runs)"
+    success = "lap" if env == "racing" else "success"
+    ref = summary.get("reference")
+    methods = list(e["methods"])
+    lines = ["Final policies, IQM [95% CI] over the training seeds, n = seeds with a value:", ""]
+    for algo, m in e["methods"].items():
+        f, st = m["final"], m["stability"]
+        parts = [f"{_num(f['success_rate']['iqm'], 2)}{_ci(f['success_rate']['iqm_ci'], 2)} {success} rate "
+                 f"(n={f['success_rate']['n']})"]
+        w = st.get("final_success_wilson")
+        parts.append(f"{st['final_success_seeds']} of {st['seeds']} seeds at >= {st['threshold']:.0%} of their "
+                     f"episodes" + (f" (Wilson 95% {w[0]:.2f}-{w[1]:.2f})" if w else ""))
+        for metric, d, unit in (("energy_per_success", 1, f"decisions per {success}"),
+                                ("time_per_success", 2, f"s per {success}")):
+            c = f.get(metric)
+            if c and c.get("iqm") is not None:
+                parts.append(f"{_num(c['iqm'], d)}{_ci(c['iqm_ci'], d)} {unit} (n={c['n']})")
+        lines.append(f"- **{algo}**: " + "; ".join(parts) + ".")
+    fixed = _fixed_rate(methods)
+    if fixed is not None:
+        base = e["methods"][fixed]["final"]["energy_per_success"].get("iqm")
+        ratios = [f"{a} {m['final']['energy_per_success']['iqm'] / base:.2f}x" for a, m in e["methods"].items()
+                  if a != fixed and base and m["final"]["energy_per_success"].get("iqm") is not None]
+        if ratios:
+            lines += ["", f"Decisions per {success} relative to {fixed} (ratio of the IQMs): " + ", ".join(ratios) + "."]
+    pairs = e.get("seed_level") or {}
+    if pairs:
+        lines += ["", f"Seed level ({ref} minus each method: the difference of the means over seeds, its 95% "
+                      f"bootstrap interval over seeds and the permutation test over seeds; a method is called "
+                      f"better where the interval excludes 0 and p < 0.05):", ""]
+        for pair, tests in pairs.items():
+            other = pair[len(ref) + 1:] if ref and pair.startswith(f"{ref}-") else pair
+            parts = []
+            for metric, unit in PAIR_METRICS.items():
+                t = tests.get(metric)
+                if not t or t["n_x"] == 0 or t["n_y"] == 0 or t.get("difference") is None:
+                    continue
+                d = 2
+                parts.append(f"{t['difference']:+.{d}f}{_ci(t.get('ci'), d)} {unit.format(success=success)}, "
+                             f"{_p(t.get('p_value'))} ({t['n_x']} vs {t['n_y']} seeds): "
+                             f"{_verdict(metric, t, ref, other)}")
+            if parts:
+                lines.append(f"- {ref} vs **{other}**: " + "; ".join(parts) + ".")
+        sizes = {(t["n_x"], t["n_y"]) for tests in pairs.values() for t in tests.values()
+                 if t.get("exact") and t["n_x"] and t["n_y"]}
+        if sizes:
+            floor = ", ".join(f"{smallest_exact_p(a, b):.2g} for {a} vs {b}" for a, b in sorted(sizes))
+            lines += ["", f"An exact two-sided permutation test cannot go below p = {floor} seeds; an interval that "
+                          f"includes 0 shows no difference at these n, which is not evidence of equality."]
+    return "\n".join(lines)
