@@ -209,7 +209,7 @@ class SelfTriggeredDriver(ReferenceDriver):
             return self.triggers[j].hold(e)
         top = self.triggers[-1]
         end = top.certify(e).certified_to * self.speed_grid[-1] / v
-        return float(min(max(top._quantise(end), top.d_min), top.d_max))
+        return float(min(max(top.quantise(end), top.d_min), top.d_max))
 
 
 @dataclass(frozen=True)

@@ -235,7 +235,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--preset", choices=sorted(NAMED_PRESETS), default=None,
                    help="named settings under --config: 'paper' = the reference code's hyper-parameters")
     t.add_argument("--resume", default=None, metavar="DIR", help="continue the run in DIR from its checkpoint")
-    t.add_argument("--overwrite", action="store_true", help="replace the run already in the --out folder")
+    t.add_argument("--overwrite", action="store_true", help="replace the run already in the --out folder (its own files only)")
     t.add_argument("--eval-episodes", type=_int_at_least(0), default=5,
                    help="episodes of the final evaluation (0: none)")
     t.add_argument("--no-progress", action="store_true", help="no progress bar")

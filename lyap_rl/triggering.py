@@ -200,7 +200,8 @@ class SelfTriggeredLQR:
         bad = np.flatnonzero(~ok)
         return float(self._s[bad[0] + 1] if len(bad) else self._s[-1])
 
-    def _quantise(self, s: float) -> float:
+    def quantise(self, s: float) -> float:
+        """``s`` seconds rounded *down* to the duration grid ``dt`` (a shorter hold keeps the certificate)."""
         return math.floor(s / self.dt + 1e-9) * self.dt
 
     def certify(self, x) -> HoldCertificate:
@@ -214,7 +215,7 @@ class SelfTriggeredLQR:
         u = x / nx
         f = np.einsum("i,kij,j->k", u, self._M, u)
         end = self._certified_end(f, float(u @ self._slope0 @ u))
-        q = self._quantise(end)
+        q = self.quantise(end)
         if q < self.d_min - 1e-12:
             return HoldCertificate(self.d_min, end, False)
         return HoldCertificate(float(min(q, self.d_max)), end, True)

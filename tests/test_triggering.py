@@ -208,3 +208,12 @@ def test_self_triggered_driver_bad_input():
             SelfTriggeredDriver(make_racing(seed=0), speed_grid=grid)
     with pytest.raises(ValueError, match="decay_fraction"):
         SelfTriggeredDriver(make_racing(seed=0), decay_fraction=1.0)
+
+
+def test_quantise_rounds_down_to_the_grid(tabuada):
+    dt = tabuada.dt
+    # by hand: 2.999 steps -> 2 steps, exactly 3 steps stays 3 (within float noise), 0 stays 0
+    assert tabuada.quantise(2.999 * dt) == pytest.approx(2 * dt)
+    assert tabuada.quantise(3 * dt) == pytest.approx(3 * dt)
+    assert tabuada.quantise(3 * dt * (1 - 1e-12)) == pytest.approx(3 * dt)  # float noise is not a step lost
+    assert tabuada.quantise(0.0) == 0.0
