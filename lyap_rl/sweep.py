@@ -7,7 +7,9 @@ A sweep config (JSON or TOML)::
      "seeds": [0, 1, 2, 3, 4],
      "train": {"steps": 60000, "eval_every": 2500, "eval_episodes": 3},
      "evaluation": {"final_episodes": 10, "best_episodes": 30, "seed": 12345},
-     "preset": null}                                               # or "paper": the reference code's settings
+     "preset": null,                                               # or "paper": the reference code's settings
+     "per_env": {"gym:Hopper-v5": {"algos": {"sac": {"fixed_rate_hz": 125.0}},   # optional: what differs per task
+                                   "train": {"steps": 100000}}}}
 
 A method is an algorithm name, or ``ALGO@LABEL`` for a variant of it (``"moseac@lr1e-4": {"actor_lr":
 1e-4}`` next to ``"moseac": {}`` compares one change against the defaults in one sweep; the report
@@ -25,6 +27,11 @@ on a filesystem all nodes share). ``--backend serial`` runs in this process.
 Re-running skips finished runs and resumes interrupted ones from their checkpoints; a run folder
 whose config.json differs from what the sweep would train is an error before anything starts. A
 run that raises is reported with its log (``DIR/logs/NAME.log``); the others go on.
+
+``per_env`` holds what differs from one environment to another in a study over several tasks: per environment
+of ``envs``, ``algos`` (method -> overrides on top of that method's, e.g. SAC's fixed rate at the task's own
+rate) and ``train`` (on top of the sweep's, e.g. the task's decision budget). A run's configuration is then
+the method's overrides, then its environment's; an environment without an entry runs as the sweep says.
 """
 
 from __future__ import annotations
@@ -109,8 +116,9 @@ class SweepConfig:
     train: dict[str, Any]
     evaluation: EvalPlan
     preset: str | None = None
+    per_env: dict[str, dict[str, Any]] = dataclasses.field(default_factory=dict)
 
-    KEYS = ("algos", "envs", "seeds", "train", "evaluation", "preset")
+    KEYS = ("algos", "envs", "seeds", "train", "evaluation", "preset", "per_env")
 
     @classmethod
     def from_dict(cls, d: Any, source: str = "sweep config", force: bool = False) -> "SweepConfig":
@@ -153,13 +161,44 @@ class SweepConfig:
         preset = d.get("preset")
         if preset is not None and preset not in NAMED_PRESETS:
             raise ValueError(f"{source}: preset must be one of {sorted(NAMED_PRESETS)} or null, got {preset!r}")
-        cfg = cls(algos, envs, tuple(seeds), dict(train), evaluation, preset)
+        per_env = cls._per_env(d.get("per_env", {}), algos, envs, source)
+        cfg = cls(algos, envs, tuple(seeds), dict(train), evaluation, preset, per_env)
         runs = cfg.runs()  # builds (and so validates) every run's configuration
         total = sum(r.config.train.steps for r in runs)
         if total > MAX_DECISIONS and not force:
             raise ValueError(f"{source}: {total:,} decisions in all is more than {MAX_DECISIONS:,}; pass --force to "
                              "run it anyway")
         return cfg
+
+    @staticmethod
+    def _per_env(value: Any, algos: dict, envs: dict, source: str) -> dict[str, dict[str, Any]]:
+        """The ``per_env`` section, checked: environments of ``envs``, methods of ``algos``, a ``train`` without
+        ``seed`` (each value is validated with the run's whole configuration by :meth:`runs`)."""
+        if not isinstance(value, dict):
+            raise ValueError(f"{source}: per_env must be an object environment -> {{algos, train}}, got {value!r}")
+        out = {}
+        for env, entry in value.items():
+            if env not in envs:
+                raise ValueError(f"{source}: per_env: {env!r} is not one of envs ({', '.join(map(str, envs))})")
+            if not isinstance(entry, dict) or set(entry) - {"algos", "train"}:
+                raise ValueError(f"{source}: per_env.{env} must be an object with algos and/or train, got {entry!r}")
+            over = entry.get("algos", {})
+            if not isinstance(over, dict):
+                raise ValueError(f"{source}: per_env.{env}.algos must be an object method -> overrides, got {over!r}")
+            for method, settings in over.items():
+                if method not in algos:
+                    raise ValueError(f"{source}: per_env.{env}.algos: {method!r} is not one of algos "
+                                     f"({', '.join(algos)})")
+                if not isinstance(settings, dict):
+                    raise ValueError(f"{source}: per_env.{env}.algos.{method} must be an object of settings, "
+                                     f"got {settings!r}")
+            train = entry.get("train", {})
+            if not isinstance(train, dict):
+                raise ValueError(f"{source}: per_env.{env}.train must be an object of TrainConfig fields, got {train!r}")
+            if "seed" in train:
+                raise ValueError(f"{source}: per_env.{env}.train.seed: the sweep's seeds list sets every run's seed")
+            out[env] = {"algos": dict(over), "train": dict(train)}
+        return out
 
     @staticmethod
     def _named(value: Any, key: str, allowed, source: str) -> dict[str, dict[str, Any]]:
@@ -211,15 +250,17 @@ class SweepConfig:
         out = []
         # seed-major: a sweep cut short holds every method on its first seeds, a balanced comparison
         for env, env_cfg in self.envs.items():
+            own = self.per_env.get(env, {})
             for seed in self.seeds:
                 for method, algo_cfg in self.algos.items():
                     algo = method_algo(method)
+                    settings = {"algo": {**algo_cfg, **own.get("algos", {}).get(method, {})}, "env": env_cfg,
+                                "train": {"progress": False, **self.train, **own.get("train", {}), "seed": seed}}
                     try:
-                        rc = RunConfig.build(algo, env, {"algo": algo_cfg, "env": env_cfg,
-                                                         "train": {"progress": False, **self.train, "seed": seed}},
-                                             preset=self.preset)
+                        rc = RunConfig.build(algo, env, settings, preset=self.preset)
                     except ValueError as exc:
-                        raise ValueError(f"algos.{method} on envs.{env}: {exc}") from None
+                        where = f" (with per_env.{env})" if own else ""
+                        raise ValueError(f"algos.{method} on envs.{env}{where}: {exc}") from None
                     if rc.train.eval_actor and rc.algo.policy_average_rate == 0:
                         # a method without an average deploys its actor: the paired evaluation would be the
                         # plain one twice, so a sweep that mixes averaged and plain methods asks it of the former
@@ -525,7 +566,7 @@ def _run_sweep(cfg: SweepConfig, out: Path, backend: str, address: str | None, c
     remove_stale_temporaries(out)  # a report killed while writing its figures
     write_json(out / "sweep.json", {"algos": cfg.algos, "envs": cfg.envs, "seeds": list(cfg.seeds),
                                     "train": cfg.train, "evaluation": dataclasses.asdict(cfg.evaluation),
-                                    "preset": cfg.preset})
+                                    "preset": cfg.preset, **({"per_env": cfg.per_env} if cfg.per_env else {})})
     args = {sp.name: (str(out / "runs" / sp.name), sp.config.to_dict(), dataclasses.asdict(cfg.evaluation),
                       str(out / "logs" / f"{sp.name}.log")) for sp in specs}
     status: dict[str, str] = {n: "failed" for n in plan.broken}

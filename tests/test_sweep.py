@@ -241,3 +241,33 @@ def test_eval_actor_runs_report_the_trained_actor_beside_the_average(tmp_path):
     without = SweepConfig.from_dict({**TINY, "algos": {"seac@avg": avg}, "seeds": [0],
                                      "train": {**TINY["train"], "snapshots": [200]}})
     assert run_sweep(without, tmp_path / "b", backend="serial", echo=None).status == {"seac@avg-point_mass-s0": "skipped"}
+
+
+def test_per_env_overrides_reach_each_tasks_runs_only():
+    cfg = SweepConfig.from_dict({
+        "algos": {"moseac": {"batch_size": 64}, "sac": {"batch_size": 64}}, "envs": ["point_mass", "gym:Pendulum-v1"],
+        "seeds": [0, 1], "train": {"steps": 500, "eval_every": 100},
+        "per_env": {"gym:Pendulum-v1": {"algos": {"sac": {"fixed_rate_hz": 10.0}}, "train": {"steps": 800}}}}, "t")
+    runs = {r.name: r.config for r in cfg.runs()}
+    assert runs["sac-gym_Pendulum-v1-s1"].algo.fixed_rate_hz == 10.0 and runs["sac-point_mass-s1"].algo.fixed_rate_hz == 20.0
+    assert runs["sac-gym_Pendulum-v1-s0"].algo.batch_size == 64  # the method's own overrides stay underneath
+    assert {n: c.train.steps for n, c in runs.items() if "Pendulum" in n} == dict.fromkeys(
+        ["moseac-gym_Pendulum-v1-s0", "sac-gym_Pendulum-v1-s0", "moseac-gym_Pendulum-v1-s1", "sac-gym_Pendulum-v1-s1"], 800)
+    assert all(c.train.steps == 500 and c.train.eval_every == 100 for n, c in runs.items() if "point_mass" in n)
+    assert runs["moseac-gym_Pendulum-v1-s0"].train.eval_every == 100 and runs["moseac-gym_Pendulum-v1-s1"].train.seed == 1
+
+
+@pytest.mark.parametrize("per_env, name", [
+    ({"racing": {}}, "per_env: 'racing' is not one of envs"),
+    ({"point_mass": {"algos": {"seac": {}}}}, "per_env.point_mass.algos: 'seac' is not one of algos"),
+    ({"point_mass": {"train": {"seed": 3}}}, "per_env.point_mass.train.seed"),
+    ({"point_mass": {"env": {}}}, "per_env.point_mass must be an object with algos and/or train"),
+    ({"point_mass": {"algos": {"sac": {"fixed_rate_hz": -1}}}}, r"algos.sac on envs.point_mass \(with per_env.point_mass\): .*fixed_rate_hz"),
+    ({"point_mass": {"train": {"steps": 0}}}, r"\(with per_env.point_mass\): .*steps"),
+    ([1], "per_env must be an object"),
+])
+def test_bad_per_env_is_refused_naming_the_field(per_env, name):
+    with pytest.raises(ValueError, match=name) as exc:
+        SweepConfig.from_dict({"algos": ["moseac", "sac"], "envs": ["point_mass"], "seeds": [0],
+                               "train": {"steps": 100}, "per_env": per_env}, "t")
+    assert "\n" not in str(exc.value)
