@@ -51,6 +51,13 @@ class OptionSpec(ConfigBase):
         """Size of the option parameters for ``ctrl_dim`` controls."""
         return ctrl_dim * (self.n_basis if self.kind == "rbf" else 1)
 
+    def ctrl_dim(self, z_dim: int) -> int:
+        """The number of controls whose option parameters have size ``z_dim`` (the inverse of :meth:`z_dim`)."""
+        per = self.n_basis if self.kind == "rbf" else 1
+        if z_dim < per or z_dim % per:
+            raise ValueError(f"z_dim must be a positive multiple of {per} for a {self.kind!r} option, got {z_dim}")
+        return z_dim // per
+
     def segments(self, n_steps: int) -> np.ndarray:
         """Physics steps of each control segment of a hold of ``n_steps`` (the last may be shorter)."""
         k = math.ceil(n_steps / self.substep)

@@ -99,7 +99,7 @@ class Policy:
         option = getattr(env, "option", None)
         if option is not None:  # the option's control at each physics step of the hold, as the env applies it
             low = getattr(env, "_ctrl_low", None)
-            n_ctrl = len(control) // (option.n_basis if option.kind == "rbf" else 1)
+            n_ctrl = option.ctrl_dim(len(control))
             low = -np.ones(n_ctrl) if low is None else low
             high = getattr(env, "_ctrl_high", np.ones(n_ctrl))
             seg = option.segments(n)

@@ -48,3 +48,14 @@ def test_bad_options_name_the_parameter():
         OptionSpec(n_basis=0)
     with pytest.raises(ValueError, match=r"option parameters must have shape \(8,\)"):
         OptionSpec("rbf", n_basis=4).controls(np.zeros(3), -np.ones(2), np.ones(2), np.array([1]))
+
+
+@given(st.integers(1, 6), st.integers(1, 8), st.sampled_from(["rbf", "hold"]))
+def test_ctrl_dim_inverts_z_dim(ctrl, n_basis, kind):
+    opt = OptionSpec(kind=kind, n_basis=n_basis)
+    assert opt.ctrl_dim(opt.z_dim(ctrl)) == ctrl
+
+
+def test_ctrl_dim_refuses_a_size_no_control_count_gives():
+    with pytest.raises(ValueError, match="z_dim must be a positive multiple of 4"):
+        OptionSpec(kind="rbf", n_basis=4).ctrl_dim(6)
