@@ -35,7 +35,7 @@ from .aggregate import (
     iqm, interval_estimates, probability_of_improvement, first_success, stays_lapped, lap_rate_after_first_lap,
     stability, paired_with_actor, failure_points, snapshot_table, best_episodes, build_report,
 )
-from .figures import plot_learning_curves, plot_boxes, plot_duration_maps
+from .figures import plot_learning_curves, plot_boxes, plot_duration_maps, plot_pareto, pareto_points
 from .tables import (
     headline_table, returns_table, stability_table, paired_table, seed_level_table, TABLES, episodes_table,
     runs_section, write_report,
@@ -50,7 +50,7 @@ __all__ = [
     'time_limit_of', 'gather', 'gather_runs', 'iqm', 'interval_estimates', 'probability_of_improvement',
     'first_success', 'stays_lapped', 'lap_rate_after_first_lap', 'stability', 'paired_with_actor',
     'failure_points', 'snapshot_table', 'best_episodes', 'build_report', 'plot_learning_curves', 'plot_boxes',
-    'plot_duration_maps', 'headline_table', 'returns_table', 'stability_table', 'paired_table', 'seed_level_table',
+    'plot_duration_maps', 'plot_pareto', 'pareto_points', 'headline_table', 'returns_table', 'stability_table', 'paired_table', 'seed_level_table',
     'TABLES', 'episodes_table', 'runs_section', 'write_report', 'fill_block', 'read_summary', 'update_readme',
     'PolicyComparison', 'compare_policies', 'wilcoxon_p', 'reading', 'smallest_exact_p',
 ]

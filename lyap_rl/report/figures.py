@@ -1,5 +1,5 @@
 """The report's figures: learning curves (mean and 95% t-interval over seeds), box plots of the per-seed
-figures, and for the racing task a map of each method's best lap coloured by the chosen duration. Each is drawn
+figures, return against decisions per episode with one point per seed, and for the racing task a map of each method's best lap coloured by the chosen duration. Each is drawn
 on a :class:`matplotlib.figure.Figure` of its own (the caller's pyplot backend is left alone) and written
 atomically."""
 
@@ -79,6 +79,38 @@ def plot_boxes(report: Report, env: str, path: Path) -> Path | None:
         ax.boxplot([[e[key] for e in data[a]] for a in algos], tick_labels=algos)
         ax.set_ylabel(lab)
     fig.suptitle(f"{env}: best policies, successful evaluation episodes pooled over seeds")
+    fig.tight_layout()
+    atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=90))
+    return path
+
+
+def pareto_points(runs: list, env: str) -> dict[str, list[tuple[int, float, float]]]:
+    """Per method, one point per training seed of ``env``: ``(seed, decisions per episode, return)`` of the final
+    policy's evaluation episodes (their means), seeds without a final evaluation left out."""
+    out: dict[str, list[tuple[int, float, float]]] = {}
+    for r in sorted((r for r in runs if r.env == env and r.final is not None), key=lambda r: (r.method, r.seed)):
+        s = r.final["summary"]
+        out.setdefault(r.method, []).append((r.seed, float(s["mean_energy"]), float(s["mean_return"])))
+    return out
+
+
+def plot_pareto(report: Report, env: str, path: Path) -> Path | None:
+    """Return against decisions per episode of the final policies, one point per seed, one colour per method
+    (:func:`pareto_points`): where a method sits between saving decisions and losing return."""
+    # a Figure of its own, not pyplot: the caller's backend (a notebook's inline one) is left alone
+    from matplotlib.figure import Figure
+
+    points = pareto_points(report.runs, env)
+    if not points:
+        return None
+    fig = Figure(figsize=(6.5, 4.2))
+    ax = fig.subplots()
+    for method, pts in points.items():
+        ax.scatter([p[1] for p in pts], [p[2] for p in pts], label=f"{method} (n={len(pts)})", alpha=0.8)
+    ax.set_xlabel("decisions per episode (final policy)")
+    ax.set_ylabel("return per episode (final policy)")
+    ax.legend(fontsize=8)
+    ax.set_title(f"{env}: one point per training seed")
     fig.tight_layout()
     atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=90))
     return path

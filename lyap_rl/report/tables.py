@@ -13,7 +13,7 @@ import numpy as np
 from ..diagnostics import plot_diagnostics
 from ..environments import env_slug
 from ..files import atomic_write_text, remove_stale_temporaries, write_json
-from .figures import plot_boxes, plot_duration_maps, plot_learning_curves
+from .figures import plot_boxes, plot_duration_maps, plot_learning_curves, plot_pareto
 from .metrics import FAILURE_AWARE, LABELS, METRICS_REPORTED, REFERENCE
 from .prose import reading
 from .records import Inventory, Report
@@ -209,7 +209,8 @@ def write_report(report: Report, out: str | Path | None = None, figures: bool = 
         for env in s["envs"]:
             slug = env_slug(env)  # gym:ID, a factory path: no ':' or '/' in a file name
             figs[env] = [p.name for p in (plot_learning_curves(report, env, out / f"curves_{slug}.png"),
-                                          plot_boxes(report, env, out / f"boxes_{slug}.png")) if p is not None]
+                                          plot_boxes(report, env, out / f"boxes_{slug}.png"),
+                                          plot_pareto(report, env, out / f"pareto_{slug}.png")) if p is not None]
             for method in s["envs"][env]["methods"]:
                 rs = sorted((r for r in report.runs if r.env == env and r.method == method), key=lambda r: r.seed)
                 safe = re.sub(r"[^A-Za-z0-9_.-]", "_", method)
