@@ -53,6 +53,8 @@ def test_the_reading_states_the_summary_with_its_n():
     ("success_rate", [-1, 2], 0.01, "the test rejects but the interval includes 0"),
     ("success_rate", [1, 2], 0.2, "the interval excludes 0 (a ahead) but the test does not reject"),
     ("success_rate", None, 0.2, "not tested"),
+    ("mean_energy", [-30, -10], 0.01, "a fewer"),           # by direction only: an early end has fewer decisions
+    ("mean_energy", [10, 30], 0.2, "the interval excludes 0 (b fewer) but the test does not reject"),
 ])
 def test_one_rule_turns_a_difference_into_words(metric, ci, p, want):
     assert _verdict(metric, {"ci": ci, "p_value": p}, "a", "b") == want
@@ -66,3 +68,21 @@ def test_smallest_exact_p_by_enumeration(n_x, n_y):
     extreme = sum(abs(sum(data[i] for i in c) / n_x - (sum(data) - sum(data[i] for i in c)) / n_y) >= obs - 1e-12
                   for c in itertools.combinations(range(n_x + n_y), n_x))
     assert smallest_exact_p(n_x, n_y) == pytest.approx(extreme / math.comb(n_x + n_y, n_x))
+
+
+def test_a_task_without_successes_is_read_by_return_and_decisions():
+    def m(ret, energy):
+        return {"final": {"success_rate": cell(0.0, 0.0, 0.0, 3), "energy_per_success": {"iqm": None, "n": 0},
+                          "time_per_success": {"iqm": None, "n": 0}, "mean_return": cell(ret, ret - 1, ret + 1, 3),
+                          "mean_energy": cell(energy, energy - 2, energy + 2, 3)},
+                "stability": {"final_success_seeds": 0, "seeds": 3, "final_success_wilson": [0.0, 0.56], "threshold": 0.9}}
+    summary = {"reference": "moseac", "envs": {"gym:Pendulum-v1": {
+        "methods": {"moseac": m(-140.0, 150.0), "sac": m(-120.0, 200.0)},
+        "seed_level": {"moseac-sac": {"success_rate": seed_test(0.0, 0.0, 0.0, 1.0, 3),
+                                      "mean_energy": seed_test(-50.0, -60.0, -40.0, 0.1, 3)}}}}}
+    text = reading(summary, "gym:Pendulum-v1")
+    assert "success rate" not in text and "seeds at >=" not in text
+    assert "**moseac**: -140.0 [-141.0, -139.0] return (n=3); 150.0 [148.0, 152.0] decisions per episode (n=3)." in text
+    assert "Decisions per episode relative to sac (ratio of the IQMs): moseac 0.75x." in text
+    assert "-50.00 [-60.00, -40.00] decisions per episode, p = 0.1 (3 vs 3 seeds): the interval excludes 0 " \
+           "(moseac fewer) but the test does not reject" in text

@@ -18,7 +18,11 @@ from .metrics import LOWER_IS_BETTER
 # the pairwise figures the reading states, in this order, with the unit each difference is in
 PAIR_METRICS = {"energy_per_success": "decisions per {success}", "time_per_success": "s per {success}",
                 "time_to_finish": "s to finish (a failure at the time limit)",
-                "success_rate": "in the {success} rate"}
+                "success_rate": "in the {success} rate", "mean_return": "in return",
+                "mean_energy": "decisions per episode"}
+# differences stated by their direction, not as better or worse: an episode that ends early (a fall) also has
+# fewer decisions
+DIRECTION_ONLY = {"mean_energy"}
 
 
 def _num(v: float, d: int) -> str:
@@ -53,10 +57,13 @@ def _verdict(metric: str, t: dict, ref: str, other: str, alpha: float = 0.05) ->
     lower = metric in LOWER_IS_BETTER
     if ci[0] > 0 or ci[1] < 0:
         ref_higher = ci[0] > 0
-        better = (other if ref_higher else ref) if lower else (ref if ref_higher else other)
+        if metric in DIRECTION_ONLY:  # fewer decisions per episode is a saving only where episodes last alike
+            words = f"{other if ref_higher else ref} fewer"
+        else:
+            words = f"{(other if ref_higher else ref) if lower else (ref if ref_higher else other)} better"
         if p < alpha:
-            return f"{better} better"
-        return f"the interval excludes 0 ({better} ahead) but the test does not reject"
+            return words
+        return f"the interval excludes 0 ({words.replace(' better', ' ahead')}) but the test does not reject"
     return "no difference shown" if p >= alpha else "the test rejects but the interval includes 0"
 
 
@@ -76,38 +83,48 @@ def reading(summary: dict, env: str = "racing") -> str:
     success = "lap" if env == "racing" else "success"
     ref = summary.get("reference")
     methods = list(e["methods"])
+    # a task where no final policy ever succeeds (one without a goal) is read by its return and decisions only
+    goal = any((m["final"]["success_rate"].get("iqm") or 0) > 0 for m in e["methods"].values())
     lines = ["Final policies, IQM [95% CI] over the training seeds, n = seeds with a value:", ""]
     for algo, m in e["methods"].items():
         f, st = m["final"], m["stability"]
-        parts = [f"{_num(f['success_rate']['iqm'], 2)}{_ci(f['success_rate']['iqm_ci'], 2)} {success} rate "
-                 f"(n={f['success_rate']['n']})"]
-        w = st.get("final_success_wilson")
-        parts.append(f"{st['final_success_seeds']} of {st['seeds']} seeds at >= {st['threshold']:.0%} of their "
-                     f"episodes" + (f" (Wilson 95% {w[0]:.2f}-{w[1]:.2f})" if w else ""))
-        for metric, d, unit in (("energy_per_success", 1, f"decisions per {success}"),
+        parts = []
+        if goal:
+            parts.append(f"{_num(f['success_rate']['iqm'], 2)}{_ci(f['success_rate']['iqm_ci'], 2)} {success} rate "
+                         f"(n={f['success_rate']['n']})")
+            w = st.get("final_success_wilson")
+            parts.append(f"{st['final_success_seeds']} of {st['seeds']} seeds at >= {st['threshold']:.0%} of their "
+                         f"episodes" + (f" (Wilson 95% {w[0]:.2f}-{w[1]:.2f})" if w else ""))
+        for metric, d, unit in (("mean_return", 1, "return"), ("mean_energy", 1, "decisions per episode"),
+                                ("energy_per_success", 1, f"decisions per {success}"),
                                 ("time_per_success", 2, f"s per {success}")):
             c = f.get(metric)
             if c and c.get("iqm") is not None:
                 parts.append(f"{_num(c['iqm'], d)}{_ci(c['iqm_ci'], d)} {unit} (n={c['n']})")
         lines.append(f"- **{algo}**: " + "; ".join(parts) + ".")
     fixed = _fixed_rate(methods)
-    if fixed is not None:
-        base = e["methods"][fixed]["final"]["energy_per_success"].get("iqm")
-        ratios = [f"{a} {m['final']['energy_per_success']['iqm'] / base:.2f}x" for a, m in e["methods"].items()
-                  if a != fixed and base and m["final"]["energy_per_success"].get("iqm") is not None]
+    if fixed is not None:  # per success where the task has one, else per episode
+        metric, what = ("energy_per_success", f"Decisions per {success}") if goal else ("mean_energy",
+                                                                                     "Decisions per episode")
+        base = (e["methods"][fixed]["final"].get(metric) or {}).get("iqm")
+        ratios = [f"{a} {m['final'][metric]['iqm'] / base:.2f}x" for a, m in e["methods"].items()
+                  if a != fixed and base and (m["final"].get(metric) or {}).get("iqm") is not None]
         if ratios:
-            lines += ["", f"Decisions per {success} relative to {fixed} (ratio of the IQMs): " + ", ".join(ratios) + "."]
+            lines += ["", f"{what} relative to {fixed} (ratio of the IQMs): " + ", ".join(ratios) + "."]
     pairs = e.get("seed_level") or {}
     if pairs:
         lines += ["", f"Seed level ({ref} minus each method: the difference of the means over seeds, its 95% "
                       f"bootstrap interval over seeds and the permutation test over seeds; a method is called "
-                      f"better where the interval excludes 0 and p < 0.05):", ""]
+                      f"better where the interval excludes 0 and p < 0.05, and decisions per episode are read by "
+                      f"direction, fewer or more, since an episode that ends early has fewer):", ""]
         for pair, tests in pairs.items():
             other = pair[len(ref) + 1:] if ref and pair.startswith(f"{ref}-") else pair
             parts = []
             for metric, unit in PAIR_METRICS.items():
                 t = tests.get(metric)
                 if not t or t["n_x"] == 0 or t["n_y"] == 0 or t.get("difference") is None:
+                    continue
+                if metric == "success_rate" and not goal:
                     continue
                 d = 2
                 parts.append(f"{t['difference']:+.{d}f}{_ci(t.get('ci'), d)} {unit.format(success=success)}, "
