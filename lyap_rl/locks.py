@@ -45,6 +45,17 @@ def holder(folder: str | Path) -> dict | None:
     return rec if isinstance(rec, dict) else None
 
 
+def _holder_of_refused(folder: Path, wait: float = 1.0) -> dict | None:
+    """The holder record, waited for up to ``wait`` seconds: a process that has just acquired the lock writes its
+    record a moment later, so a refusal in that moment would otherwise name no one."""
+    deadline = time.monotonic() + wait
+    while True:
+        rec = holder(folder)
+        if rec is not None or time.monotonic() >= deadline:
+            return rec
+        time.sleep(0.02)
+
+
 def _describe(rec: dict | None) -> str:
     if not rec:
         return "another process (no holder record)"
@@ -90,7 +101,7 @@ def folder_lock(folder: str | Path, what: str, *, timeout: float = 0.0) -> Itera
     try:
         lock.acquire()
     except Timeout:
-        raise FolderLockedError(f"{folder} is in use by {_describe(holder(folder))}; wait for it to finish or stop "
+        raise FolderLockedError(f"{folder} is in use by {_describe(_holder_of_refused(folder))}; wait for it to finish or stop "
                                 "it (a lock of a process that has died is released by the system)") from None
     try:
         write_json(folder / HOLDER_FILE, {"host": socket.gethostname(), "pid": os.getpid(), "started": time.time(),

@@ -77,7 +77,7 @@ def test_two_sweeps_at_once_leave_the_data_of_one(tmp_path):
     # either the second was refused while the first held the folder, or it came after and found the run done
     assert codes in ([0, 0], [0, 2]), errs
     if codes == [0, 2]:
-        assert any("is in use by PID" in e for e in errs)
+        assert any("is in use by PID" in e for e in errs), errs
     for f in ("metrics.csv", "eval_metrics.csv"):
         assert _rows(tmp_path / "ref/runs" / RUN / f) == _rows(out / "runs" / RUN / f)
     assert json.loads((tmp_path / "ref/runs" / RUN / "sweep_eval.json").read_text()) == \
@@ -112,6 +112,34 @@ def test_a_lock_of_a_killed_process_is_released(tmp_path):
     with folder_lock(folder, "me"):  # ... but the system released its lock
         assert holder(folder)["pid"] == os.getpid()
     assert not (folder / HOLDER_FILE).exists()
+
+
+def test_a_refusal_waits_for_the_holder_record_of_a_lock_just_taken(tmp_path):
+    """A process that has just acquired the lock writes its record a moment later: a refusal in that moment
+    waits for it and names the holder (the race behind a flaky two-sweeps-at-once run)."""
+    import threading
+
+    from filelock import FileLock
+
+    from lyap_rl.files import write_json
+    from lyap_rl.locks import LOCK_FILE
+
+    other = FileLock(str((tmp_path / LOCK_FILE).resolve()), thread_local=False)  # another open file: flock conflicts
+    other.acquire()
+    try:
+        late = threading.Timer(0.2, write_json, (tmp_path / HOLDER_FILE, {"host": "h", "pid": 4242, "started": 0.0,
+                                                                           "what": "late writer"}))
+        late.start()
+        with pytest.raises(FolderLockedError, match="PID 4242 on h"):
+            with folder_lock(tmp_path, "me"):
+                pass
+        late.join()
+        (tmp_path / HOLDER_FILE).unlink()
+        with pytest.raises(FolderLockedError, match="another process \\(no holder record\\)"):
+            with folder_lock(tmp_path, "me"):
+                pass
+    finally:
+        other.release()
 
 
 def test_locks_are_reentrant_within_a_process(tmp_path):
