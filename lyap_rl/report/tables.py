@@ -253,7 +253,8 @@ def write_report(report: Report, out: str | Path | None = None, figures: bool = 
                       "that resamples each method's seeds, and a two-sided permutation test over seeds (exact when "
                       "the relabellings can be enumerated); energy and time per success leave out the seeds without "
                       "a success, the time to finish and decisions per lap of progress count every seed:", "",
-                      seed_level_table(s, env), ""]
+                      seed_level_table(s, env), "", "Reading (generated from these figures, "
+                      "`lyap_rl.report.prose`):", "", reading(s, env), ""]
         if "lap_time_limit" in e:
             lt = e["lap_time_limit"]
             lines += [f"Lap-time limit T* = {lt['t_star']:.2f} s (standing start, the point-mass car model of "
