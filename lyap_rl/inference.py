@@ -20,8 +20,9 @@ episode starts shared by all runs, are repeated measurements of that run, not re
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 from scipy import stats
@@ -135,15 +136,19 @@ def mean_ci(values: Sequence[float], *, seed: int = 0, resamples: int = RESAMPLE
 
 # -- failure-aware per-run metrics from evaluation episodes -------------------------------------------------
 
-def time_to_finish(episodes: Sequence[dict], time_limit: float) -> float:
-    """Mean over episodes of the time to succeed, a failed episode counted at the time limit.
+def finish_time(episode: Mapping[str, Any], time_limit: float) -> float:
+    """One episode's time to succeed, the time limit if it failed. ``episode``: an
+    :class:`~lyap_rl.evaluate.EpisodeStats` dict (``success``, ``success_time``, or for older evaluations
+    ``sim_time``)."""
+    return success_time(episode) if episode["success"] else float(time_limit)
 
-    ``episodes``: :class:`~lyap_rl.evaluate.EpisodeStats` dicts (``success``, ``success_time``, or for older
-    evaluations ``sim_time``)."""
+
+def time_to_finish(episodes: Sequence[dict], time_limit: float) -> float:
+    """Mean over episodes of :func:`finish_time`: the time to succeed, a failed episode counted at the time
+    limit."""
     if not episodes:
         return math.nan
-    times = [success_time(e) if e["success"] else float(time_limit) for e in episodes]
-    return float(np.mean(times))
+    return float(np.mean([finish_time(e, time_limit) for e in episodes]))
 
 
 def decisions_per_progress(episodes: Sequence[dict]) -> float:

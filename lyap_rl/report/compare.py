@@ -17,14 +17,14 @@ and the number of pairs.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from typing import Any, Callable, Mapping
 
 import numpy as np
 from scipy import stats
 
 from ..evaluate import EpisodeStats, EvalResult
-from ..inference import wilson_interval
+from ..inference import finish_time, time_to_finish, wilson_interval
 from ..stats import describe, paired_test
 
 PER_SUCCESS = {"energy": lambda e: e.energy, "time": lambda e: e.success_time}
@@ -44,10 +44,6 @@ def _paired(a: list[float], b: list[float]) -> dict[str, Any] | None:
         return None
     x, y = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
     return {**paired_test(x, y).to_dict(), "wilcoxon_p": wilcoxon_p(x, y)}
-
-
-def _finish_time(e: EpisodeStats, time_limit: float) -> float:
-    return e.success_time if e.success else time_limit
 
 
 @dataclass(frozen=True)
@@ -138,12 +134,12 @@ def compare_policies(results: Mapping[str, EvalResult], reference: str, *, time_
             if k >= 2:
                 entry[metric] = describe(np.array([get(e) for e in ok])).__dict__
         if time_limit is not None:
-            entry["time_to_finish"] = float(np.mean([_finish_time(e, time_limit) for e in eps]))
+            entry["time_to_finish"] = time_to_finish([asdict(e) for e in eps], time_limit)
         entry["decisions_per_episode"] = float(np.mean([e.energy for e in eps]))
         if name != reference:
             every: dict[str, Callable[[EpisodeStats], float]] = {"decisions": lambda e: e.energy}
             if time_limit is not None:
-                every["time_to_finish"] = lambda e: _finish_time(e, time_limit)
+                every["time_to_finish"] = lambda e: finish_time(asdict(e), time_limit)
             for metric, get in every.items():
                 t = _paired([get(x) for x in eps], [get(y) for y in ref])
                 if t is not None:
