@@ -147,11 +147,7 @@ class SweepConfig:
         if n_runs > MAX_RUNS and not force:
             raise ValueError(f"{source}: {n_runs} runs ({len(algos)} methods x {len(envs)} envs x {len(seeds)} seeds) "
                              f"is more than {MAX_RUNS}; pass --force to run it anyway")
-        train = d.get("train", {})
-        if not isinstance(train, dict):
-            raise ValueError(f"{source}: train must be an object of TrainConfig fields, got {train!r}")
-        if "seed" in train:
-            raise ValueError(f"{source}: train.seed: the sweep's seeds list sets every run's seed")
+        train = cls._train_section(d.get("train", {}), "train", source)
         try:  # the train section alone first, so that its errors name train.FIELD
             TrainConfig.from_dict({"progress": False, **train, "seed": seeds[0]}, "train")
         except ValueError as exc:
@@ -169,6 +165,15 @@ class SweepConfig:
             raise ValueError(f"{source}: {total:,} decisions in all is more than {MAX_DECISIONS:,}; pass --force to "
                              "run it anyway")
         return cfg
+
+    @staticmethod
+    def _train_section(train: Any, key: str, source: str) -> dict[str, Any]:
+        """A ``train`` section (the sweep's, or an environment's in ``per_env``): an object without ``seed``."""
+        if not isinstance(train, dict):
+            raise ValueError(f"{source}: {key} must be an object of TrainConfig fields, got {train!r}")
+        if "seed" in train:
+            raise ValueError(f"{source}: {key}.seed: the sweep's seeds list sets every run's seed")
+        return train
 
     @staticmethod
     def _per_env(value: Any, algos: dict, envs: dict, source: str) -> dict[str, dict[str, Any]]:
@@ -192,11 +197,7 @@ class SweepConfig:
                 if not isinstance(settings, dict):
                     raise ValueError(f"{source}: per_env.{env}.algos.{method} must be an object of settings, "
                                      f"got {settings!r}")
-            train = entry.get("train", {})
-            if not isinstance(train, dict):
-                raise ValueError(f"{source}: per_env.{env}.train must be an object of TrainConfig fields, got {train!r}")
-            if "seed" in train:
-                raise ValueError(f"{source}: per_env.{env}.train.seed: the sweep's seeds list sets every run's seed")
+            train = SweepConfig._train_section(entry.get("train", {}), f"per_env.{env}.train", source)
             out[env] = {"algos": dict(over), "train": dict(train)}
         return out
 
