@@ -9,6 +9,7 @@ One place holds each default: the dataclass field (:mod:`lyap_rl.config`), then 
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 from typing import Any
 
 from .config import ALGO_CONFIGS, ENV_PRESETS, NAMED_PRESETS, TrainConfig, check_algo
@@ -69,3 +70,19 @@ def blocks() -> dict[tuple[str, str], str]:
     ``defaults-train`` on ``docs/algorithms/index.md``."""
     return {**{(f"docs/algorithms/{a}.md", f"defaults-{a}"): defaults_table(a) for a in ALGO_CONFIGS},
             ("docs/algorithms/index.md", "defaults-train"): train_defaults_table()}
+
+
+def fill_pages(root: str | Path = ".") -> list[Path]:
+    """Write :func:`blocks` into their pages under ``root`` (the repository): ``python -m lyap_rl.defaults``
+    after a default or a preset changed. Returns the pages written."""
+    from .report import fill_block
+
+    pages = []
+    for (page, block), table in blocks().items():
+        fill_block(Path(root) / page, block, table)
+        pages.append(Path(root) / page)
+    return sorted(set(pages))
+
+
+if __name__ == "__main__":
+    print("\n".join(map(str, fill_pages())))

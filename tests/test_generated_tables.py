@@ -75,7 +75,20 @@ def test_every_generated_block_is_bound_to_its_summary():
 
 @pytest.mark.parametrize("page, block", sorted(DEFAULT_BLOCKS), ids=lambda x: str(x))
 def test_the_defaults_the_docs_print_are_the_codes(page, block):
-    assert _blocks(ROOT / page)[block] == DEFAULT_BLOCKS[(page, block)]
+    assert _blocks(ROOT / page)[block] == DEFAULT_BLOCKS[(page, block)], "run python -m lyap_rl.defaults"
+
+
+def test_the_defaults_pages_are_refilled_as_committed(tmp_path):
+    import shutil
+
+    from lyap_rl.defaults import fill_pages
+
+    shutil.copytree(ROOT / "docs" / "algorithms", tmp_path / "docs" / "algorithms")
+    page = tmp_path / "docs" / "algorithms" / "moseac.md"
+    text = page.read_text()
+    page.write_text(text.replace(_blocks(page)["defaults-moseac"], "stale"))
+    written = fill_pages(tmp_path)
+    assert page in written and page.read_text() == text  # byte for byte the committed page
 
 
 @pytest.mark.parametrize("page, block", sorted(BENCH_BLOCKS), ids=lambda x: str(x))
