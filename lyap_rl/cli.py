@@ -137,13 +137,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
         raise ValueError(f"--out {out_path} is a folder; give a file name such as compare.json")
     loaded = {run: load_agent(run, args.best) for run in args.run_dirs}  # a bad folder fails before any evaluation
     limits = {run: time_limit_of(tr.env_name, tr.env_kwargs) for run, (_, _, tr) in loaded.items()}
-    stated = {t for t in limits.values() if math.isfinite(t)}
-    if len(stated) > 1:
+    stated = [t for t in limits.values() if math.isfinite(t)]
+    if len(set(stated)) > 1:
         for _, env, _ in loaded.values():
             env.close()
         raise ValueError(f"run_dirs must share one episode time limit to be compared episode by episode, got {limits}")
-    # the time to finish needs the limit a failure is counted at; a task whose settings state none has no such figure
-    limit = stated.pop() if stated and all(math.isfinite(t) for t in limits.values()) else None
+    # the time to finish needs the limit a failure is counted at; without one for every run there is no such figure
+    limit = stated[0] if len(stated) == len(limits) else None
     results = {}
     for run, (agent, env, _) in loaded.items():
         try:
