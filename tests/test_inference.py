@@ -163,3 +163,23 @@ def test_the_report_gives_seed_level_inference_with_n_in_every_cell(tmp_path):
     text = write_report(report, figures=False).read_text()
     assert "Seed-level inference" in text and "| sac-seac | return |" in text
     assert "The paper's protocol, for comparison only" in text and "overstate the evidence" in text
+
+
+def test_a_task_without_a_goal_is_reported_by_return_and_decisions(tmp_path):
+    from lyap_rl.report import build_report, write_report
+    from lyap_rl.sweep import SweepConfig, run_sweep
+
+    net = {"hidden": [16, 16], "batch_size": 32, "k_init": 50}
+    cfg = {"algos": {"sac": {**net, "fixed_rate_hz": 20.0}, "moseac": net}, "envs": ["gym:Pendulum-v1"],
+           "seeds": [0, 1], "train": {"steps": 150, "eval_every": 75, "eval_episodes": 1, "checkpoint_every": 75},
+           "evaluation": {"final_episodes": 1, "best_episodes": 2, "seed": 7}}
+    run_sweep(SweepConfig.from_dict(cfg), tmp_path, backend="serial", echo=None)
+    report = build_report(tmp_path, limit=False, reference="sac")
+    text = write_report(report, figures=True).read_text()
+    section = text.split("## gym:Pendulum-v1")[1]
+    assert "No episode succeeded on this task" in section and "| method | seeds | policy | return |" in section
+    # nothing that counts successes: no lap table, no stability table, no success rows, no episode-level t-tests
+    for absent in ("lap rate", "success (lap) rate", "Training stability", "The paper's protocol"):
+        assert absent not in section
+    assert "| pair | return |" in section and "| sac-moseac | return |" in section
+    assert "curves_gym_Pendulum-v1.png" in section and "pareto_gym_Pendulum-v1.png" in section

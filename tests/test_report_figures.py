@@ -1,8 +1,10 @@
-"""lyap_rl.report.figures: the Pareto figure's points against the records they come from."""
+"""lyap_rl.report.figures: the Pareto figure's points against the records they come from; the learning curves'
+panels against what the records hold."""
 
 from types import SimpleNamespace
 
-from lyap_rl.report import pareto_points, plot_pareto
+from lyap_rl.report import pareto_points, plot_learning_curves, plot_pareto
+from lyap_rl.report.figures import curve_panels
 from lyap_rl.report.records import RunRecord
 
 
@@ -27,3 +29,27 @@ def test_the_figure_is_written_and_absent_without_points(tmp_path):
     path = plot_pareto(report, "gym:Pendulum-v1", tmp_path / "p.png")
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert plot_pareto(report, "racing", tmp_path / "q.png") is None and not (tmp_path / "q.png").exists()
+
+
+def curves_record(method, seed, successes, metrics=(), env="gym:Hopper-v5"):
+    # evaluations as the run folder's CSV gives them: strings, one older record without mean_energy
+    evals = [{"decision": str(500 * (i + 1)), "mean_return": str(10.0 * i), "success_rate": str(s),
+              **({"mean_energy": str(100 - i)} if seed else {})} for i, s in enumerate(successes)]
+    return RunRecord(f"{method}-x-s{seed}", method, method.split("@")[0], env, seed, list(metrics), evals, None, None)
+
+
+def test_curve_panels_follow_what_the_records_hold():
+    goalless = [curves_record("sac", 0, [0.0, 0.0]), curves_record("moseac", 1, [0.0, 0.0])]
+    # a MOSEAC run whose first episode never ended (a long episode, a short run) has no alpha_m to draw
+    assert curve_panels(SimpleNamespace(runs=goalless), "gym:Hopper-v5") == ["mean_return", "mean_energy"]
+    logged = [*goalless, curves_record("moseac", 2, [0.0, 1 / 3], metrics=[{"decision": "40", "alpha_m": "1.0"}])]
+    assert curve_panels(SimpleNamespace(runs=logged), "gym:Hopper-v5") == ["mean_return", "success_rate",
+                                                                           "mean_energy", "alpha_m"]
+    assert curve_panels(SimpleNamespace(runs=logged), "racing") == ["mean_return", "mean_energy"]
+
+
+def test_learning_curves_are_written_without_a_logged_episode(tmp_path):
+    report = SimpleNamespace(runs=[curves_record("sac", 0, [0.0, 0.0]), curves_record("moseac", 1, [0.0, 0.0]),
+                                   curves_record("seac", 0, [])])
+    path = plot_learning_curves(report, "gym:Hopper-v5", tmp_path / "c.png")
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -18,45 +18,78 @@ from .records import Report
 def _t_band(y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     from scipy import stats
 
-    mean = np.nanmean(y, axis=0)
+    import warnings
+
+    with warnings.catch_warnings():  # a column without a finite value (no run evaluated there) is NaN, drawn as a gap
+        warnings.simplefilter("ignore", RuntimeWarning)
+        mean = np.nanmean(y, axis=0)
+        sd = np.nanstd(y, axis=0, ddof=1) if y.shape[0] > 1 else np.zeros_like(mean)
     n = np.sum(np.isfinite(y), axis=0)
-    sd = np.nanstd(y, axis=0, ddof=1) if y.shape[0] > 1 else np.zeros_like(mean)
     half = np.where(n > 1, stats.t.ppf(0.975, np.maximum(n - 1, 1)) * sd / np.sqrt(np.maximum(n, 1)), 0.0)
     return mean, mean - half, mean + half
 
 
+def curve_panels(report: Report, env: str) -> list[str]:
+    """The panels of :func:`plot_learning_curves` for ``env``: the evaluations' return, their success rate where
+    some evaluation succeeded (a task without a goal never does), their decisions per episode, and MOSEAC's
+    ``alpha_m`` where a MOSEAC run logged training episodes."""
+    runs = [r for r in report.runs if r.env == env]
+    panels = ["mean_return"]
+    if any(float(row.get("success_rate", 0.0) or 0.0) > 0 for r in runs for row in r.evals):
+        panels.append("success_rate")
+    panels.append("mean_energy")
+    if any(r.algo == "moseac" and r.metrics for r in runs):
+        panels.append("alpha_m")
+    return panels
+
+
+_PANEL_LABELS = {"mean_return": "evaluation return", "success_rate": "evaluation success rate",
+                 "mean_energy": "evaluation decisions per episode", "alpha_m": "alpha_m (MOSEAC, training)"}
+
+
+def _eval_curve(rs: list, key: str) -> tuple[list[int], np.ndarray]:
+    """Per run, ``key`` of its periodic evaluations on the union of their decision counts (NaN where a run has
+    no evaluation there, or an older record no such column)."""
+    grid = sorted({int(row["decision"]) for r in rs for row in r.evals})
+    y = np.full((len(rs), len(grid)), np.nan)
+    for i, r in enumerate(rs):
+        d = {int(row["decision"]): float(row.get(key, np.nan)) for row in r.evals}
+        y[i] = [d.get(g, np.nan) for g in grid]
+    return grid, y
+
+
 def plot_learning_curves(report: Report, env: str, path: Path) -> Path:
+    """Learning curves of every method on ``env`` (panels: :func:`curve_panels`), the mean over seeds with a 95%
+    t-interval; a method without periodic evaluations is left out."""
     # a Figure of its own, not pyplot: the caller's backend (a notebook's inline one) is left alone
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(14, 3.8))
-    axes = fig.subplots(1, 3)
+    panels = curve_panels(report, env)
+    fig = Figure(figsize=(4.7 * len(panels), 3.8))
+    axes = dict(zip(panels, np.atleast_1d(fig.subplots(1, len(panels)))))
     for algo in sorted({r.method for r in report.runs if r.env == env}):
         rs = [r for r in report.runs if r.env == env and r.method == algo and r.evals]
-        if not rs:
-            continue
-        grid = sorted({int(row["decision"]) for r in rs for row in r.evals})
-        for ax, key in zip(axes[:2], ("mean_return", "success_rate")):
-            y = np.full((len(rs), len(grid)), np.nan)
-            for i, r in enumerate(rs):
-                d = {int(row["decision"]): float(row[key]) for row in r.evals}
-                y[i] = [d.get(g, np.nan) for g in grid]
+        for key in (k for k in panels if k != "alpha_m"):
+            if not rs:
+                break
+            grid, y = _eval_curve(rs, key)
             mean, lo, hi = _t_band(y)
             if key == "success_rate":  # a rate: the band is clipped to [0, 1]
                 lo, hi = np.clip(lo, 0.0, 1.0), np.clip(hi, 0.0, 1.0)
-            ax.plot(grid, mean, label=f"{algo} ({len(rs)} seeds)")
-            ax.fill_between(grid, lo, hi, alpha=0.2)
-        if rs[0].algo == "moseac":
-            xs = np.linspace(0, max(float(r.metrics[-1]["decision"]) for r in rs if r.metrics), 200)
+            axes[key].plot(grid, mean, label=f"{algo} ({len(rs)} seeds)")
+            axes[key].fill_between(grid, lo, hi, alpha=0.2)
+        logged = [r for r in report.runs if r.env == env and r.method == algo and r.algo == "moseac" and r.metrics]
+        if logged and "alpha_m" in axes:
+            xs = np.linspace(0, max(float(r.metrics[-1]["decision"]) for r in logged), 200)
             y = np.array([np.interp(xs, [float(m["decision"]) for m in r.metrics],
-                                    [float(m["alpha_m"]) for m in r.metrics]) for r in rs if r.metrics])
+                                    [float(m["alpha_m"]) for m in r.metrics]) for r in logged])
             mean, lo, hi = _t_band(y)
-            axes[2].plot(xs, mean, label=algo)
-            axes[2].fill_between(xs, lo, hi, alpha=0.2)
-    for ax, lab in zip(axes, ("evaluation return", "evaluation success (lap) rate", "alpha_m (MOSEAC)")):
+            axes["alpha_m"].plot(xs, mean, label=algo)
+            axes["alpha_m"].fill_between(xs, lo, hi, alpha=0.2)
+    for key, ax in axes.items():
         ax.set_xlabel("decisions")
-        ax.set_ylabel(lab)
-    axes[0].legend(fontsize=8)
+        ax.set_ylabel(_PANEL_LABELS[key])
+    axes["mean_return"].legend(fontsize=8)
     fig.suptitle(f"{env}: mean and 95% t-interval over seeds")
     fig.tight_layout()
     atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=90))

@@ -13,3 +13,27 @@ LABELS = {"success_rate": "success (lap) rate", "energy_per_success": "energy pe
           "time_to_finish": "time to finish (s; failure = time limit)",
           "decisions_per_progress": "decisions per lap of progress", "mean_energy": "decisions per episode",
           "mean_sim_time": "simulated time per episode (s)"}
+
+
+def has_goal(env_summary: dict) -> bool:
+    """Whether an environment's summary has successes to report: some training episode, periodic evaluation,
+    or final or best policy of some method succeeded.
+
+    A task without a goal (a Gymnasium or suite task scored by its return) never succeeds, so its success
+    columns would hold only zeros and dashes; it is reported by its return and decisions per episode instead.
+    A task with a goal that no method ever reached is reported the same way (its returns table says so).
+    """
+    import math
+
+    def seen(xs: list | None) -> bool:
+        return any(x is not None and math.isfinite(x) for x in xs or [])
+
+    for m in env_summary["methods"].values():
+        if seen(m.get("first_success_train")) or seen(m.get("first_success_eval")):
+            return True
+        for which in ("final", "best"):
+            rate = m.get(which, {}).get("success_rate", {})
+            # per seed where the summary has them (older ones hold the IQM alone)
+            if any(v > 0 for v in rate.get("per_seed", [rate.get("iqm") or 0])):
+                return True
+    return False

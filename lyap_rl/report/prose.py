@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from .metrics import LOWER_IS_BETTER
+from .metrics import LOWER_IS_BETTER, has_goal
 
 # the pairwise figures the reading states, in this order, with the unit each difference is in
 PAIR_METRICS = {"energy_per_success": "decisions per {success}", "time_per_success": "s per {success}",
@@ -83,8 +83,7 @@ def reading(summary: dict, env: str = "racing") -> str:
     success = "lap" if env == "racing" else "success"
     ref = summary.get("reference")
     methods = list(e["methods"])
-    # a task where no final policy ever succeeds (one without a goal) is read by its return and decisions only
-    goal = any((m["final"]["success_rate"].get("iqm") or 0) > 0 for m in e["methods"].values())
+    goal = has_goal(e)  # a task without one is read by its return and decisions only
     lines = ["Final policies, IQM [95% CI] over the training seeds, n = seeds with a value:", ""]
     for algo, m in e["methods"].items():
         f, st = m["final"], m["stability"]

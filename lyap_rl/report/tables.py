@@ -14,7 +14,7 @@ from ..diagnostics import plot_diagnostics
 from ..environments import env_slug
 from ..files import atomic_write_text, remove_stale_temporaries, write_json
 from .figures import plot_boxes, plot_duration_maps, plot_learning_curves, plot_pareto
-from .metrics import FAILURE_AWARE, LABELS, METRICS_REPORTED, REFERENCE
+from .metrics import FAILURE_AWARE, LABELS, METRICS_REPORTED, REFERENCE, has_goal
 from .prose import reading
 from .records import Inventory, Report
 
@@ -142,15 +142,19 @@ def paired_table(summary: dict, env: str = "racing") -> str:
 
 def seed_level_table(summary: dict, env: str = "racing") -> str:
     """Markdown: per pair (reference - method) and metric of the final policies, the difference of means
-    over seeds with its 95% bootstrap interval, the permutation test's p, and the seeds used (and left out)."""
+    over seeds with its 95% bootstrap interval, the permutation test's p, and the seeds used (and left out);
+    on a task without a goal (:func:`~lyap_rl.report.metrics.has_goal`) no success rate."""
     e = summary["envs"].get(env)
     if not e or not e.get("seed_level"):
         return f"(no {env} comparison at the seed level)"
+    goal = has_goal(e)
     lines = ["| pair | metric | difference of means [95% CI] | p (permutation) | seeds (left out: no value) |",
              "|---|---|---|---|---|"]
     for pair, tests in e["seed_level"].items():
         for metric, t in tests.items():
             if t["n_x"] == 0 and t["n_y"] == 0:  # a metric neither method has (energy per lap on a task without laps)
+                continue
+            if metric == "success_rate" and not goal:  # 0 against 0 on every seed: a task without successes
                 continue
             ci = f" [{t['ci'][0]:.2f}, {t['ci'][1]:.2f}]" if t.get("ci") else ""
             kind = "" if t["exact"] else " (Monte Carlo)"
@@ -225,24 +229,30 @@ def write_report(report: Report, out: str | Path | None = None, figures: bool = 
     s["figures"] = figs
     write_json(out / "summary.json", s)
     lines = ["# Sweep report", "",
-             "IQM [95% stratified-bootstrap CI] over training seeds (rliable); energy = control decisions per "
-             "lap (CTCO: option starts); energy and lap time only over seeds whose policy lapped (n); lap time at "
-             "the moment the car crosses the line (interpolated between physics steps; the episode ends with "
-             "that hold); time to finish counts a failed episode at the time limit and decisions per lap of "
-             "progress count every episode, so both cover every seed.", ""]
+             "IQM [95% stratified-bootstrap CI] over training seeds (rliable). On a task with a goal: energy = "
+             "control decisions per success (racing: per lap; CTCO: option starts); energy and time per success "
+             "only over seeds whose policy succeeded (n); the racing lap time at the moment the car crosses the "
+             "line (interpolated between physics steps; the episode ends with that hold); time to finish counts a "
+             "failed episode at the time limit and decisions per lap of progress count every episode, so both "
+             "cover every seed. A task where no episode ever succeeded (one without a goal) is reported by its "
+             "return and decisions per episode only.", ""]
     if len(s.get("sources", [])) > 1:
         lines += ["Runs from the sweep folders " + ", ".join(f"`{p}`" for p in s["sources"]) + "; training seeds "
                   + ", ".join(map(str, s["seeds"])) + ".", ""]
     lines += runs_section(report.inventory)
     for env, e in s["envs"].items():
-        lines += [f"## {env}", "", headline_table(s, env), "",
-                  "Return, decisions and simulated time per episode (IQM [95% CI] over seeds, every evaluated seed):",
+        goal = has_goal(e)
+        lines += [f"## {env}", ""] + ([headline_table(s, env), ""] if goal else
+                                      ["No episode succeeded on this task (no goal, or none reached): the methods "
+                                       "are compared by return and decisions per episode.", ""])
+        lines += ["Return, decisions and simulated time per episode (IQM [95% CI] over seeds, every evaluated seed):",
                   "", returns_table(s, env), ""]
         if e["probability_of_improvement"]:
-            keys = (*METRICS_REPORTED, *FAILURE_AWARE)
+            keys = (*METRICS_REPORTED, *FAILURE_AWARE) if goal else ("mean_return",)
             lines += [f"Probability that {s.get('reference', REFERENCE)}'s final policy improves on the other method, "
-                      "over seeds, every seed counted (a seed that never succeeded is the worst outcome of energy and "
-                      "time per success; lower is better for energy and times):", "",
+                      + ("over seeds, every seed counted (a seed that never succeeded is the worst outcome of energy "
+                         "and time per success; lower is better for energy and times):" if goal else
+                         "over seeds, in return (higher is better):"), "",
                       "| pair | " + " | ".join(LABELS[m] for m in keys) + " |", "|---" * (len(keys) + 1) + "|"]
             for pair, poi in e["probability_of_improvement"].items():
                 lines.append(f"| {pair} | " + " | ".join(_fmt(poi.get(m)) for m in keys) + " |")
@@ -255,6 +265,9 @@ def write_report(report: Report, out: str | Path | None = None, figures: bool = 
                       "a success, the time to finish and decisions per lap of progress count every seed:", "",
                       seed_level_table(s, env), "", "Reading (generated from these figures, "
                       "`lyap_rl.report.prose`):", "", reading(s, env), ""]
+        if not goal:  # the rest (stability, snapshots, failures, the paper's protocol) counts successes
+            lines += [f"![{f}]({f})" for f in figs.get(env, [])] + [""]
+            continue
         if "lap_time_limit" in e:
             lt = e["lap_time_limit"]
             lines += [f"Lap-time limit T* = {lt['t_star']:.2f} s (standing start, the point-mass car model of "
