@@ -93,6 +93,13 @@ class ElasticEnvironment(dm_env.Environment):
         Episode length limit in simulated seconds (truncation).
     random_state : int or numpy RandomState, optional
         Seeds the task's ``random`` (initial states), as in dm_control.
+    cut_at_limit : bool
+        End the hold that reaches ``time_limit`` there: it runs ``min(n, n_left)`` physics steps, with
+        ``n_left = round((time_limit - t) / dt)`` (so it may be shorter than ``d_min``), and
+        ``info["duration"]`` is the time held. Every episode then lasts ``time_limit`` seconds at most, as
+        a fixed-rate one does and as a Gymnasium ``TimeLimit`` ends a wrapped task's, so returns compare at
+        equal time. :func:`elastic_suite` sets it; False (the default) lets the last hold run to its end
+        (up to ``d_max`` past the limit), which the registered racing and point-mass tasks keep.
     """
 
     def __init__(
@@ -103,6 +110,7 @@ class ElasticEnvironment(dm_env.Environment):
         time_limit: float,
         *,
         random_state: int | np.random.RandomState | None = None,
+        cut_at_limit: bool = False,
     ) -> None:
         if not time_limit > 0:
             raise ValueError(f"time_limit must be > 0 seconds, got {time_limit}")
@@ -115,6 +123,7 @@ class ElasticEnvironment(dm_env.Environment):
         self.durations = durations
         self.time_limit = float(time_limit)
         self._native = isinstance(task, ElasticTask)
+        self.cut_at_limit = bool(cut_at_limit)
         if random_state is not None:
             self.seed(random_state)
         self._ctrl_spec = task.action_spec(physics)
@@ -190,7 +199,19 @@ class ElasticEnvironment(dm_env.Environment):
             return self.reset()
         ctrl, requested = self.split_action(action)
         n, duration = self.durations.quantise(requested)
-        return self._hold(ctrl[None, :], np.array([n]), duration, requested)
+        segments = self._cut(np.array([n]))
+        return self._hold(ctrl[None, :], segments, float(segments.sum()) * self.durations.physics_dt, requested)
+
+    def _cut(self, segments: np.ndarray) -> np.ndarray:
+        """``segments`` (physics steps per segment) ended at the time limit where :attr:`cut_at_limit` says so."""
+        if not self.cut_at_limit:
+            return segments
+        left = max(1, int(round((self.time_limit - self.sim_time) / self.durations.physics_dt)))
+        if int(segments.sum()) <= left:
+            return segments
+        ends = np.minimum(np.cumsum(segments), left)
+        cut = np.diff(ends, prepend=0)
+        return cut[cut > 0]
 
     def step_segments(self, controls: np.ndarray, requested: float, segments: np.ndarray) -> dm_env.TimeStep:
         """Hold a time-varying control: ``controls[k]`` for ``segments[k]`` physics steps (an option).
@@ -215,6 +236,9 @@ class ElasticEnvironment(dm_env.Environment):
         if not np.all(np.isfinite(c)):
             raise ValueError("controls must be finite")
         c = np.clip(c, np.broadcast_to(spec.minimum, spec.shape), np.broadcast_to(spec.maximum, spec.shape))
+        cut = self._cut(segments)
+        if len(cut) < len(segments) or int(cut.sum()) < n:
+            return self._hold(c[:len(cut)], cut, float(cut.sum()) * self.durations.physics_dt, requested)
         return self._hold(c, segments, duration, requested)
 
     def _hold(self, controls: np.ndarray, segments: np.ndarray, duration: float, requested: float) -> dm_env.TimeStep:
@@ -355,7 +379,8 @@ def elastic_suite(
     fixed_rate_hz
         Fixed control rate (Hz) instead of elastic durations.
     time_limit
-        Seconds per episode; default the suite's own limit.
+        Seconds per episode; default the suite's own limit. The hold that reaches it ends there
+        (``cut_at_limit``), so an elastic episode is as long as a fixed-rate one.
     seed
         Seeds the initial-state noise.
     """
@@ -373,7 +398,8 @@ def elastic_suite(
     d_max = 10 * control_dt if d_max is None else d_max
     limit = base._step_limit * control_dt if time_limit is None else time_limit  # noqa: SLF001
     fixed = None if fixed_rate_hz is None else 1.0 / fixed_rate_hz
-    return ElasticEnvironment(physics, t, DurationSpec(d_min, d_max, dt, fixed), limit)
+    # the last hold ends at the limit: an elastic episode lasts as long as the suite's own
+    return ElasticEnvironment(physics, t, DurationSpec(d_min, d_max, dt, fixed), limit, cut_at_limit=True)
 
 
 def disable_sensors(physics: Any, disabled: bool) -> None:

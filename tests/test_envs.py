@@ -163,6 +163,39 @@ def test_elastic_suite_sums_substep_rewards(name):
     assert ts.reward == pytest.approx(total)
 
 
+def test_a_suite_episode_ends_at_its_time_limit_mid_hold():
+    # cartpole: 0.01 s steps; holds of 0.1 s in a 0.25 s episode: 0.1, 0.1, then 0.05 (cut), truncated at 0.25
+    env = elastic_suite("cartpole", "swingup", time_limit=0.25, seed=3)
+    env.reset()
+    a = np.zeros(env.action_spec().shape)
+    a[0], a[-1] = 0.4, 0.1
+    steps = [env.step(a) for _ in range(3)]
+    assert [env.info["physics_steps"]] == [5] and env.info["duration"] == pytest.approx(0.05)
+    assert env.sim_time == pytest.approx(0.25) and steps[-1].last() and env.info["truncated"]
+    # independently: the same start held for 0.1, 0.1 and the 0.05 s that was left, one physics step at a time
+    ref = elastic_suite("cartpole", "swingup", time_limit=10.0, seed=3)
+    ref.reset()
+    total = 0.0
+    for _ in range(25):
+        ref.task.before_step(a[:-1], ref.physics)
+        ref.physics.step()
+        total += ref.task.get_reward(ref.physics)
+    assert sum(ts.reward for ts in steps) == pytest.approx(total)
+    np.testing.assert_allclose(steps[-1].observation["position"], ref.task.get_observation(ref.physics)["position"])
+    # an option's segments are cut at the limit too: 3 + 4 steps requested after 0.2 s, 3 + 2 held
+    env.reset()
+    env.step(a)
+    env.step(a)
+    ts = env.step_segments(np.array([[0.4], [-0.4]]), 0.07, np.array([3, 4]))
+    assert env.info["substep_durations"] == pytest.approx([0.03, 0.02]) and ts.last()
+    assert env.info["duration"] == pytest.approx(0.05) and env.sim_time == pytest.approx(0.25)
+
+
+def test_the_racing_task_keeps_its_last_hold_whole(racing):
+    # its results were measured with the hold that crosses the limit run to its end
+    assert racing.cut_at_limit is False
+
+
 @pytest.mark.parametrize("env_id", sorted(gym_ids()))
 def test_gymnasium_check_env_and_info(env_id):
     env = gym.make(env_id)
