@@ -202,6 +202,59 @@ def runs_section(inv: Inventory) -> list[str]:
     return lines
 
 
+
+def _success_sections(s: dict, env: str) -> list[str]:
+    """The parts of an environment's report that count successes: the lap-time limit, training stability,
+    snapshots, a policy average against its actor, where failures ended, and the paper's protocol."""
+    e = s["envs"][env]
+    lines: list[str] = []
+    if "lap_time_limit" in e:
+        lt = e["lap_time_limit"]
+        lines += [f"Lap-time limit T* = {lt['t_star']:.2f} s (standing start, the point-mass car model of "
+                  "`lyap_rl.envs.min_time`); best-policy lap time (IQM) / T*: "
+                  + ", ".join(f"{a} {_fmt(r)}" for a, r in lt["best_lap_over_t_star"].items()), ""]
+    lines += ["Training stability: seeds whose final policy lapped in >= 90% of its evaluation episodes, the "
+              "fraction of periodic evaluations after the first lap in which every episode lapped (mean over "
+              "seeds), collapses (stretches of evaluations without a lap after the first all-lap one, summed over "
+              "seeds; `lyap_rl.diagnostics`), the final policy's lap time over the best checkpoint's, and "
+              "Q(s0) / G: the critic's value of the start over the realised discounted return of the same training "
+              "episodes, last 10k decisions, median over seeds (about 1 for a critic that knows its returns):",
+              "",
+              stability_table(s, env), ""]
+    budgets = sorted({int(n) for m in e["methods"].values() for n in m.get("snapshots", {})})
+    if budgets:
+        lines += ["Final policies at shorter budgets (policy snapshots of the same runs, which equal the final "
+                  "policies of runs of that length):", "",
+                  "| budget | method | lap rate | energy per lap | lap time (s) | seeds lapping >= 90% |",
+                  "|---|---|---|---|---|---|"]
+        for n in budgets:
+            for algo, m in e["methods"].items():
+                t = m.get("snapshots", {}).get(str(n))
+                if t is not None:
+                    lines.append(f"| {n:,} | {algo} | {_cell(t['success_rate'], 2)} | "
+                                 f"{_cell(t['energy_per_success'], 1)} | {_cell(t['time_per_success'], 2)} | "
+                                 f"{t['final_success_seeds']} of {t['seeds']} |")
+        lines.append("")
+    if any(m.get("paired_with_actor") for m in e["methods"].values()):
+        lines += ["A policy average against its own trained actor (`~actor`, the same training runs): the fraction "
+                  "of periodic evaluations in which every episode lapped, both counted from the later of their "
+                  "first laps:", "", paired_table(s, env), ""]
+    fails = {a: m["final_failures_at"] for a, m in e["methods"].items() if m.get("final_failures_at")}
+    if fails:
+        lines += ["Where the final policies' failed evaluation episodes ended (lap progress, bins of 0.05: "
+                  "count over seeds):", "", "| method | failed episodes | ended at progress |", "|---|---|---|"]
+        lines += [f"| {a} | {sum(f.values())} | " + ", ".join(f"{k}: {n}" for k, n in f.items()) + " |"
+                  for a, f in fails.items()]
+        lines.append("")
+    lines += ["The paper's protocol, for comparison only: best policies on the shared evaluation episodes, "
+              "pooled over seeds and paired on episodes both methods lapped. These t-tests treat the repeated "
+              "starts and the episodes of one training run as independent, so their p-values overstate the "
+              "evidence; the Shapiro-Wilk p beside each is the normality test of the paired differences that "
+              "the t-test assumes. Use the seed-level table above for inference.", "",
+              episodes_table(s, env), ""]
+    return lines
+
+
 def write_report(report: Report, out: str | Path | None = None, figures: bool = True) -> Path:
     """Write report.md, summary.json and the figures; returns the report.md path."""
     out = Path(out or report.out)
@@ -265,53 +318,8 @@ def write_report(report: Report, out: str | Path | None = None, figures: bool = 
                       "a success, the time to finish and decisions per lap of progress count every seed:", "",
                       seed_level_table(s, env), "", "Reading (generated from these figures, "
                       "`lyap_rl.report.prose`):", "", reading(s, env), ""]
-        if not goal:  # the rest (stability, snapshots, failures, the paper's protocol) counts successes
-            lines += [f"![{f}]({f})" for f in figs.get(env, [])] + [""]
-            continue
-        if "lap_time_limit" in e:
-            lt = e["lap_time_limit"]
-            lines += [f"Lap-time limit T* = {lt['t_star']:.2f} s (standing start, the point-mass car model of "
-                      "`lyap_rl.envs.min_time`); best-policy lap time (IQM) / T*: "
-                      + ", ".join(f"{a} {_fmt(r)}" for a, r in lt["best_lap_over_t_star"].items()), ""]
-        lines += ["Training stability: seeds whose final policy lapped in >= 90% of its evaluation episodes, the "
-                  "fraction of periodic evaluations after the first lap in which every episode lapped (mean over "
-                  "seeds), collapses (stretches of evaluations without a lap after the first all-lap one, summed over "
-                  "seeds; `lyap_rl.diagnostics`), the final policy's lap time over the best checkpoint's, and "
-                  "Q(s0) / G: the critic's value of the start over the realised discounted return of the same training "
-                  "episodes, last 10k decisions, median over seeds (about 1 for a critic that knows its returns):",
-                  "",
-                  stability_table(s, env), ""]
-        budgets = sorted({int(n) for m in e["methods"].values() for n in m.get("snapshots", {})})
-        if budgets:
-            lines += ["Final policies at shorter budgets (policy snapshots of the same runs, which equal the final "
-                      "policies of runs of that length):", "",
-                      "| budget | method | lap rate | energy per lap | lap time (s) | seeds lapping >= 90% |",
-                      "|---|---|---|---|---|---|"]
-            for n in budgets:
-                for algo, m in e["methods"].items():
-                    t = m.get("snapshots", {}).get(str(n))
-                    if t is not None:
-                        lines.append(f"| {n:,} | {algo} | {_cell(t['success_rate'], 2)} | "
-                                     f"{_cell(t['energy_per_success'], 1)} | {_cell(t['time_per_success'], 2)} | "
-                                     f"{t['final_success_seeds']} of {t['seeds']} |")
-            lines.append("")
-        if any(m.get("paired_with_actor") for m in e["methods"].values()):
-            lines += ["A policy average against its own trained actor (`~actor`, the same training runs): the fraction "
-                      "of periodic evaluations in which every episode lapped, both counted from the later of their "
-                      "first laps:", "", paired_table(s, env), ""]
-        fails = {a: m["final_failures_at"] for a, m in e["methods"].items() if m.get("final_failures_at")}
-        if fails:
-            lines += ["Where the final policies' failed evaluation episodes ended (lap progress, bins of 0.05: "
-                      "count over seeds):", "", "| method | failed episodes | ended at progress |", "|---|---|---|"]
-            lines += [f"| {a} | {sum(f.values())} | " + ", ".join(f"{k}: {n}" for k, n in f.items()) + " |"
-                      for a, f in fails.items()]
-            lines.append("")
-        lines += ["The paper's protocol, for comparison only: best policies on the shared evaluation episodes, "
-                  "pooled over seeds and paired on episodes both methods lapped. These t-tests treat the repeated "
-                  "starts and the episodes of one training run as independent, so their p-values overstate the "
-                  "evidence; the Shapiro-Wilk p beside each is the normality test of the paired differences that "
-                  "the t-test assumes. Use the seed-level table above for inference.", "",
-                  episodes_table(s, env), ""]
+        if goal:  # stability, snapshots, failures and the paper's protocol count successes
+            lines += _success_sections(s, env)
         lines += [f"![{f}]({f})" for f in figs.get(env, [])] + [""]
     atomic_write_text(out / "report.md", "\n".join(lines))
     return out / "report.md"
