@@ -23,11 +23,13 @@ SNAPSHOTS = "snapshots"  # TrainConfig.snapshots: the deployed policy at chosen 
 EVAL = "eval.json"  # lyap-rl evaluate
 EVAL_BEST = "eval_best.json"  # lyap-rl evaluate --best
 SWEEP_EVAL = "sweep_eval.json"  # the sweep's evaluation of the final, best and snapshot policies
+PROVENANCE = "provenance.json"  # which code trained it: one entry per start or resume (lyap_rl.provenance)
 
 # what a run writes into its folder (--overwrite removes exactly these)
-RUN_FILES = (CONFIG, METRICS, EVALS, EVALS_ACTOR, CHECKPOINT, BEST, CURVES, EVAL, EVAL_BEST, TENSORBOARD, SNAPSHOTS)
+RUN_FILES = (CONFIG, METRICS, EVALS, EVALS_ACTOR, CHECKPOINT, BEST, CURVES, EVAL, EVAL_BEST, TENSORBOARD, SNAPSHOTS,
+             PROVENANCE)
 # a run's records: what a report reads (lyap-rl report --export copies them, without the checkpoints)
-RECORD_FILES = (CONFIG, METRICS, EVALS, EVALS_ACTOR, SWEEP_EVAL)
+RECORD_FILES = (CONFIG, METRICS, EVALS, EVALS_ACTOR, SWEEP_EVAL, PROVENANCE)
 
 # train settings that add output but do not change the training: a sweep finds its run in a folder whose
 # configuration differs from the plan in these only

@@ -32,7 +32,8 @@ from .checkpoint import BEST, CHECKPOINT, CheckpointError, CheckpointManager, lo
 from .config import ALGO_CONFIGS, RunConfig, SACConfig, TrainConfig, check_algo, default_algo_config
 from .env_worker import EnvWorker
 from .environments import env_durations, env_source, make_env
-from .runfolder import CONFIG, RESUMABLE, RUN_FILES, snapshot_path, without
+from .provenance import provenance_entry
+from .runfolder import CONFIG, PROVENANCE, RESUMABLE, RUN_FILES, snapshot_path, without
 from .evaluate import EvalResult, episode_outcome, evaluate
 from .files import read_json, remove_stale_temporaries, write_json
 from .locks import folder_lock
@@ -288,6 +289,14 @@ class Trainer:
         self.out.mkdir(parents=True, exist_ok=True)
         remove_stale_temporaries(self.out)  # what a crash during an atomic write left behind
 
+    def _record_provenance(self, decision: int) -> None:
+        """Append this process's code (:func:`lyap_rl.provenance.provenance_entry`) to the run's history."""
+        path = self.out / PROVENANCE
+        history = read_json(path, "run provenance") if path.is_file() else []
+        if not isinstance(history, list):
+            raise RunDirError(f"{path}: not a provenance record (a list of entries)")
+        write_json(path, [*history, provenance_entry(decision)])
+
     def _save(self, ckpts: CheckpointManager, agent: Agent, s: LoopState) -> None:
         ckpts.save({"agent": agent.state_dict(), "loop": dataclasses.asdict(s), "torch_rng": torch.get_rng_state(),
                     "config": self.run_config.to_dict()})
@@ -354,6 +363,7 @@ class Trainer:
                 write_json(self.out / CONFIG, self.run_config.to_dict())
                 s = LoopState(next_ckpt=ckpts.first_due(0))
                 self._save(ckpts, agent, s)  # from here on, --resume always has something to continue
+            self._record_provenance(s.decision)
             with RunLog(self.out, tc.steps, s.decision, tc.progress, s.metric_rows, s.eval_rows,
                         purge_tensorboard=resume, actor_evals=tc.eval_actor) as log:
                 wall0 = time.perf_counter() - s.wall_time

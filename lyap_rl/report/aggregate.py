@@ -18,7 +18,7 @@ from ..diagnostics import collapses, value_ratio
 from ..evaluate import success_time
 from ..stats import describe, paired_test
 from .metrics import BOOTSTRAP_REPS, EPISODE_METRICS, FAILURE_AWARE, LOWER_IS_BETTER, METRICS_REPORTED, REFERENCE
-from .records import ACTOR, Report, RunRecord, gather
+from .records import ACTOR, Report, RunRecord, code_versions, gather
 
 # -- ---------------------------------------------------------------------------------------------
 
@@ -243,7 +243,7 @@ def build_report(out: str | Path, seed: int = 0, limit: bool = True, reference: 
     runs, missing = inv.runs, list(inv.missing)
     summary: dict[str, Any] = {"missing": missing, "reference": reference, "envs": {},
                                "sources": [str(p) for p in folders], "seeds": sorted({r.seed for r in runs}),
-                               "runs": inv.to_dict()}
+                               "runs": inv.to_dict(), "code": code_versions([r for r in runs if r.final is not None])}
     for env in sorted({r.env for r in runs}):
         by_algo: dict[str, list[RunRecord]] = {}
         for r in runs:

@@ -16,7 +16,7 @@ from ..files import atomic_write_text, remove_stale_temporaries, write_json
 from .figures import plot_boxes, plot_duration_maps, plot_learning_curves, plot_pareto
 from .metrics import FAILURE_AWARE, LABELS, METRICS_REPORTED, REFERENCE, has_goal
 from .prose import reading
-from .records import Inventory, Report
+from .records import UNRECORDED, Inventory, Report, code_versions
 
 # -- output -------------------------------------------------------------------------------------------------
 
@@ -199,6 +199,17 @@ def runs_section(inv: Inventory) -> list[str]:
                         ("Outside the plan (left out)", inv.unplanned), ("Used in part", inv.incomplete)):
         if part:
             lines += [f"{title}:", ""] + [f"- `{n}`: {why}" for n, why in part.items()] + [""]
+    code = code_versions([r for r in inv.runs if r.final is not None])
+    if code:
+        lines += ["**Trained by**: " + "; ".join(f"{label} ({len(names)} run{'s' * (len(names) != 1)})"
+                                            for label, names in code.items())
+                  + "."]
+        known = [label for label in code if label != UNRECORDED]
+        if len(known) > 1:
+            lines += ["", f"These runs were trained by {len(known)} versions of the code (a run stopped and resumed "
+                      "across a change counts under both; `summary.json` `code` lists them): a difference between "
+                      "methods or seeds may be the code's. Retrain on one version to compare them."]
+        lines.append("")
     return lines
 
 
