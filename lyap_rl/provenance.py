@@ -1,17 +1,19 @@
-"""Which code trained a run: the library's version and source commit, Python, and the packages that decide its
-numbers.
+"""Which code, on which machine, trained a run: the library's version and source commit, Python, the packages
+that decide its numbers, and the CPU.
 
-The same seed gives the same run on the same machine *at the same code*; a change to the training (a fixed
-schedule, a new default) changes every run after it. A run folder therefore records, each time training starts
-or resumes, :func:`code_provenance` in ``provenance.json`` (:data:`lyap_rl.runfolder.PROVENANCE`), and the
-report says which code trained the runs it compares, so a table whose runs come from two versions of the code
-says so instead of mixing them silently.
+The same seed gives the same run *at the same code on the same machine*: a change to the training (a fixed
+schedule, a new default) changes every run after it, and another CPU can too (torch picks its kernels by the
+instruction set, AVX2 or AVX-512, and their rounding differs, which a run's chaos amplifies). A run folder
+therefore records, each time training starts or resumes, :func:`code_provenance` in ``provenance.json``
+(:data:`lyap_rl.runfolder.PROVENANCE`), and the report says which code and which machines trained the runs it
+compares, so a table whose runs come from two versions says so instead of mixing them silently.
 """
 
 from __future__ import annotations
 
 import datetime
 import importlib.metadata
+import os
 import platform
 import subprocess
 from functools import lru_cache
@@ -53,19 +55,39 @@ def _version(package: str) -> str | None:
         return None
 
 
+def cpu() -> dict[str, Any]:
+    """The CPU: its model name (``/proc/cpuinfo``; ``platform.processor()`` elsewhere), the instruction set
+    torch's kernels use (``torch.backends.cpu.get_cpu_capability()``), and the logical cores."""
+    import torch
+
+    model = platform.processor() or None
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as f:
+            model = next((line.split(":", 1)[1].strip() for line in f if line.startswith("model name")), model)
+    except OSError:
+        pass
+    return {"model": model, "torch_capability": torch.backends.cpu.get_cpu_capability(), "cores": os.cpu_count()}
+
+
 def code_provenance() -> dict[str, Any]:
     """``{"lyap_rl": version, "commit": source_commit(), "python": ..., "platform": ..., "packages": {name:
-    version}}`` of this process (a package not installed has None)."""
+    version}, "cpu": cpu()}`` of this process (a package not installed has None)."""
     from . import __version__
 
     return {"lyap_rl": __version__, "commit": source_commit(), "python": platform.python_version(),
-            "platform": platform.platform(), "packages": {p: _version(p) for p in PACKAGES}}
+            "platform": platform.platform(), "packages": {p: _version(p) for p in PACKAGES}, "cpu": cpu()}
 
 
 def provenance_entry(decision: int) -> dict[str, Any]:
     """One line of a run's history: training (re)started at ``decision`` now, by this code."""
     now = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
     return {"decision": int(decision), "started": now, **code_provenance()}
+
+
+def machine_label(entry: dict[str, Any]) -> str:
+    """A short name of the machine of one provenance entry: ``MODEL, torch CAPABILITY, N cores``."""
+    c = entry.get("cpu") or {}
+    return f"{c.get('model') or 'CPU unknown'}, torch {c.get('torch_capability', '?')}, {c.get('cores', '?')} cores"
 
 
 def code_label(entry: dict[str, Any]) -> str:

@@ -8,7 +8,7 @@ import numpy as np
 import torch
 
 from lyap_rl.cli import main
-from lyap_rl.provenance import code_label, code_provenance, source_commit
+from lyap_rl.provenance import code_label, code_provenance, machine_label, source_commit
 from lyap_rl.report.records import UNRECORDED, Inventory, RunRecord, code_versions
 from lyap_rl.report.tables import runs_section
 from cli_helpers import cfg_file
@@ -44,6 +44,13 @@ def test_this_process_s_provenance():
     # imported from this checkout (an editable install, as CI's clean clone has), not from an installed wheel
     if Path(lyap_rl.__file__).resolve().parents[1] == ROOT and (ROOT / ".git").exists():
         assert p["commit"].removesuffix("-dirty") == git(ROOT, "log", "-1", "--format=%H")
+    assert p["cpu"]["torch_capability"] == torch.backends.cpu.get_cpu_capability()
+    if Path("/proc/cpuinfo").is_file():
+        names = [ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
+                 if ln.startswith("model name")]
+        assert p["cpu"]["model"] == (names[0] if names else p["cpu"]["model"])
+    assert machine_label({"cpu": {"model": "AMD EPYC", "torch_capability": "AVX2", "cores": 2}}) == \
+        "AMD EPYC, torch AVX2, 2 cores"
     assert code_label({"lyap_rl": "0.1.0", "commit": "0123456789abcdef-dirty"}) == "lyap_rl 0.1.0 @ 0123456789-dirty"
     assert code_label({"lyap_rl": "0.1.0", "commit": None}) == "lyap_rl 0.1.0 (commit unknown)"
 
@@ -64,8 +71,9 @@ def test_a_run_records_its_code_at_each_start_and_resume(tmp_path):
     assert [e["decision"] for e in json.loads((out / "provenance.json").read_text())] == [0]
 
 
-def record(name, code):
-    return RunRecord(name, "sac", "sac", "racing", 0, [], [], {"summary": {}, "episodes": []}, None, code=code)
+def record(name, code, machine=()):
+    return RunRecord(name, "sac", "sac", "racing", 0, [], [], {"summary": {}, "episodes": []}, None, code=code,
+                     machine=list(machine))
 
 
 def test_the_report_says_which_code_trained_its_runs():
@@ -76,5 +84,8 @@ def test_the_report_says_which_code_trained_its_runs():
     text = "\n".join(runs_section(Inventory(runs=runs)))
     assert "**Trained by**: lyap_rl 0.1.0 @ aaaa (2 runs); lyap_rl 0.1.0 @ bbbb (1 run)" in text
     assert "trained by 2 versions of the code" in text
+    assert "**On**: not recorded (trained before runs kept provenance.json) (3 runs)." in text
+    two = [record("a", ["x"], ["AMD EPYC, torch AVX2, 2 cores"]), record("b", ["x"], ["Xeon, torch AVX512, 2 cores"])]
+    assert "trained by 2 machines" in "\n".join(runs_section(Inventory(runs=two)))
     one = "\n".join(runs_section(Inventory(runs=runs[:1])))
     assert "**Trained by**: lyap_rl 0.1.0 @ aaaa (1 run)." in one and "versions of the code" not in one

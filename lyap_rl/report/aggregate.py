@@ -243,7 +243,8 @@ def build_report(out: str | Path, seed: int = 0, limit: bool = True, reference: 
     runs, missing = inv.runs, list(inv.missing)
     summary: dict[str, Any] = {"missing": missing, "reference": reference, "envs": {},
                                "sources": [str(p) for p in folders], "seeds": sorted({r.seed for r in runs}),
-                               "runs": inv.to_dict(), "code": code_versions([r for r in runs if r.final is not None])}
+                               "runs": inv.to_dict(), "code": code_versions([r for r in runs if r.final is not None]),
+                               "machines": code_versions([r for r in runs if r.final is not None], "machine")}
     for env in sorted({r.env for r in runs}):
         by_algo: dict[str, list[RunRecord]] = {}
         for r in runs:

@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from ..files import read_json
-from ..provenance import code_label
+from ..provenance import code_label, machine_label
 from ..runfolder import CONFIG, PROVENANCE, RECORD_FILES, SWEEP_EVAL, run_name
 from ..runlog import EVALS, EVALS_ACTOR, METRICS, read_rows
 
@@ -29,7 +29,8 @@ class RunRecord:
     snapshots: dict[int, dict] = field(default_factory=dict)  # decision -> EvalResult.to_dict() of its snapshot
     folder: Path | None = None  # the run folder (checkpoints), where it was loaded from
     time_limit: float = math.nan  # the episode time limit of its environment (NaN if it has none)
-    code: list[str] = field(default_factory=list)  # who trained it, per start or resume (provenance.code_label)
+    code: list[str] = field(default_factory=list)  # which code trained it, per start or resume (provenance.code_label)
+    machine: list[str] = field(default_factory=list)  # and on which machines (provenance.machine_label)
 
 
 @dataclass
@@ -98,40 +99,41 @@ def _load_run(d: Path, name: str, method: str | None) -> tuple[list[RunRecord], 
     incomplete = (f"{' and '.join(lost)} missing: its training figures (curves, stability, collapses, first "
                   "success) leave this run out") if lost and ev is not None else None
     limit = time_limit_of(env, cfg.get("env", {}))
-    code = _code(d)
+    code, machine = _provenance(d)
     records = [RunRecord(name, method, algo, env, seed, metrics, evals, ev["final"] if ev else None,
                          ev["best"] if ev else None,
-                         {int(k): v for k, v in ev.get("snapshots", {}).items()} if ev else {}, d, limit, code)]
+                         {int(k): v for k, v in ev.get("snapshots", {}).items()} if ev else {}, d, limit, code, machine)]
     if ev and "final_actor" in ev:  # an eval_actor run: its trained actor, paired with the average above
         records.append(RunRecord(name + ACTOR, method + ACTOR, algo, env, seed, metrics, actor_evals,
                                  ev["final_actor"], None,
-                                 {int(k): v for k, v in ev.get("snapshots_actor", {}).items()}, d, limit, code))
+                                 {int(k): v for k, v in ev.get("snapshots_actor", {}).items()}, d, limit, code, machine))
     missing = None if ev is not None else "trained in part or not evaluated yet (no sweep_eval.json)"
     return records, missing, incomplete
 
 
-def _code(d: Path) -> list[str]:
-    """The code that trained the run in ``d``, one label per distinct version in the order they trained it; []
-    where the run predates ``provenance.json``."""
+def _provenance(d: Path) -> tuple[list[str], list[str]]:
+    """The code and the machines that trained the run in ``d``, one label per distinct one in the order they
+    trained it; [] where the run predates ``provenance.json``."""
     if not (d / PROVENANCE).is_file():
-        return []
+        return [], []
     history = read_json(d / PROVENANCE, "run provenance")
     if not (isinstance(history, list) and all(isinstance(e, dict) for e in history)):
         raise ValueError(f"{d / PROVENANCE}: not a provenance record (a list of entries)")
-    return list(dict.fromkeys(code_label(e) for e in history))
+    return list(dict.fromkeys(code_label(e) for e in history)), list(dict.fromkeys(machine_label(e) for e in history))
 
 
 UNRECORDED = "not recorded (trained before runs kept provenance.json)"
 
 
-def code_versions(runs: Sequence[RunRecord]) -> dict[str, list[str]]:
-    """Which code trained which runs: label -> run names (a run trained by two versions, stopped and resumed
-    across a change, is listed under both); runs without a record under :data:`UNRECORDED`."""
+def code_versions(runs: Sequence[RunRecord], of: str = "code") -> dict[str, list[str]]:
+    """Which code (``of="code"``) or which machines (``of="machine"``) trained which runs: label -> run names (a
+    run stopped and resumed across a change is listed under both); runs without a record under
+    :data:`UNRECORDED`."""
     out: dict[str, list[str]] = {}
     for r in sorted(runs, key=lambda r: r.name):
         if r.name.endswith(ACTOR):  # the same training as its average's record
             continue
-        for label in r.code or [UNRECORDED]:
+        for label in getattr(r, of) or [UNRECORDED]:
             out.setdefault(label, []).append(r.name)
     return out
 

@@ -199,16 +199,18 @@ def runs_section(inv: Inventory) -> list[str]:
                         ("Outside the plan (left out)", inv.unplanned), ("Used in part", inv.incomplete)):
         if part:
             lines += [f"{title}:", ""] + [f"- `{n}`: {why}" for n, why in part.items()] + [""]
-    code = code_versions([r for r in inv.runs if r.final is not None])
-    if code:
-        lines += ["**Trained by**: " + "; ".join(f"{label} ({len(names)} run{'s' * (len(names) != 1)})"
-                                            for label, names in code.items())
-                  + "."]
-        known = [label for label in code if label != UNRECORDED]
+    done = [r for r in inv.runs if r.final is not None]
+    for of, title, what in (("code", "Trained by", "versions of the code"), ("machine", "On", "machines")):
+        seen = code_versions(done, of)
+        if not seen:
+            continue
+        lines += [f"**{title}**: " + "; ".join(f"{label} ({len(names)} run{'s' * (len(names) != 1)})"
+                                              for label, names in seen.items()) + "."]
+        known = [label for label in seen if label != UNRECORDED]
         if len(known) > 1:
-            lines += ["", f"These runs were trained by {len(known)} versions of the code (a run stopped and resumed "
-                      "across a change counts under both; `summary.json` `code` lists them): a difference between "
-                      "methods or seeds may be the code's. Retrain on one version to compare them."]
+            lines += ["", f"These runs were trained by {len(known)} {what} (a run stopped and resumed across a "
+                      f"change counts under both; `summary.json` `{'code' if of == 'code' else 'machines'}` lists "
+                      "them): a difference between methods or seeds may be theirs. Retrain on one to compare."]
         lines.append("")
     return lines
 
