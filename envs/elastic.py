@@ -199,13 +199,10 @@ class ElasticEnvironment(dm_env.Environment):
             return self.reset()
         ctrl, requested = self.split_action(action)
         n, duration = self.durations.quantise(requested)
-        segments = self._cut(np.array([n]))
-        return self._hold(ctrl[None, :], segments, float(segments.sum()) * self.durations.physics_dt, requested)
+        return self._hold(ctrl[None, :], np.array([n]), duration, requested)
 
     def _cut(self, segments: np.ndarray) -> np.ndarray:
-        """``segments`` (physics steps per segment) ended at the time limit where :attr:`cut_at_limit` says so."""
-        if not self.cut_at_limit:
-            return segments
+        """``segments`` (physics steps per segment) ended at the time limit (:attr:`cut_at_limit`)."""
         left = max(1, int(round((self.time_limit - self.sim_time) / self.durations.physics_dt)))
         if int(segments.sum()) <= left:
             return segments
@@ -236,12 +233,12 @@ class ElasticEnvironment(dm_env.Environment):
         if not np.all(np.isfinite(c)):
             raise ValueError("controls must be finite")
         c = np.clip(c, np.broadcast_to(spec.minimum, spec.shape), np.broadcast_to(spec.maximum, spec.shape))
-        cut = self._cut(segments)
-        if len(cut) < len(segments) or int(cut.sum()) < n:
-            return self._hold(c[:len(cut)], cut, float(cut.sum()) * self.durations.physics_dt, requested)
         return self._hold(c, segments, duration, requested)
 
     def _hold(self, controls: np.ndarray, segments: np.ndarray, duration: float, requested: float) -> dm_env.TimeStep:
+        if self.cut_at_limit and int((cut := self._cut(segments)).sum()) < int(segments.sum()):
+            # the time limit ends this hold early
+            controls, segments, duration = controls[:len(cut)], cut, float(cut.sum()) * self.durations.physics_dt
         diverged = False
         rewards = np.zeros(len(segments))
         dt = self.durations.physics_dt

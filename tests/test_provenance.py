@@ -9,8 +9,8 @@ import torch
 
 from lyap_rl.cli import main
 from lyap_rl.provenance import code_label, code_provenance, machine_label, source_commit
-from lyap_rl.report.records import UNRECORDED, Inventory, RunRecord, code_versions
-from lyap_rl.report.tables import runs_section
+from lyap_rl.report.records import UNRECORDED, RunRecord, code_versions
+from lyap_rl.report.tables import provenance_section
 from cli_helpers import cfg_file
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -71,6 +71,11 @@ def test_a_run_records_its_code_at_each_start_and_resume(tmp_path):
     assert [e["decision"] for e in json.loads((out / "provenance.json").read_text())] == [0]
 
 
+def section(runs):
+    # as build_report puts them in the summary
+    return "\n".join(provenance_section({"code": code_versions(runs), "machines": code_versions(runs, "machine")}))
+
+
 def record(name, code, machine=()):
     return RunRecord(name, "sac", "sac", "racing", 0, [], [], {"summary": {}, "episodes": []}, None, code=code,
                      machine=list(machine))
@@ -81,11 +86,11 @@ def test_the_report_says_which_code_trained_its_runs():
             record("c", []), record("a~actor", ["lyap_rl 0.1.0 @ aaaa"])]
     assert code_versions(runs) == {"lyap_rl 0.1.0 @ aaaa": ["a", "b"], "lyap_rl 0.1.0 @ bbbb": ["b"],
                                    UNRECORDED: ["c"]}
-    text = "\n".join(runs_section(Inventory(runs=runs)))
+    text = section(runs)
     assert "**Trained by**: lyap_rl 0.1.0 @ aaaa (2 runs); lyap_rl 0.1.0 @ bbbb (1 run)" in text
     assert "trained by 2 versions of the code" in text
     assert "**On**: not recorded (trained before runs kept provenance.json) (3 runs)." in text
     two = [record("a", ["x"], ["AMD EPYC, torch AVX2, 2 cores"]), record("b", ["x"], ["Xeon, torch AVX512, 2 cores"])]
-    assert "trained by 2 machines" in "\n".join(runs_section(Inventory(runs=two)))
-    one = "\n".join(runs_section(Inventory(runs=runs[:1])))
+    assert "trained by 2 machines" in section(two)
+    one = section(runs[:1])
     assert "**Trained by**: lyap_rl 0.1.0 @ aaaa (1 run)." in one and "versions of the code" not in one

@@ -243,8 +243,9 @@ def build_report(out: str | Path, seed: int = 0, limit: bool = True, reference: 
     runs, missing = inv.runs, list(inv.missing)
     summary: dict[str, Any] = {"missing": missing, "reference": reference, "envs": {},
                                "sources": [str(p) for p in folders], "seeds": sorted({r.seed for r in runs}),
-                               "runs": inv.to_dict(), "code": code_versions([r for r in runs if r.final is not None]),
-                               "machines": code_versions([r for r in runs if r.final is not None], "machine")}
+                               "runs": inv.to_dict()}
+    evaluated = [r for r in runs if r.final is not None]
+    summary.update(code=code_versions(evaluated), machines=code_versions(evaluated, "machine"))
     for env in sorted({r.env for r in runs}):
         by_algo: dict[str, list[RunRecord]] = {}
         for r in runs:

@@ -69,9 +69,7 @@ def plot_learning_curves(report: Report, env: str, path: Path) -> Path:
     axes = dict(zip(panels, np.atleast_1d(fig.subplots(1, len(panels)))))
     for algo in sorted({r.method for r in report.runs if r.env == env}):
         rs = [r for r in report.runs if r.env == env and r.method == algo and r.evals]
-        for key in (k for k in panels if k != "alpha_m"):
-            if not rs:
-                break
+        for key in (k for k in panels if k != "alpha_m" and rs):
             grid, y = _eval_curve(rs, key)
             mean, lo, hi = _t_band(y)
             if key == "success_rate":  # a rate: the band is clipped to [0, 1]

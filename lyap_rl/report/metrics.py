@@ -1,5 +1,7 @@
 """The report's vocabulary: which metrics it reports, their labels, and which direction is better."""
 
+import math
+
 METRICS_REPORTED = ("success_rate", "energy_per_success", "time_per_success", "mean_return")
 # defined for every episode, so a seed whose policy never succeeded is counted, not dropped
 FAILURE_AWARE = ("time_to_finish", "decisions_per_progress")
@@ -23,8 +25,6 @@ def has_goal(env_summary: dict) -> bool:
     columns would hold only zeros and dashes; it is reported by its return and decisions per episode instead.
     A task with a goal that no method ever reached is reported the same way (its returns table says so).
     """
-    import math
-
     def seen(xs: list | None) -> bool:
         return any(x is not None and math.isfinite(x) for x in xs or [])
 

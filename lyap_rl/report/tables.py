@@ -16,7 +16,7 @@ from ..files import atomic_write_text, remove_stale_temporaries, write_json
 from .figures import plot_boxes, plot_duration_maps, plot_learning_curves, plot_pareto
 from .metrics import FAILURE_AWARE, LABELS, METRICS_REPORTED, REFERENCE, has_goal
 from .prose import reading
-from .records import UNRECORDED, Inventory, Report, code_versions
+from .records import UNRECORDED, Inventory, Report
 
 # -- output -------------------------------------------------------------------------------------------------
 
@@ -199,9 +199,16 @@ def runs_section(inv: Inventory) -> list[str]:
                         ("Outside the plan (left out)", inv.unplanned), ("Used in part", inv.incomplete)):
         if part:
             lines += [f"{title}:", ""] + [f"- `{n}`: {why}" for n, why in part.items()] + [""]
-    done = [r for r in inv.runs if r.final is not None]
-    for of, title, what in (("code", "Trained by", "versions of the code"), ("machine", "On", "machines")):
-        seen = code_versions(done, of)
+    return lines
+
+
+
+def provenance_section(summary: dict) -> list[str]:
+    """Which code and which machines trained the report's runs (``summary`` ``code`` and ``machines``, from each
+    run's ``provenance.json``), with a warning where they are more than one."""
+    lines: list[str] = []
+    for key, title, what in (("code", "Trained by", "versions of the code"), ("machines", "On", "machines")):
+        seen = summary.get(key) or {}
         if not seen:
             continue
         lines += [f"**{title}**: " + "; ".join(f"{label} ({len(names)} run{'s' * (len(names) != 1)})"
@@ -209,11 +216,10 @@ def runs_section(inv: Inventory) -> list[str]:
         known = [label for label in seen if label != UNRECORDED]
         if len(known) > 1:
             lines += ["", f"These runs were trained by {len(known)} {what} (a run stopped and resumed across a "
-                      f"change counts under both; `summary.json` `{'code' if of == 'code' else 'machines'}` lists "
-                      "them): a difference between methods or seeds may be theirs. Retrain on one to compare."]
+                      f"change counts under both; `summary.json` `{key}` lists them): a difference between "
+                      "methods or seeds may be theirs. Retrain on one to compare."]
         lines.append("")
     return lines
-
 
 
 def _success_sections(s: dict, env: str) -> list[str]:
@@ -305,7 +311,7 @@ def write_report(report: Report, out: str | Path | None = None, figures: bool = 
     if len(s.get("sources", [])) > 1:
         lines += ["Runs from the sweep folders " + ", ".join(f"`{p}`" for p in s["sources"]) + "; training seeds "
                   + ", ".join(map(str, s["seeds"])) + ".", ""]
-    lines += runs_section(report.inventory)
+    lines += runs_section(report.inventory) + provenance_section(s)
     for env, e in s["envs"].items():
         goal = has_goal(e)
         lines += [f"## {env}", ""] + ([headline_table(s, env), ""] if goal else
