@@ -38,7 +38,7 @@ from .aggregate import (
 from .figures import plot_learning_curves, plot_boxes, plot_duration_maps, plot_pareto, pareto_points
 from .tables import (
     headline_table, returns_table, stability_table, paired_table, seed_level_table, TABLES, episodes_table,
-    runs_section, write_report,
+    runs_section, provenance_section, write_report,
 )
 from .readme import fill_block, read_summary, update_readme
 from .compare import PolicyComparison, compare_policies, wilcoxon_p
@@ -51,6 +51,6 @@ __all__ = [
     'first_success', 'stays_lapped', 'lap_rate_after_first_lap', 'stability', 'paired_with_actor',
     'failure_points', 'snapshot_table', 'best_episodes', 'build_report', 'plot_learning_curves', 'plot_boxes',
     'plot_duration_maps', 'plot_pareto', 'pareto_points', 'headline_table', 'returns_table', 'stability_table', 'paired_table', 'seed_level_table',
-    'TABLES', 'episodes_table', 'runs_section', 'write_report', 'fill_block', 'read_summary', 'update_readme',
+    'TABLES', 'episodes_table', 'runs_section', 'provenance_section', 'write_report', 'fill_block', 'read_summary', 'update_readme',
     'PolicyComparison', 'compare_policies', 'wilcoxon_p', 'reading', 'smallest_exact_p',
 ]
