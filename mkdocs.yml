@@ -18,7 +18,6 @@ nav:
   - Self-triggered control: triggering.md
   - Results:
       - The paper's comparison: results/paper.md
-      - Held-out seeds 5-9: results/paper-heldout.md
       - Beyond racing, two Gymnasium tasks: results/own-tasks.md
   - Studies:
       - Training stability: studies/stability.md

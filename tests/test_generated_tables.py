@@ -23,13 +23,14 @@ STABILITY = ["changes:tried_changes", "baseline-changes:baseline_changes", "laye
              "sac-entropy:sac_entropy", "eps-coef-small:eps_coef_small", "policy-average:policy_average",
              "policy-reg:policy_reg", "seac-rerun:seac_rerun", "width:width", "stability:paper"]
 # (page, block) -> (results folder, table[, environment: racing unless given])
-BLOCKS = {("README.md", "sweep-table"): ("paper", "headline"),
-          ("docs/results/paper.md", "sweep-table"): ("paper", "headline"),
+BLOCKS = {("README.md", "sweep-table"): ("paper-10", "headline"),
+          ("docs/results/paper.md", "paper-table"): ("paper-10", "headline"),
+          ("docs/results/paper.md", "paper-stability-table"): ("paper-10", "stability"),
+          ("docs/results/paper.md", "paper-seed-level-table"): ("paper-10", "seed-level"),
+          ("docs/results/paper.md", "paper-reading"): ("paper-10", "reading"),
+          ("docs/results/paper.md", "heldout-table"): ("paper-10-heldout", "headline"),
+          ("docs/results/paper.md", "heldout-reading"): ("paper-10-heldout", "reading"),
           ("docs/studies/discount.md", "discount-table"): ("discount", "headline"),
-          ("docs/results/paper-heldout.md", "heldout-table"): ("paper-heldout", "headline"),
-          ("docs/results/paper-heldout.md", "heldout-stability-table"): ("paper-heldout", "stability"),
-          ("docs/results/paper-heldout.md", "heldout-seed-level-table"): ("paper-heldout", "seed-level"),
-          ("docs/results/paper-heldout.md", "heldout-reading"): ("paper-heldout", "reading"),
           ("docs/studies/bfloat16.md", "bfloat16-table"): ("bfloat16", "stability"),
           ("README.md", "own-pendulum-table"): ("own-pendulum", "returns", "gym:Pendulum-v1"),
           ("README.md", "own-ip-table"): ("own-inverted-pendulum", "returns", "gym:InvertedPendulum-v5"),
@@ -102,3 +103,72 @@ def test_a_generated_block_equals_the_table_of_its_summary(page, block):
     folder, table, *env = BLOCKS[(page, block)]
     summary = read_summary(RESULTS / folder / "summary.json")
     assert _blocks(ROOT / page)[block] == TABLES[table](summary, env[0] if env else "racing")
+
+
+# The paper's own figures that a results page may cite beside ours (MOSEAC over SAC at 20 Hz on Trackmania:
+# decisions and lap time, Wang and Beltrame, the comparison table).
+PAPER_FIGURES = {"0.72", "0.91"}
+# pages whose prose (outside the generated blocks) may state a figure only where a summary holds it:
+# page -> (the section to read, or None for the whole page; the results folders it draws on)
+PROSE = {"README.md": ("## Results", ["paper-10", "own-pendulum", "own-inverted-pendulum"]),
+         "docs/results/paper.md": (None, ["paper-10", "paper-10-heldout"])}
+
+
+def _numbers(value) -> list[float]:
+    if isinstance(value, bool):
+        return []
+    if isinstance(value, (int, float)):
+        return [float(value)]
+    if isinstance(value, dict):
+        return [x for v in value.values() for x in _numbers(v)]
+    if isinstance(value, list):
+        return [x for v in value for x in _numbers(v)]
+    return []
+
+
+def _held(folder: str) -> list[float]:
+    """Every number of a results folder's summary and sweep config, the period of each fixed rate, and the
+    smallest exact permutation p of each pair of seed counts its seed-level tests use."""
+    from lyap_rl.report import smallest_exact_p
+
+    summary = json.loads((RESULTS / folder / "summary.json").read_text())
+    nums = _numbers(summary)
+    sweep = RESULTS / folder / "sweep.json"
+    if sweep.exists():
+        config = json.loads(sweep.read_text())
+        nums += _numbers(config)
+        nums += [1 / hz for hz in _numbers([a.get("fixed_rate_hz") for a in config.get("algos", {}).values()
+                                             if isinstance(a, dict) and a.get("fixed_rate_hz")])]
+    for env in summary.get("envs", {}).values():
+        for pair in env.get("seed_level", {}).values():
+            for t in pair.values():
+                if isinstance(t, dict) and t.get("n_x") and t.get("n_y"):
+                    nums.append(smallest_exact_p(t["n_x"], t["n_y"]))
+    return nums
+
+
+def _prose_figures(page: str, section: str | None) -> list[str]:
+    text = re.sub(r"<!-- ([a-z0-9-]+):begin -->\n(.*?)\n<!-- \1:end -->", "", (ROOT / page).read_text(), flags=re.S)
+    if section:
+        start = text.index(section)
+        end = text.find("\n## ", start + len(section))
+        text = text[start:end if end > 0 else None]
+    text = re.sub(r"`[^`]*`", "", text)  # commands and paths, not figures
+    return re.findall(r"(?<![\w.])\d+\.\d+(?![\w.])", text)
+
+
+@pytest.mark.parametrize("page", sorted(PROSE))
+def test_the_prose_states_no_figure_its_summaries_do_not_hold(page):
+    """A decimal figure in the prose must round from a number its summaries or configs hold (or be the paper's):
+    this catches a stale or hand-made figure, though not one that happens to equal another held number."""
+    from lyap_rl.envs import RacingConfig
+
+    section, folders = PROSE[page]
+    held = [x for f in folders for x in _held(f)]
+    held += _numbers([v for v in vars(RacingConfig()).values() if isinstance(v, (int, float))])
+    unheld = []
+    for fig in _prose_figures(page, section):
+        decimals = len(fig.split(".")[1])
+        if fig not in PAPER_FIGURES and not any(f"{x:.{decimals}f}" == fig for x in held):
+            unheld.append(fig)
+    assert not unheld, f"{page} states figures no summary holds: {unheld}"
