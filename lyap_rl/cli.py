@@ -168,15 +168,24 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    from .report import build_report, headline_table, read_summary, update_readme, write_report
+    from .report import REFERENCE, build_report, headline_table, read_summary, update_readme, write_report
 
     d = Path(args.dir)
-    if not (d / "runs").is_dir() and (d / "summary.json").is_file() and not args.include:
-        # a copied report: its summary is the source
+    if args.from_summary:
+        rebuilding = [flag for flag, given in (("--include", args.include), ("--seeds", args.seeds),
+                                                ("--methods", args.methods), ("--export", args.export),
+                                                ("--reference", args.reference)) if given]
+        if rebuilding:
+            raise ValueError(f"--from-summary reads {d / 'summary.json'} as written; {', '.join(rebuilding)} "
+                             "would rebuild the report (leave out --from-summary)")
+        if not (d / "summary.json").is_file():
+            raise ValueError(f"--from-summary: no summary.json in {d} (run lyap-rl report {d} first)")
+    if args.from_summary or (not (d / "runs").is_dir() and (d / "summary.json").is_file() and not args.include):
+        # a copied report, or one already written: its summary is the source
         summary = read_summary(d / "summary.json", args.env if args.markdown else None)
         message = f"summary {d / 'summary.json'}"
     else:
-        report = build_report(d, reference=args.reference, include=args.include, seeds=args.seeds,
+        report = build_report(d, reference=args.reference or REFERENCE, include=args.include, seeds=args.seeds,
                               methods=args.methods)
         path = write_report(report, figures=not args.no_figures)
         inv = report.inventory
@@ -273,6 +282,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--table", choices=["headline", "stability", "paired", "seed-level", "returns", "reading"], default="headline",
                    help="what --readme writes")
     r.add_argument("--no-figures", action="store_true")
+    r.add_argument("--from-summary", action="store_true",
+                   help="fill --readme / print --markdown from DIR/summary.json as written, without rebuilding the "
+                   "report from DIR's runs (several blocks of one report in seconds each)")
     r.add_argument("--include", nargs="+", default=(), metavar="SWEEP_DIR",
                    help="further sweep folders whose runs join DIR's (DIR may then hold no runs; "
                    "the report goes there)")
@@ -280,8 +292,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--methods", nargs="+", default=None, help="report only these methods (ALGO or ALGO@LABEL)")
     r.add_argument("--export", default=None, metavar="DEST",
                    help="also copy the runs' records (configs, logs, evaluations; no checkpoints) to DEST")
-    r.add_argument("--reference", default="moseac",
-                   help="method the others are compared with (paired tests, probability of improvement)")
+    r.add_argument("--reference", default=None,
+                   help="method the others are compared with (paired tests, probability of improvement; "
+                   "default moseac)")
     r.set_defaults(func=cmd_report)
     v = sub.add_parser("verify", help="check the paper's mathematical claims; writes DIR/report.md and report.json")
     v.add_argument("--quick", action="store_true", help="small instances (about a minute)")

@@ -194,6 +194,18 @@ def test_variants_of_one_algorithm_are_methods_of_their_own(tmp_path):
                  "--reference", "seac", "--no-figures"]) == 0
     assert set(json.loads((tmp_path / "d/summary.json").read_text())["envs"]["point_mass"]["methods"]) == \
         {"seac", "seac@lr"}
+    # --from-summary fills a block from the summary as written: the folder's runs are not read again
+    from lyap_rl.report import headline_table, read_summary
+
+    page, written = tmp_path / "page.md", tmp_path / "summary.json"
+    page.write_text("intro\n<!-- t:begin -->\nold\n<!-- t:end -->\n")
+    before = (written.stat().st_mtime_ns, (tmp_path / "report.md").stat().st_mtime_ns)
+    assert main(["report", str(tmp_path), "--from-summary", "--readme", str(page), "--block", "t",
+                 "--env", "point_mass"]) == 0
+    assert page.read_text() == f"intro\n<!-- t:begin -->\n{headline_table(read_summary(written), 'point_mass')}\n<!-- t:end -->\n"
+    assert (written.stat().st_mtime_ns, (tmp_path / "report.md").stat().st_mtime_ns) == before
+    assert main(["report", str(tmp_path), "--from-summary", "--seeds", "0", "--readme", str(page)]) == 2
+    assert main(["report", str(tmp_path / "b"), "--from-summary", "--markdown"]) == 2  # no summary there
 
 
 SWEEPS = Path(__file__).resolve().parents[1] / "examples" / "sweeps"
