@@ -30,6 +30,9 @@ BLOCKS = {("README.md", "sweep-table"): ("paper-10", "headline"),
           ("docs/results/paper.md", "paper-reading"): ("paper-10", "reading"),
           ("docs/results/paper.md", "heldout-table"): ("paper-10-heldout", "headline"),
           ("docs/results/paper.md", "heldout-reading"): ("paper-10-heldout", "reading"),
+          ("docs/results/paper.md", "width-table"): ("width-256", "headline"),
+          ("docs/results/paper.md", "width-seed-level-table"): ("width-256", "seed-level"),
+          ("docs/results/paper.md", "width-reading"): ("width-256", "reading"),
           ("docs/studies/discount.md", "discount-table"): ("discount", "headline"),
           ("docs/studies/bfloat16.md", "bfloat16-table"): ("bfloat16", "stability"),
           ("README.md", "own-pendulum-table"): ("own-pendulum", "returns", "gym:Pendulum-v1"),
@@ -111,7 +114,7 @@ PAPER_FIGURES = {"0.72", "0.91"}
 # pages whose prose (outside the generated blocks) may state a figure only where a summary holds it:
 # page -> (the section to read, or None for the whole page; the results folders it draws on)
 PROSE = {"README.md": ("## Results", ["paper-10", "own-pendulum", "own-inverted-pendulum"]),
-         "docs/results/paper.md": (None, ["paper-10", "paper-10-heldout"])}
+         "docs/results/paper.md": (None, ["paper-10", "paper-10-heldout", "width-256"])}
 
 
 def _numbers(value) -> list[float]:
