@@ -66,9 +66,11 @@ BENCH_BLOCKS = {(page, block): part for page, block, part in SELF_TRIGGERED.PAGE
 DEFAULT_BLOCKS = default_blocks()
 
 
+BLOCK = re.compile(r"<!-- ([a-z0-9-]+):begin -->\n(.*?)\n<!-- \1:end -->", re.S)
+
+
 def _blocks(page: Path) -> dict[str, str]:
-    return {m.group(1): m.group(2) for m in
-            re.finditer(r"<!-- ([a-z0-9-]+):begin -->\n(.*?)\n<!-- \1:end -->", page.read_text(), re.S)}
+    return {m.group(1): m.group(2) for m in BLOCK.finditer(page.read_text())}
 
 
 def test_every_generated_block_is_bound_to_its_summary():
@@ -140,8 +142,7 @@ def _held(folder: str) -> list[float]:
     if sweep.exists():
         config = json.loads(sweep.read_text())
         nums += _numbers(config)
-        nums += [1 / hz for hz in _numbers([a.get("fixed_rate_hz") for a in config.get("algos", {}).values()
-                                             if isinstance(a, dict) and a.get("fixed_rate_hz")])]
+        nums += [1 / a["fixed_rate_hz"] for a in config.get("algos", {}).values() if a.get("fixed_rate_hz")]
     for env in summary.get("envs", {}).values():
         for pair in env.get("seed_level", {}).values():
             for t in pair.values():
@@ -151,7 +152,7 @@ def _held(folder: str) -> list[float]:
 
 
 def _prose_figures(page: str, section: str | None) -> list[str]:
-    text = re.sub(r"<!-- ([a-z0-9-]+):begin -->\n(.*?)\n<!-- \1:end -->", "", (ROOT / page).read_text(), flags=re.S)
+    text = BLOCK.sub("", (ROOT / page).read_text())
     if section:
         start = text.index(section)
         end = text.find("\n## ", start + len(section))

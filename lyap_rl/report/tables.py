@@ -202,7 +202,6 @@ def runs_section(inv: Inventory) -> list[str]:
     return lines
 
 
-
 def provenance_section(summary: dict) -> list[str]:
     """Which code and which machines trained the report's runs (``summary`` ``code`` and ``machines``, from each
     run's ``provenance.json``), with a warning where they are more than one."""
