@@ -18,8 +18,9 @@ The package by job: :mod:`~lyap_rl.report.metrics` (what is reported, its labels
 :mod:`~lyap_rl.report.records` (loading sweep folders), :mod:`~lyap_rl.report.aggregate` (statistics over seeds,
 :func:`build_report`), :mod:`~lyap_rl.report.figures`, :mod:`~lyap_rl.report.tables` (markdown,
 :func:`write_report`), :mod:`~lyap_rl.report.readme` (filling a page's generated blocks) and
-:mod:`~lyap_rl.report.compare` (policies on shared episodes) and :mod:`~lyap_rl.report.prose` (a comparison's
-reading, generated from its summary). Their public names are importable from
+:mod:`~lyap_rl.report.compare` (policies on shared episodes), :mod:`~lyap_rl.report.prose` (a comparison's
+reading, generated from its summary) and :mod:`~lyap_rl.report.budget` (whether the curves had settled: the rule
+a pilot's budget is chosen by). Their public names are importable from
 ``lyap_rl.report``.
 """
 
@@ -35,6 +36,7 @@ from .aggregate import (
     iqm, interval_estimates, probability_of_improvement, first_success, stays_lapped, lap_rate_after_first_lap,
     stability, paired_with_actor, failure_points, snapshot_table, best_episodes, build_report,
 )
+from .budget import BudgetChoice, budget_table, choose_budget, mean_curve, rise_point, settle_point, trailing_mean
 from .figures import plot_learning_curves, plot_boxes, plot_duration_maps, plot_pareto, pareto_points
 from .tables import (
     headline_table, returns_table, stability_table, paired_table, seed_level_table, TABLES, episodes_table,
@@ -52,5 +54,6 @@ __all__ = [
     'failure_points', 'snapshot_table', 'best_episodes', 'build_report', 'plot_learning_curves', 'plot_boxes',
     'plot_duration_maps', 'plot_pareto', 'pareto_points', 'headline_table', 'returns_table', 'stability_table', 'paired_table', 'seed_level_table',
     'TABLES', 'episodes_table', 'runs_section', 'provenance_section', 'write_report', 'fill_block', 'read_summary', 'update_readme',
-    'PolicyComparison', 'compare_policies', 'wilcoxon_p', 'reading', 'smallest_exact_p',
+    'PolicyComparison', 'compare_policies', 'wilcoxon_p', 'reading', 'smallest_exact_p', 'BudgetChoice',
+    'budget_table', 'choose_budget', 'mean_curve', 'rise_point', 'settle_point', 'trailing_mean',
 ]

@@ -18,6 +18,7 @@ from ..diagnostics import collapses, value_ratio
 from ..evaluate import success_time
 from ..stats import describe, paired_test
 from .metrics import BOOTSTRAP_REPS, EPISODE_METRICS, FAILURE_AWARE, LOWER_IS_BETTER, METRICS_REPORTED, REFERENCE
+from .budget import choose_budget
 from .records import ACTOR, Report, RunRecord, code_versions, gather
 
 # -- ---------------------------------------------------------------------------------------------
@@ -312,6 +313,10 @@ def build_report(out: str | Path, seed: int = 0, limit: bool = True, reference: 
                         a, b = np.array(pairs).T
                         entry[f"{metric}_vs_{reference}"] = paired_test(a, b).to_dict()
             env_out["episodes"][algo] = entry
+        try:  # were the runs long enough? (the rule a pilot's budget is chosen by)
+            env_out["budget"] = choose_budget(runs, env).to_dict()
+        except ValueError:  # no curves to read (records without periodic evaluations)
+            pass
         if env == "racing" and limit:
             env_out["lap_time_limit"] = _lap_time_limit(env_out)
         summary["envs"][env] = env_out

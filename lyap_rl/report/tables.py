@@ -13,6 +13,7 @@ import numpy as np
 from ..diagnostics import plot_diagnostics
 from ..environments import env_slug
 from ..files import atomic_write_text, remove_stale_temporaries, write_json
+from .budget import budget_table
 from .figures import plot_boxes, plot_duration_maps, plot_learning_curves, plot_pareto
 from .metrics import FAILURE_AWARE, LABELS, METRICS_REPORTED, REFERENCE, has_goal
 from .prose import reading
@@ -165,7 +166,7 @@ def seed_level_table(summary: dict, env: str = "racing") -> str:
 
 
 TABLES = {"headline": headline_table, "stability": stability_table, "paired": paired_table,
-          "seed-level": seed_level_table, "returns": returns_table, "reading": reading}
+          "seed-level": seed_level_table, "returns": returns_table, "reading": reading, "budget": budget_table}
 
 
 def episodes_table(summary: dict, env: str = "racing") -> str:
@@ -338,6 +339,10 @@ def write_report(report: Report, out: str | Path | None = None, figures: bool = 
                       "`lyap_rl.report.prose`):", "", reading(s, env), ""]
         if goal:  # stability, snapshots, failures and the paper's protocol count successes
             lines += _success_sections(s, env)
+        if e.get("budget"):
+            lines += ["Were the runs long enough? Where each method's mean evaluation curve rose (return) and settled "
+                      "(decisions per episode), by the rule a pilot's budget is chosen with (`lyap_rl.report.budget`):",
+                      "", budget_table(s, env), ""]
         lines += [f"![{f}]({f})" for f in figs.get(env, [])] + [""]
     atomic_write_text(out / "report.md", "\n".join(lines))
     return out / "report.md"
