@@ -5,6 +5,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from lyap_rl.report import interval_estimates, iqm, probability_of_improvement
 
@@ -142,3 +144,15 @@ def test_snapshot_table_by_hand():
     # from 40k: seed 0 laps at 40k, 50k, 60k (1.0); seed 1 at 60k only of 40k-60k (1/3); seed 2 never lapped
     assert t["stays_lapped_from"] == pytest.approx((1.0 + 1 / 3) / 2)
     assert t["stays_lapped_from_per_seed"] == pytest.approx([1.0, 1 / 3])
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.floats(-1e9, 1e9, allow_nan=False), min_size=1, max_size=40))
+def test_the_bootstraps_statistic_is_rliables_iqm_and_numpys_median_bit_for_bit(values):
+    from rliable import metrics
+
+    from lyap_rl.report.aggregate import iqm_and_median
+
+    x = np.array(values).reshape(-1, 1)  # a bootstrap resample as rliable hands it over: (runs, 1 task)
+    got = iqm_and_median(x)
+    assert got[0] == metrics.aggregate_iqm(x) and got[1] == np.median(x)

@@ -30,14 +30,29 @@ def iqm(x: np.ndarray) -> float:
     return float(metrics.aggregate_iqm(np.asarray(x, dtype=np.float64).reshape(-1, 1)))
 
 
+def iqm_and_median(x: np.ndarray) -> np.ndarray:
+    """``[IQM, median]`` of the values of ``x``: bit for bit rliable's ``aggregate_iqm`` (``scipy.stats.trim_mean``
+    with 25% cut: the mean of the values left after cutting ``floor(n / 4)`` from each end, found by the same
+    ``np.partition``) and ``np.median``.
+
+    The bootstrap evaluates it once per resample; scipy's argument handling around ``trim_mean`` was nine
+    tenths of a report's time, and the arithmetic here is the same, so the intervals are unchanged."""
+    a = np.asarray(x, dtype=np.float64).ravel()
+    n = a.size
+    low = int(0.25 * n)
+    trimmed = np.partition(a, (low, n - low - 1))[low:n - low]
+    s = np.sort(a)
+    median = s[n // 2] if n % 2 else (s[n // 2 - 1] + s[n // 2]) / 2.0
+    return np.array([np.mean(trimmed), median])
+
+
 def interval_estimates(scores: dict[str, np.ndarray], seed: int = 0, reps: int = BOOTSTRAP_REPS) -> dict[str, dict]:
     """IQM and median over runs per method, with 95% stratified-bootstrap CIs (rliable); ``(n_seeds,)`` scores each."""
     from rliable import library as rly
-    from rliable import metrics
 
     # rliable's aggregate_median is the median over tasks of per-task means; with one task that is the mean,
     # so the median over runs is taken directly (the bootstrap is still rliable's stratified one)
-    fn = lambda x: np.array([metrics.aggregate_iqm(x), np.median(x)])  # noqa: E731
+    fn = iqm_and_median
     usable = {k: np.asarray(v, dtype=np.float64).reshape(-1, 1) for k, v in scores.items() if len(v) >= 1}
     out = {k: {"n": int(len(scores[k])), "iqm": None, "iqm_ci": None, "median": None, "median_ci": None}
            for k in scores}
