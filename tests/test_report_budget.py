@@ -95,7 +95,13 @@ def test_the_budget_block_is_written_from_the_summary(tmp_path):
     summary = {"envs": {"task": {"methods": {"a": {}}, "budget": choose_budget([a], "task", window=1).to_dict()}}}
     table = budget_table(summary, "task")
     assert "| a | 1 | 20,000 (set the budget) | 10,000 |" in table and "**20,000 decisions**" in table
-    assert "still moving" not in table
+    assert "still moving" not in table and "whole length" not in table  # 20,000 of the curves' 30,000
+    b = summary["envs"]["task"]["budget"]
+    at_end = budget_table({"envs": {"task": {"budget": {**b, "budget": 30_000}}}}, "task")
+    assert at_end.endswith("at most the 30,000 the curves reach; fraction 0.9, trailing mean over 1 evaluations), "
+                           "the curves' whole length: they show nothing past it.")
+    moving = budget_table({"envs": {"task": {"budget": {**b, "budget": 30_000, "at_end": True}}}}, "task")
+    assert moving.endswith("some curve was still moving at the end.")
     assert budget_table({"envs": {"task": {"methods": {}}}}, "task").startswith("(no budget")
     import json
 

@@ -161,5 +161,6 @@ def budget_table(summary: dict, env: str = "racing") -> str:
                   f"{r['grid']:,}, at most the {b['pilot']:,} the curves reach; fraction {r['fraction']:g}, "
                   f"trailing mean over {r['window']} evaluations)"
               + (". The latest point is the curves' last evaluation: some curve was still moving at the end."
-                 if b["at_end"] else ".")]
+                 if b["at_end"] else ", the curves' whole length: they show nothing past it." if b["budget"] >= b["pilot"]
+                 else ".")]
     return "\n".join(lines)
