@@ -86,3 +86,49 @@ def test_a_task_without_successes_is_read_by_return_and_decisions():
     assert "Decisions per episode relative to sac (ratio of the IQMs): moseac 0.75x." in text
     assert "-50.00 [-60.00, -40.00] decisions per episode, p = 0.1 (3 vs 3 seeds): the interval excludes 0 " \
            "(moseac fewer) but the test does not reject" in text
+
+
+def _task(energy: float, ret_diff, dec_diff, time_diff, poi: float = 0.2):
+    """A method of a task without a goal and its tests against sac (sac minus it): (difference, lo, hi, p)."""
+    return ({"final": {"mean_energy": cell(energy, energy, energy, 5)}},
+            {"mean_return": seed_test(*ret_diff), "mean_energy": seed_test(*dec_diff),
+             "mean_sim_time": seed_test(*time_diff)}, {"mean_return": poi})
+
+
+def test_the_verdicts_against_the_fixed_rate_follow_the_readings_rule():
+    from lyap_rl.report import verdict_table
+
+    none = (0.0, -0.1, 0.1, 1.0)
+    cases = {  # method -> (decisions per episode, sac minus it in return, in decisions, in simulated time)
+        "saver": _task(50.0, (1.0, -4.0, 6.0, 0.6), (150.0, 120.0, 170.0, 0.008), none, poi=0.3),
+        "costly": _task(50.0, (30.0, 10.0, 50.0, 0.008), (150.0, 120.0, 170.0, 0.008), none),
+        "better": _task(100.0, (-30.0, -50.0, -10.0, 0.016), (100.0, 80.0, 120.0, 0.008), none),
+        "busy": _task(400.0, (0.0, -1.0, 1.0, 0.9), (-200.0, -250.0, -150.0, 0.008), none),
+        # the interval excludes 0 but p = 0.1: not shown
+        "unsure": _task(150.0, (0.0, -1.0, 1.0, 0.9), (50.0, 10.0, 90.0, 0.1), none),
+        "faller": _task(20.0, (300.0, 200.0, 400.0, 0.008), (180.0, 150.0, 190.0, 0.008), (5.0, 4.0, 6.0, 0.008)),
+        "survivor": _task(300.0, (-300.0, -400.0, -200.0, 0.008), (-100.0, -150.0, -50.0, 0.008),
+                          (-5.0, -6.0, -4.0, 0.008)),
+    }
+    summary = {"reference": "sac", "envs": {"task": {
+        "methods": {"sac": {"final": {"mean_energy": cell(200.0, 200.0, 200.0, 5)}},
+                    **{m: c[0] for m, c in cases.items()}},
+        "seed_level": {f"sac-{m}": c[1] for m, c in cases.items()},
+        "probability_of_improvement": {f"sac>{m}": c[2] for m, c in cases.items()}}}}
+    rows = {line.split(" | ")[0][2:]: line for line in verdict_table(summary, "task").splitlines()[2:]}
+    # decisions per episode over sac's 200; return as the method minus sac; P(method > sac) = 1 - P(sac > method)
+    assert rows["saver"] == ("| saver | 5 vs 5 | 0.25x | -1.0 [-6.0, +4.0] | 0.70 | saves decisions, return not "
+                             "shown to differ |")
+    assert rows["costly"].endswith("| saves decisions, lower return |")
+    assert rows["better"].endswith("| 0.50x | +30.0 [+10.0, +50.0] | 0.80 | saves decisions, higher return |")
+    assert rows["busy"].endswith("| 2.00x | +0.0 [-1.0, +1.0] | 0.80 | more decisions, return not shown to differ |")
+    assert rows["unsure"].endswith("| no saving shown, return not shown to differ |")
+    assert rows["faller"].endswith("| shorter episodes (it fails earlier): fewer decisions, lower return |")
+    assert rows["survivor"].endswith("| longer episodes (sac fails earlier): more decisions, higher return |")
+    # one seed each: nothing is tested
+    one = {"reference": "sac", "envs": {"task": {
+        "methods": summary["envs"]["task"]["methods"],
+        "seed_level": {"sac-saver": {k: {**v, "ci": None, "p_value": None, "n_x": 1, "n_y": 1}
+                                     for k, v in cases["saver"][1].items()}}}}}
+    assert verdict_table(one, "task").splitlines()[2].endswith("| - | not tested (1 vs 1 seeds) |")
+    assert "--reference sac" in verdict_table({**summary, "reference": "moseac"}, "task")

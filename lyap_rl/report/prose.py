@@ -138,3 +138,63 @@ def reading(summary: dict, env: str = "racing") -> str:
             lines += ["", f"An exact two-sided permutation test cannot go below p = {floor} seeds; an interval that "
                           f"includes 0 shows no difference at these n, which is not evidence of equality."]
     return "\n".join(lines)
+
+
+def _shown(t: dict | None, alpha: float = 0.05) -> int:
+    """+1 where the seed-level difference (reference minus other) is shown positive (interval above 0 and
+    p < alpha), -1 where shown negative, 0 where not shown or not tested."""
+    if not t or not t.get("ci") or t.get("p_value") is None or not math.isfinite(t["p_value"]):
+        return 0
+    lo, hi = t["ci"]
+    if t["p_value"] >= alpha:
+        return 0
+    return 1 if lo > 0 else -1 if hi < 0 else 0
+
+
+def verdict_table(summary: dict, env: str = "racing") -> str:
+    """Markdown: each method against the fixed-rate one (the report's reference, ``--reference sac``), the
+    verdict on decisions and return per episode by the rule of :func:`reading` (a difference is shown where its
+    seed-level interval excludes 0 and the permutation test rejects at 0.05).
+
+    Per method: the ratio of its decisions per episode to the fixed rate's (of the IQMs over seeds), whether it
+    took fewer or more, its return's difference (its mean minus the fixed rate's, over seeds), the probability
+    that its final policy's return beats the fixed rate's (over seeds: ``1 - P(fixed > method)``, ties
+    counted half), and the verdict. Where the episodes' simulated time is shown to differ (one method fails
+    earlier), fewer decisions are not a saving: the verdict states the lengths first.
+    """
+    e = summary["envs"].get(env)
+    if e is None:
+        return f"(no {env} runs)"
+    ref = summary.get("reference")
+    if ref is None or _fixed_rate([ref]) is None:
+        return f"(the verdicts compare with the fixed-rate method: build the report with --reference sac, not {ref})"
+    base = (e["methods"][ref]["final"].get("mean_energy") or {}).get("iqm")
+    lines = [f"| method | seeds | decisions per episode / {ref}'s | return minus {ref}'s [95% CI] | "
+             f"P(return > {ref}'s) | verdict |", "|---|---|---|---|---|---|"]
+    for pair, tests in (e.get("seed_level") or {}).items():
+        other = pair[len(ref) + 1:]
+        ret, dec, time = (tests.get(k) for k in ("mean_return", "mean_energy", "mean_sim_time"))
+        if not ret or ret.get("difference") is None:
+            continue
+        m = e["methods"][other]["final"]
+        ratio = (m.get("mean_energy") or {}).get("iqm")
+        ratio_txt = f"{ratio / base:.2f}x" if ratio is not None and base else "-"
+        poi = (e.get("probability_of_improvement", {}).get(f"{ref}>{other}") or {}).get("mean_return")
+        # the tests are the reference minus the method: flip them to read as the method against the reference
+        fewer, higher, shorter = _shown(dec), -_shown(ret), _shown(time)
+        returns = {1: "higher return", 0: "return not shown to differ", -1: "lower return"}[higher]
+        untested = [t for t in (ret, dec) if not t or t.get("p_value") is None or not math.isfinite(t["p_value"])]
+        if untested:
+            words = f"not tested ({ret['n_y']} vs {ret['n_x']} seeds)"
+        elif shorter == 0:  # episodes alike: fewer decisions are a saving
+            words = {1: "saves decisions", 0: "no saving shown", -1: "more decisions"}[fewer] + f", {returns}"
+        else:  # an episode that ends on a failure has fewer decisions: the length is stated first
+            length = "shorter episodes (it fails earlier)" if shorter > 0 else f"longer episodes ({ref} fails earlier)"
+            words = (f"{length}: " + {1: "fewer decisions", 0: "decisions not shown to differ",
+                                      -1: "more decisions"}[fewer] + f", {returns}")
+        ci = ret.get("ci")
+        flip = lambda v: f"{0.0 - v:+.1f}"  # noqa: E731 - the method minus the reference, without a -0.0
+        diff = flip(ret["difference"]) + (f" [{flip(ci[1])}, {flip(ci[0])}]" if ci else "")
+        lines.append(f"| {other} | {ret['n_y']} vs {ret['n_x']} | {ratio_txt} | {diff} | "
+                     f"{'-' if poi is None else f'{1 - poi:.2f}'} | {words} |")
+    return "\n".join(lines)
