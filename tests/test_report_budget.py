@@ -12,8 +12,9 @@ from lyap_rl.report.budget import budget_table, choose_budget, mean_curve, rise_
 def test_trailing_mean_by_hand():
     assert trailing_mean([1.0, 2.0, 3.0, 4.0], 2).tolist() == pytest.approx([1.0, 1.5, 2.5, 3.5])
     assert trailing_mean([3.0, 0.0, 6.0, 3.0], 3).tolist() == pytest.approx([3.0, 1.5, 3.0, 3.0])
-    with pytest.raises(ValueError, match="window"):
-        trailing_mean([1.0], 0)
+    for bad in (0, 2.5, True):
+        with pytest.raises(ValueError, match="window"):
+            trailing_mean([1.0], bad)
 
 
 @settings(max_examples=60, deadline=None)

@@ -14,7 +14,8 @@ its evaluation curves, smoothed by a trailing mean over ``window`` evaluations (
 The study's budget is the latest of these points over the task's methods, rounded up to a multiple of
 ``grid`` and never beyond the pilot's own length (:func:`choose_budget`). Where the latest point is the pilot's
 last evaluation, some curve was still moving when the pilot stopped: the choice says so (``at_end``), since the
-pilot cannot tell how much longer it would have needed.
+pilot cannot tell how much longer it would have needed; where the budget is the pilot's whole length, the table
+says that the curves show nothing past it.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ from .records import ACTOR, RunRecord
 def trailing_mean(values: Sequence[float], window: int = 3) -> np.ndarray:
     """The mean of each value and the ``window - 1`` before it (fewer at the start):
     ``s_i = mean(v_max(0, i - window + 1) .. v_i)``."""
-    if window < 1:
+    if isinstance(window, bool) or not isinstance(window, (int, np.integer)) or window < 1:
         raise ValueError(f"window must be an integer >= 1, got {window!r}")
     v = np.asarray(values, float)
     c = np.concatenate([[0.0], np.cumsum(v)])
