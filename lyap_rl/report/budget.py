@@ -153,7 +153,7 @@ def budget_table(summary: dict, env: str = "racing") -> str:
     if not b:
         return f"(no budget for {env}: its runs have no periodic evaluations)"
     r = b["rule"]
-    lines = [f"| method | runs | return rose at | decisions per episode settled at |", "|---|---|---|---|"]
+    lines = ["| method | runs | return rose at | decisions per episode settled at |", "|---|---|---|---|"]
     for m, p in b["points"].items():
         mark = lambda c: " (set the budget)" if [m, c] == b["deciding"] else ""  # noqa: E731
         lines.append(f"| {m} | {b['runs'][m]} | {p['return']:,}{mark('return')} | "
