@@ -35,8 +35,8 @@ def iqm_and_median(x: np.ndarray) -> np.ndarray:
     with 25% cut: the mean of the values left after cutting ``floor(n / 4)`` from each end, found by the same
     ``np.partition``) and ``np.median``.
 
-    The bootstrap evaluates it once per resample; scipy's argument handling around ``trim_mean`` was nine
-    tenths of a report's time, and the arithmetic here is the same, so the intervals are unchanged."""
+    The bootstrap evaluates it once per resample, so scipy's per-call argument handling around ``trim_mean``
+    is left out; the arithmetic is the same, so the intervals are too (``examples/benchmarks/bench_report.py``)."""
     a = np.asarray(x, dtype=np.float64).ravel()
     n = a.size
     low = int(0.25 * n)
