@@ -132,3 +132,6 @@ def test_the_verdicts_against_the_fixed_rate_follow_the_readings_rule():
                                      for k, v in cases["saver"][1].items()}}}}}
     assert verdict_table(one, "task").splitlines()[2].endswith("| - | not tested (1 vs 1 seeds) |")
     assert "--reference sac" in verdict_table({**summary, "reference": "moseac"}, "task")
+    # a task whose sac runs are not in (yet)
+    without = {"reference": "sac", "envs": {"task": {"methods": {"saver": cases["saver"][0]}, "seed_level": {}}}}
+    assert verdict_table(without, "task") == "(no sac runs on task: nothing to compare with)"

@@ -168,6 +168,8 @@ def verdict_table(summary: dict, env: str = "racing") -> str:
     ref = summary.get("reference")
     if ref is None or _fixed_rate([ref]) is None:
         return f"(the verdicts compare with the fixed-rate method: build the report with --reference sac, not {ref})"
+    if ref not in e["methods"]:
+        return f"(no {ref} runs on {env}: nothing to compare with)"
     base = (e["methods"][ref]["final"].get("mean_energy") or {}).get("iqm")
     lines = [f"| method | seeds | decisions per episode / {ref}'s | return minus {ref}'s [95% CI] | "
              f"P(return > {ref}'s) | verdict |", "|---|---|---|---|---|---|"]
