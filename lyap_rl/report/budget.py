@@ -158,10 +158,13 @@ def budget_table(summary: dict, env: str = "racing") -> str:
         mark = lambda c: " (set the budget)" if [m, c] == b["deciding"] else ""  # noqa: E731
         lines.append(f"| {m} | {b['runs'][m]} | {p['return']:,}{mark('return')} | "
                      f"{p['decisions']:,}{mark('decisions')} |")
+    if b["at_end"]:
+        tail = ". The latest point is the curves' last evaluation: some curve was still moving at the end."
+    elif b["budget"] >= b["pilot"]:
+        tail = ", the curves' whole length: they show nothing past it."
+    else:
+        tail = "."
     lines += ["", f"Budget: **{b['budget']:,} decisions** (the latest point rounded up to a multiple of "
                   f"{r['grid']:,}, at most the {b['pilot']:,} the curves reach; fraction {r['fraction']:g}, "
-                  f"trailing mean over {r['window']} evaluations)"
-              + (". The latest point is the curves' last evaluation: some curve was still moving at the end."
-                 if b["at_end"] else ", the curves' whole length: they show nothing past it." if b["budget"] >= b["pilot"]
-                 else ".")]
+                  f"trailing mean over {r['window']} evaluations){tail}"]
     return "\n".join(lines)

@@ -48,12 +48,17 @@ def _fixed_rate(methods: list[str]) -> str | None:
     return fixed[0] if len(fixed) == 1 else None
 
 
+def _tested(t: dict | None) -> bool:
+    """Whether a seed-level difference was tested: it has an interval and a finite permutation p."""
+    return bool(t and t.get("ci") and t.get("p_value") is not None and math.isfinite(t["p_value"]))
+
+
 def _verdict(metric: str, t: dict, ref: str, other: str, alpha: float = 0.05) -> str:
     """Words for one seed-level difference (reference minus other): a method is called better only where the
     interval excludes 0 *and* the permutation test rejects at ``alpha``; where the two disagree, it says so."""
-    ci, p = t.get("ci"), t.get("p_value")
-    if not ci or p is None or not math.isfinite(p):
+    if not _tested(t):
         return "not tested"
+    ci, p = t["ci"], t["p_value"]
     lower = metric in LOWER_IS_BETTER
     if ci[0] > 0 or ci[1] < 0:
         ref_higher = ci[0] > 0
@@ -143,11 +148,9 @@ def reading(summary: dict, env: str = "racing") -> str:
 def _shown(t: dict | None, alpha: float = 0.05) -> int:
     """+1 where the seed-level difference (reference minus other) is shown positive (interval above 0 and
     p < alpha), -1 where shown negative, 0 where not shown or not tested."""
-    if not t or not t.get("ci") or t.get("p_value") is None or not math.isfinite(t["p_value"]):
+    if not _tested(t) or t["p_value"] >= alpha:
         return 0
     lo, hi = t["ci"]
-    if t["p_value"] >= alpha:
-        return 0
     return 1 if lo > 0 else -1 if hi < 0 else 0
 
 
@@ -185,8 +188,7 @@ def verdict_table(summary: dict, env: str = "racing") -> str:
         # the tests are the reference minus the method: flip them to read as the method against the reference
         fewer, higher, shorter = _shown(dec), -_shown(ret), _shown(time)
         returns = {1: "higher return", 0: "return not shown to differ", -1: "lower return"}[higher]
-        untested = [t for t in (ret, dec) if not t or t.get("p_value") is None or not math.isfinite(t["p_value"])]
-        if untested:
+        if not (_tested(ret) and _tested(dec)):
             words = f"not tested ({ret['n_y']} vs {ret['n_x']} seeds)"
         elif shorter == 0:  # episodes alike: fewer decisions are a saving
             words = {1: "saves decisions", 0: "no saving shown", -1: "more decisions"}[fewer] + f", {returns}"

@@ -16,7 +16,7 @@ from ..files import atomic_write_text, remove_stale_temporaries, write_json
 from .budget import budget_table
 from .figures import plot_boxes, plot_duration_maps, plot_learning_curves, plot_pareto
 from .metrics import FAILURE_AWARE, LABELS, METRICS_REPORTED, REFERENCE, has_goal
-from .prose import reading, verdict_table
+from .prose import _fixed_rate, reading, verdict_table
 from .records import UNRECORDED, Inventory, Report
 
 # -- output -------------------------------------------------------------------------------------------------
@@ -338,7 +338,7 @@ def write_report(report: Report, out: str | Path | None = None, figures: bool = 
                       "a success, the time to finish and decisions per lap of progress count every seed:", "",
                       seed_level_table(s, env), "", "Reading (generated from these figures, "
                       "`lyap_rl.report.prose`):", "", reading(s, env), ""]
-        if e.get("seed_level") and (s.get("reference") or "").split("@")[0].split("~")[0] == "sac":
+        if e.get("seed_level") and _fixed_rate([s.get("reference") or ""]) is not None:
             lines += [f"Against the fixed rate ({s['reference']}): the verdict on decisions and return per episode "
                       "(`lyap_rl.report.prose.verdict_table`):", "", verdict_table(s, env), ""]
         if goal:  # stability, snapshots, failures and the paper's protocol count successes
