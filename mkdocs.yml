@@ -19,6 +19,7 @@ nav:
   - Results:
       - The paper's comparison: results/paper.md
       - Beyond racing, two Gymnasium tasks: results/own-tasks.md
+      - Beyond racing, five tasks: results/beyond.md
   - Studies:
       - Training stability: studies/stability.md
       - Per-decision or per-second discount: studies/discount.md
