@@ -22,6 +22,9 @@ STABILITY = ["changes:tried_changes", "baseline-changes:baseline_changes", "laye
              "huber-delta-small:huber_delta_small", "ctco-huber:ctco_huber", "target-entropy:target_entropy",
              "sac-entropy:sac_entropy", "eps-coef-small:eps_coef_small", "policy-average:policy_average",
              "policy-reg:policy_reg", "seac-rerun:seac_rerun", "width:width", "stability:paper"]
+# the beyond-racing study's tasks by the name their blocks use
+BEYOND_TASKS = {"pendulum": "gym:Pendulum-v1", "cartpole": "dmc:cartpole-swingup", "reacher": "dmc:reacher-easy",
+                "halfcheetah": "gym:HalfCheetah-v5", "hopper": "gym:Hopper-v5"}
 # (page, block) -> (results folder, table[, environment: racing unless given])
 BLOCKS = {("README.md", "sweep-table"): ("paper-10", "headline"),
           ("docs/results/paper.md", "paper-table"): ("paper-10", "headline"),
@@ -42,6 +45,8 @@ BLOCKS = {("README.md", "sweep-table"): ("paper-10", "headline"),
           ("docs/results/own-tasks.md", "own-ip-returns"): ("own-inverted-pendulum", "returns", "gym:InvertedPendulum-v5"),
           ("docs/results/own-tasks.md", "own-ip-seed-level"): ("own-inverted-pendulum", "seed-level",
                                                                 "gym:InvertedPendulum-v5"),
+          **{("docs/results/beyond.md", f"beyond-budget-{name}"): ("beyond-pilot", "budget", env)
+             for name, env in BEYOND_TASKS.items()},
           ("docs/studies/stability.md", "policy-average-paired-table"): ("policy_average", "paired"),
           ("docs/studies/stability.md", "policy-reg-paired-table"): ("policy_reg", "paired"),
           **{("docs/studies/stability.md", f"{b.split(':')[0]}-table"): (b.split(":")[1], "stability")
