@@ -109,22 +109,32 @@ def test_the_verdicts_against_the_fixed_rate_follow_the_readings_rule():
         "faller": _task(20.0, (300.0, 200.0, 400.0, 0.008), (180.0, 150.0, 190.0, 0.008), (5.0, 4.0, 6.0, 0.008)),
         "survivor": _task(300.0, (-300.0, -400.0, -200.0, 0.008), (-100.0, -150.0, -50.0, 0.008),
                           (-5.0, -6.0, -4.0, 0.008)),
+        # shown, but 0.68 of sac's 200 decisions: the verdict gives the size
+        "thrifty": _task(199.3, (1.0, -4.0, 6.0, 0.6), (0.68, 0.36, 1.24, 0.008), none),
     }
     summary = {"reference": "sac", "envs": {"task": {
-        "methods": {"sac": {"final": {"mean_energy": cell(200.0, 200.0, 200.0, 5)}},
+        "methods": {"sac": {"final": {"mean_energy": {**cell(200.0, 200.0, 200.0, 5), "per_seed": [200.0] * 5}}},
                     **{m: c[0] for m, c in cases.items()}},
         "seed_level": {f"sac-{m}": c[1] for m, c in cases.items()},
         "probability_of_improvement": {f"sac>{m}": c[2] for m, c in cases.items()}}}}
     rows = {line.split(" | ")[0][2:]: line for line in verdict_table(summary, "task").splitlines()[2:]}
-    # decisions per episode over sac's 200; return as the method minus sac; P(method > sac) = 1 - P(sac > method)
-    assert rows["saver"] == ("| saver | 5 vs 5 | 0.25x | -1.0 [-6.0, +4.0] | 0.70 | saves decisions, return not "
-                             "shown to differ |")
-    assert rows["costly"].endswith("| saves decisions, lower return |")
-    assert rows["better"].endswith("| 0.50x | +30.0 [+10.0, +50.0] | 0.80 | saves decisions, higher return |")
-    assert rows["busy"].endswith("| 2.00x | +0.0 [-1.0, +1.0] | 0.80 | more decisions, return not shown to differ |")
+    # decisions per episode over sac's 200; return as the method minus sac; P(method > sac) = 1 - P(sac > method);
+    # a shown difference in decisions as a share of sac's mean of 200 over its seeds (150 / 200 = 75%)
+    assert rows["saver"] == ("| saver | 5 vs 5 | 0.25x | -1.0 [-6.0, +4.0] | 0.70 | saves 75% of decisions, return "
+                             "not shown to differ |")
+    assert rows["costly"].endswith("| saves 75% of decisions, lower return |")
+    assert rows["better"].endswith("| 0.50x | +30.0 [+10.0, +50.0] | 0.80 | saves 50% of decisions, higher return |")
+    assert rows["busy"].endswith("| 2.00x | +0.0 [-1.0, +1.0] | 0.80 | 100% more decisions, return not shown to "
+                                 "differ |")
     assert rows["unsure"].endswith("| no saving shown, return not shown to differ |")
-    assert rows["faller"].endswith("| shorter episodes (it fails earlier): fewer decisions, lower return |")
-    assert rows["survivor"].endswith("| longer episodes (sac fails earlier): more decisions, higher return |")
+    assert rows["faller"].endswith("| shorter episodes (it fails earlier): 90% fewer decisions, lower return |")
+    assert rows["survivor"].endswith("| longer episodes (sac fails earlier): 50% more decisions, higher return |")
+    assert rows["thrifty"].endswith("| 1.00x | -1.0 [-6.0, +4.0] | 0.80 | saves 0.34% of decisions, return not shown "
+                                    "to differ |")
+    # a summary without the reference's per-seed values: the verdict without the size
+    bare = {**summary, "envs": {"task": {**summary["envs"]["task"], "methods": {
+        **summary["envs"]["task"]["methods"], "sac": {"final": {"mean_energy": cell(200.0, 200.0, 200.0, 5)}}}}}}
+    assert "| saves decisions, lower return |" in verdict_table(bare, "task")
     # one seed each: nothing is tested
     one = {"reference": "sac", "envs": {"task": {
         "methods": summary["envs"]["task"]["methods"],

@@ -11,6 +11,7 @@ block with it, and the test that binds every generated block to its summary keep
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any
 
 from .metrics import LOWER_IS_BETTER, has_goal
@@ -154,6 +155,18 @@ def _shown(t: dict | None, alpha: float = 0.05) -> int:
     return 1 if lo > 0 else -1 if hi < 0 else 0
 
 
+def _share(test: dict, reference_per_seed: Sequence[float] | None) -> str:
+    """A seed-level difference of decisions per episode (the reference's mean minus the method's) as a share of
+    the reference's mean over its seeds, ``|difference| / mean * 100`` ("24%", "0.34%"); empty where the
+    reference's per-seed values are not in the summary."""
+    values = [v for v in (reference_per_seed or []) if v is not None and math.isfinite(v)]
+    mean = sum(values) / len(values) if values else 0.0
+    if mean <= 0:
+        return ""
+    pct = 100.0 * abs(test["difference"]) / mean
+    return f"{pct:.0f}%" if pct >= 10 else f"{pct:.2g}%"
+
+
 def verdict_table(summary: dict, env: str = "racing") -> str:
     """Markdown: each method against the fixed-rate one (the report's reference, ``--reference sac``), the
     verdict on decisions and return per episode by the rule of :func:`reading` (a difference is shown where its
@@ -162,8 +175,10 @@ def verdict_table(summary: dict, env: str = "racing") -> str:
     Per method: the ratio of its decisions per episode to the fixed rate's (of the IQMs over seeds), whether it
     took fewer or more, its return's difference (its mean minus the fixed rate's, over seeds), the probability
     that its final policy's return beats the fixed rate's (over seeds: ``1 - P(fixed > method)``, ties
-    counted half), and the verdict. Where the episodes' simulated time is shown to differ (one method fails
-    earlier), fewer decisions are not a saving: the verdict states the lengths first.
+    counted half), and the verdict, with the size of a shown difference in decisions per episode as a share of
+    the fixed rate's mean over its seeds (:func:`_share`: a significant 0.3% is not a saving like 60%). Where the
+    episodes' simulated time is shown to differ (one method fails earlier), fewer decisions are not a saving: the
+    verdict states the lengths first.
     """
     e = summary["envs"].get(env)
     if e is None:
@@ -188,14 +203,17 @@ def verdict_table(summary: dict, env: str = "racing") -> str:
         # the tests are the reference minus the method: flip them to read as the method against the reference
         fewer, higher, shorter = _shown(dec), -_shown(ret), _shown(time)
         returns = {1: "higher return", 0: "return not shown to differ", -1: "lower return"}[higher]
+        # the size of a shown difference, so that a significant 0.3% is not read as a saving like 60%
+        share = _share(dec, (e["methods"][ref]["final"].get("mean_energy") or {}).get("per_seed")) if fewer else ""
         if not (_tested(ret) and _tested(dec)):
             words = f"not tested ({ret['n_y']} vs {ret['n_x']} seeds)"
         elif shorter == 0:  # episodes alike: fewer decisions are a saving
-            words = {1: "saves decisions", 0: "no saving shown", -1: "more decisions"}[fewer] + f", {returns}"
+            words = {1: f"saves {share} of decisions" if share else "saves decisions", 0: "no saving shown",
+                     -1: f"{share} more decisions".lstrip()}[fewer] + f", {returns}"
         else:  # an episode that ends on a failure has fewer decisions: the length is stated first
             length = "shorter episodes (it fails earlier)" if shorter > 0 else f"longer episodes ({ref} fails earlier)"
-            words = (f"{length}: " + {1: "fewer decisions", 0: "decisions not shown to differ",
-                                      -1: "more decisions"}[fewer] + f", {returns}")
+            words = (f"{length}: " + {1: f"{share} fewer decisions".lstrip(), 0: "decisions not shown to differ",
+                                      -1: f"{share} more decisions".lstrip()}[fewer] + f", {returns}")
         ci = ret.get("ci")
         flip = lambda v: f"{0.0 - v:+.1f}"  # noqa: E731 - the method minus the reference, without a -0.0
         diff = flip(ret["difference"]) + (f" [{flip(ci[1])}, {flip(ci[0])}]" if ci else "")
