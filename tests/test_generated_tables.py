@@ -25,6 +25,7 @@ STABILITY = ["changes:tried_changes", "baseline-changes:baseline_changes", "laye
 # the beyond-racing study's tasks by the name their blocks use
 BEYOND_TASKS = {"pendulum": "gym:Pendulum-v1", "cartpole": "dmc:cartpole-swingup", "reacher": "dmc:reacher-easy",
                 "halfcheetah": "gym:HalfCheetah-v5", "hopper": "gym:Hopper-v5"}
+BEYOND_DONE = ["pendulum"]  # the tasks whose study runs are all in, with their results on the page
 # (page, block) -> (results folder, table[, environment: racing unless given])
 BLOCKS = {("README.md", "sweep-table"): ("paper-10", "headline"),
           ("docs/results/paper.md", "paper-table"): ("paper-10", "headline"),
@@ -47,6 +48,10 @@ BLOCKS = {("README.md", "sweep-table"): ("paper-10", "headline"),
                                                                 "gym:InvertedPendulum-v5"),
           **{("docs/results/beyond.md", f"beyond-budget-{name}"): ("beyond-pilot", "budget", env)
              for name, env in BEYOND_TASKS.items()},
+          **{("docs/results/beyond.md", f"beyond-{name}-{part}"): (folder, table, BEYOND_TASKS[name])
+             for name in BEYOND_DONE
+             for part, (folder, table) in {"returns": ("beyond", "returns"), "verdict": ("beyond", "verdict"),
+                                           "moseac": ("beyond-moseac", "seed-level")}.items()},
           ("docs/studies/stability.md", "policy-average-paired-table"): ("policy_average", "paired"),
           ("docs/studies/stability.md", "policy-reg-paired-table"): ("policy_reg", "paired"),
           **{("docs/studies/stability.md", f"{b.split(':')[0]}-table"): (b.split(":")[1], "stability")
@@ -121,7 +126,8 @@ PAPER_FIGURES = {"0.72", "0.91"}
 # pages whose prose (outside the generated blocks) may state a figure only where a summary holds it:
 # page -> (the section to read, or None for the whole page; the results folders it draws on)
 PROSE = {"README.md": ("## Results", ["paper-10", "own-pendulum", "own-inverted-pendulum"]),
-         "docs/results/paper.md": (None, ["paper-10", "paper-10-heldout", "width-256"])}
+         "docs/results/paper.md": (None, ["paper-10", "paper-10-heldout", "width-256"]),
+         "docs/results/beyond.md": (None, ["beyond-pilot", "beyond", "beyond-moseac"])}
 
 
 def _numbers(value) -> list[float]:
