@@ -205,15 +205,16 @@ def verdict_table(summary: dict, env: str = "racing") -> str:
         returns = {1: "higher return", 0: "return not shown to differ", -1: "lower return"}[higher]
         # the size of a shown difference, so that a significant 0.3% is not read as a saving like 60%
         share = _share(dec, (e["methods"][ref]["final"].get("mean_energy") or {}).get("per_seed")) if fewer else ""
+        size = f"{share} " if share else ""
         if not (_tested(ret) and _tested(dec)):
             words = f"not tested ({ret['n_y']} vs {ret['n_x']} seeds)"
         elif shorter == 0:  # episodes alike: fewer decisions are a saving
             words = {1: f"saves {share} of decisions" if share else "saves decisions", 0: "no saving shown",
-                     -1: f"{share} more decisions".lstrip()}[fewer] + f", {returns}"
+                     -1: f"{size}more decisions"}[fewer] + f", {returns}"
         else:  # an episode that ends on a failure has fewer decisions: the length is stated first
             length = "shorter episodes (it fails earlier)" if shorter > 0 else f"longer episodes ({ref} fails earlier)"
-            words = (f"{length}: " + {1: f"{share} fewer decisions".lstrip(), 0: "decisions not shown to differ",
-                                      -1: f"{share} more decisions".lstrip()}[fewer] + f", {returns}")
+            words = (f"{length}: " + {1: f"{size}fewer decisions", 0: "decisions not shown to differ",
+                                      -1: f"{size}more decisions"}[fewer] + f", {returns}")
         ci = ret.get("ci")
         flip = lambda v: f"{0.0 - v:+.1f}"  # noqa: E731 - the method minus the reference, without a -0.0
         diff = flip(ret["difference"]) + (f" [{flip(ci[1])}, {flip(ci[0])}]" if ci else "")
