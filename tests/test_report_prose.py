@@ -2,8 +2,11 @@
 
 import itertools
 import math
+from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from lyap_rl.report import reading, smallest_exact_p
 from lyap_rl.report.prose import _verdict
@@ -145,3 +148,41 @@ def test_the_verdicts_against_the_fixed_rate_follow_the_readings_rule():
     # a task whose sac runs are not in (yet)
     without = {"reference": "sac", "envs": {"task": {"methods": {"saver": cases["saver"][0]}, "seed_level": {}}}}
     assert verdict_table(without, "task") == "(no sac runs on task: nothing to compare with)"
+
+
+@settings(max_examples=200, deadline=None)
+@given(k=st.integers(1, 1000), n=st.integers(1, 10_000))
+def test_a_sum_of_holds_is_compared_at_a_microsecond(k, n):
+    from lyap_rl.report.metrics import at_resolution
+
+    # n holds of k ms summed one by one, as an episode's clock sums them, against the exact n k / 1000 s
+    total = 0.0
+    for _ in range(n):
+        total += k / 1000
+    assert at_resolution("mean_sim_time", total) == (n * k) / 1000
+    assert at_resolution("mean_return", total) == total  # only figures in seconds are rounded
+
+
+@given(x=st.floats(0.0, 1e4), gap=st.floats(2e-6, 1e3))
+def test_a_real_difference_in_seconds_survives_the_resolution(x, gap):
+    from lyap_rl.report.metrics import at_resolution
+
+    assert at_resolution("time_to_finish", x + gap) > at_resolution("time_to_finish", x)
+
+
+def test_episodes_of_equal_length_are_not_told_apart_by_float_rounding(tmp_path):
+    """cartpole-swingup's episodes last 10 s for every method; SAC's 1,000 holds of 0.01 s sum to
+    9.999999999999831, SEAC's to about 9.99999999999998 (the committed records): at the report's resolution
+    the lengths are equal, so the verdict reads the saving as a saving, not as SAC failing earlier."""
+    from lyap_rl.report import build_report, verdict_table
+
+    records = Path(__file__).resolve().parents[1] / "examples" / "results" / "beyond"
+    report = build_report(tmp_path, include=[records], methods=["sac", "seac"], seeds=[0, 1, 2, 3], limit=False,
+                          reference="sac")
+    env = "dmc:cartpole-swingup"
+    raw = {r.method: r.final["summary"]["mean_sim_time"] for r in report.runs if r.env == env and r.seed == 1}
+    assert raw["sac"] != raw["seac"] and abs(raw["sac"] - raw["seac"]) < 1e-12  # the rounding, in the records
+    t = report.summary["envs"][env]["seed_level"]["sac-seac"]["mean_sim_time"]
+    assert t["difference"] == 0.0 and t["ci"] == [0.0, 0.0] and t["p_value"] == 1.0
+    row = verdict_table(report.summary, env).splitlines()[2]
+    assert row.startswith("| seac | 4 vs 4 |") and "saves 90% of decisions" in row and "fails earlier" not in row

@@ -17,7 +17,8 @@ from .. import inference
 from ..diagnostics import collapses, value_ratio
 from ..evaluate import success_time
 from ..stats import describe, paired_test
-from .metrics import BOOTSTRAP_REPS, EPISODE_METRICS, FAILURE_AWARE, LOWER_IS_BETTER, METRICS_REPORTED, REFERENCE
+from .metrics import (BOOTSTRAP_REPS, EPISODE_METRICS, FAILURE_AWARE, LOWER_IS_BETTER, METRICS_REPORTED, REFERENCE,
+                      at_resolution)
 from .budget import choose_budget
 from .records import ACTOR, Report, RunRecord, code_versions, gather
 
@@ -232,7 +233,8 @@ def _per_seed_all(runs: list[RunRecord], which: str, metric: str) -> np.ndarray:
             v = inference.decisions_per_progress(ev["episodes"])
         else:
             v = ev["summary"][metric]
-        out.append(math.nan if v is None else float(v))
+        # seconds at the report's resolution: float rounding of summed holds is not a difference
+        out.append(math.nan if v is None else at_resolution(metric, float(v)))
     return np.array(out, dtype=np.float64)
 
 

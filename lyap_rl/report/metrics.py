@@ -8,6 +8,12 @@ FAILURE_AWARE = ("time_to_finish", "decisions_per_progress")
 # per-episode figures of any task (one without a goal too): their IQMs over seeds, in the returns table
 EPISODE_METRICS = ("mean_energy", "mean_sim_time")
 LOWER_IS_BETTER = {"energy_per_success", "time_per_success", *FAILURE_AWARE}
+# figures in seconds, compared at TIME_DECIMALS decimals (a microsecond): an episode's simulated time is a sum of
+# its holds, so a 10 s episode of 1,000 holds of 0.01 s sums to 9.999999999999831 and one of 100 holds of 0.1 s
+# to 10.000000000000009; a test over seeds would "show" that rounding as a difference. A microsecond is far
+# below any control period and far above the rounding error of any episode's sum.
+SECONDS = ("time_per_success", "time_to_finish", "mean_sim_time")
+TIME_DECIMALS = 6
 REFERENCE = "moseac"
 BOOTSTRAP_REPS = 5_000
 LABELS = {"success_rate": "success (lap) rate", "energy_per_success": "energy per lap (decisions)",
@@ -15,6 +21,18 @@ LABELS = {"success_rate": "success (lap) rate", "energy_per_success": "energy pe
           "time_to_finish": "time to finish (s; failure = time limit)",
           "decisions_per_progress": "decisions per lap of progress", "mean_energy": "decisions per episode",
           "mean_sim_time": "simulated time per episode (s)"}
+
+
+def at_resolution(metric: str, value: float) -> float:
+    """``value`` as the report compares it: a figure in seconds (:data:`SECONDS`) rounded to
+    :data:`TIME_DECIMALS` decimals, any other figure (and a non-finite one) unchanged.
+
+    Values within float rounding of the same decimal round to the same double, so two methods whose
+    episodes last the same simulated time have equal values, and their difference is exactly 0.
+    """
+    if metric in SECONDS and math.isfinite(value):
+        return round(value, TIME_DECIMALS)
+    return value
 
 
 def has_goal(env_summary: dict) -> bool:
