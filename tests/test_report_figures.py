@@ -53,3 +53,19 @@ def test_learning_curves_are_written_without_a_logged_episode(tmp_path):
                                    curves_record("seac", 0, [])])
     path = plot_learning_curves(report, "gym:Hopper-v5", tmp_path / "c.png")
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_method_has_one_colour_in_every_panel():
+    from lyap_rl.report.figures import learning_curves_figure, method_colours
+
+    alpha = [{"decision": "40", "alpha_m": "1.0"}, {"decision": "900", "alpha_m": "1.1"}]
+    # ctco sorts first and has no alpha_m line: a per-panel colour cycle would give moseac ctco's colour there
+    runs = [curves_record("ctco", 1, [0.0, 0.0]), curves_record("moseac", 1, [0.0, 0.0], metrics=alpha),
+            curves_record("moseac@per-second", 1, [0.0, 0.0], metrics=alpha)]
+    colours = method_colours(runs, "gym:Hopper-v5")
+    assert colours == {"ctco": "C0", "moseac": "C1", "moseac@per-second": "C2"}
+    fig = learning_curves_figure(SimpleNamespace(runs=runs), "gym:Hopper-v5")
+    ret, _, alpha_m = fig.axes[:3]
+    by_label = lambda ax: {ln.get_label().split(" (")[0]: ln.get_color() for ln in ax.lines}  # noqa: E731
+    assert by_label(ret) == colours
+    assert by_label(alpha_m) == {"moseac": "C1", "moseac@per-second": "C2"}

@@ -58,13 +58,20 @@ def _eval_curve(rs: list, key: str) -> tuple[list[int], np.ndarray]:
     return grid, y
 
 
-def plot_learning_curves(report: Report, env: str, path: Path) -> Path:
-    """Learning curves of every method on ``env`` (panels: :func:`curve_panels`), the mean over seeds with a 95%
-    t-interval; a method without periodic evaluations is left out."""
+def method_colours(runs: list, env: str) -> dict[str, str]:
+    """One colour per method of ``env`` (matplotlib's default cycle, ``C0``-``C9``, in the methods' sorted order),
+    the same in every panel and figure: each panel's own colour cycle would give a method drawn in only some
+    panels (MOSEAC's ``alpha_m``) another method's colour there."""
+    return {m: f"C{i % 10}" for i, m in enumerate(sorted({r.method for r in runs if r.env == env}))}
+
+
+def learning_curves_figure(report: Report, env: str):
+    """The figure :func:`plot_learning_curves` writes (a :class:`matplotlib.figure.Figure`)."""
     # a Figure of its own, not pyplot: the caller's backend (a notebook's inline one) is left alone
     from matplotlib.figure import Figure
 
     panels = curve_panels(report, env)
+    colours = method_colours(report.runs, env)
     fig = Figure(figsize=(4.7 * len(panels), 3.8))
     axes = dict(zip(panels, np.atleast_1d(fig.subplots(1, len(panels)))))
     for algo in sorted({r.method for r in report.runs if r.env == env}):
@@ -74,22 +81,32 @@ def plot_learning_curves(report: Report, env: str, path: Path) -> Path:
             mean, lo, hi = _t_band(y)
             if key == "success_rate":  # a rate: the band is clipped to [0, 1]
                 lo, hi = np.clip(lo, 0.0, 1.0), np.clip(hi, 0.0, 1.0)
-            axes[key].plot(grid, mean, label=f"{algo} ({len(rs)} seeds)")
-            axes[key].fill_between(grid, lo, hi, alpha=0.2)
+            axes[key].plot(grid, mean, label=f"{algo} ({len(rs)} seeds)", color=colours[algo])
+            axes[key].fill_between(grid, lo, hi, alpha=0.2, color=colours[algo])
         logged = [r for r in report.runs if r.env == env and r.method == algo and r.algo == "moseac" and r.metrics]
         if logged and "alpha_m" in axes:
             xs = np.linspace(0, max(float(r.metrics[-1]["decision"]) for r in logged), 200)
             y = np.array([np.interp(xs, [float(m["decision"]) for m in r.metrics],
                                     [float(m["alpha_m"]) for m in r.metrics]) for r in logged])
             mean, lo, hi = _t_band(y)
-            axes["alpha_m"].plot(xs, mean, label=algo)
-            axes["alpha_m"].fill_between(xs, lo, hi, alpha=0.2)
+            axes["alpha_m"].plot(xs, mean, label=algo, color=colours[algo])
+            axes["alpha_m"].fill_between(xs, lo, hi, alpha=0.2, color=colours[algo])
     for key, ax in axes.items():
         ax.set_xlabel("decisions")
         ax.set_ylabel(_PANEL_LABELS[key])
     axes["mean_return"].legend(fontsize=8)
+    if "alpha_m" in axes and axes["alpha_m"].lines:
+        axes["alpha_m"].legend(fontsize=8)
     fig.suptitle(f"{env}: mean and 95% t-interval over seeds")
     fig.tight_layout()
+    return fig
+
+
+def plot_learning_curves(report: Report, env: str, path: Path) -> Path:
+    """Learning curves of every method on ``env`` (panels: :func:`curve_panels`), the mean over seeds with a 95%
+    t-interval, one colour per method in every panel (:func:`method_colours`); a method without periodic
+    evaluations is left out."""
+    fig = learning_curves_figure(report, env)
     atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=90))
     return path
 
@@ -134,10 +151,12 @@ def plot_pareto(report: Report, env: str, path: Path) -> Path | None:
     points = pareto_points(report.runs, env)
     if not points:
         return None
+    colours = method_colours(report.runs, env)
     fig = Figure(figsize=(6.5, 4.2))
     ax = fig.subplots()
     for method, pts in points.items():
-        ax.scatter([p[1] for p in pts], [p[2] for p in pts], label=f"{method} (n={len(pts)})", alpha=0.8)
+        ax.scatter([p[1] for p in pts], [p[2] for p in pts], label=f"{method} (n={len(pts)})", alpha=0.8,
+                   color=colours[method])
     ax.set_xlabel("decisions per episode (final policy)")
     ax.set_ylabel("return per episode (final policy)")
     ax.legend(fontsize=8)
