@@ -6,12 +6,16 @@ atomically."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..files import atomic_write
 from .aggregate import best_episodes
 from .records import Report
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 # -- figures ------------------------------------------------------------------------------------------------
 
@@ -65,8 +69,8 @@ def method_colours(runs: list, env: str) -> dict[str, str]:
     return {m: f"C{i % 10}" for i, m in enumerate(sorted({r.method for r in runs if r.env == env}))}
 
 
-def learning_curves_figure(report: Report, env: str):
-    """The figure :func:`plot_learning_curves` writes (a :class:`matplotlib.figure.Figure`)."""
+def learning_curves_figure(report: Report, env: str) -> Figure:
+    """The figure :func:`plot_learning_curves` writes."""
     # a Figure of its own, not pyplot: the caller's backend (a notebook's inline one) is left alone
     from matplotlib.figure import Figure
 
@@ -74,28 +78,28 @@ def learning_curves_figure(report: Report, env: str):
     colours = method_colours(report.runs, env)
     fig = Figure(figsize=(4.7 * len(panels), 3.8))
     axes = dict(zip(panels, np.atleast_1d(fig.subplots(1, len(panels)))))
-    for algo in sorted({r.method for r in report.runs if r.env == env}):
+    for algo, colour in colours.items():  # every method of env, sorted
         rs = [r for r in report.runs if r.env == env and r.method == algo and r.evals]
         for key in (k for k in panels if k != "alpha_m" and rs):
             grid, y = _eval_curve(rs, key)
             mean, lo, hi = _t_band(y)
             if key == "success_rate":  # a rate: the band is clipped to [0, 1]
                 lo, hi = np.clip(lo, 0.0, 1.0), np.clip(hi, 0.0, 1.0)
-            axes[key].plot(grid, mean, label=f"{algo} ({len(rs)} seeds)", color=colours[algo])
-            axes[key].fill_between(grid, lo, hi, alpha=0.2, color=colours[algo])
+            axes[key].plot(grid, mean, label=f"{algo} ({len(rs)} seeds)", color=colour)
+            axes[key].fill_between(grid, lo, hi, alpha=0.2, color=colour)
         logged = [r for r in report.runs if r.env == env and r.method == algo and r.algo == "moseac" and r.metrics]
         if logged and "alpha_m" in axes:
             xs = np.linspace(0, max(float(r.metrics[-1]["decision"]) for r in logged), 200)
             y = np.array([np.interp(xs, [float(m["decision"]) for m in r.metrics],
                                     [float(m["alpha_m"]) for m in r.metrics]) for r in logged])
             mean, lo, hi = _t_band(y)
-            axes["alpha_m"].plot(xs, mean, label=algo, color=colours[algo])
-            axes["alpha_m"].fill_between(xs, lo, hi, alpha=0.2, color=colours[algo])
+            axes["alpha_m"].plot(xs, mean, label=algo, color=colour)
+            axes["alpha_m"].fill_between(xs, lo, hi, alpha=0.2, color=colour)
     for key, ax in axes.items():
         ax.set_xlabel("decisions")
         ax.set_ylabel(_PANEL_LABELS[key])
     axes["mean_return"].legend(fontsize=8)
-    if "alpha_m" in axes and axes["alpha_m"].lines:
+    if "alpha_m" in axes:  # the panel is there only where some MOSEAC run logged, so it has a line
         axes["alpha_m"].legend(fontsize=8)
     fig.suptitle(f"{env}: mean and 95% t-interval over seeds")
     fig.tight_layout()
