@@ -129,6 +129,7 @@ class ElasticEnvironment(dm_env.Environment):
         self._ctrl_spec = task.action_spec(physics)
         self._action_spec: specs.BoundedArray | None = None  # built on first use, then reused every step
         self.sim_time = 0.0
+        self._physics_steps = 0  # this episode's: sim_time is their count times dt, not a running float sum
         self.decisions = 0
         self.info: dict[str, Any] = {}
         self._reset_next = True
@@ -172,6 +173,7 @@ class ElasticEnvironment(dm_env.Environment):
     def reset(self) -> dm_env.TimeStep:
         self._reset_next = False
         self.sim_time = 0.0
+        self._physics_steps = 0  # this episode's: sim_time is their count times dt, not a running float sum
         self.decisions = 0
         with self._physics.reset_context():
             self._task.initialize_episode(self._physics)
@@ -271,7 +273,9 @@ class ElasticEnvironment(dm_env.Environment):
         if not diverged and not np.all(np.isfinite(self._physics.data.qpos)):
             diverged = True
         reward = float(rewards.sum())
-        self.sim_time += duration
+        # n dt rounded once, so equal episodes have equal times (a sum of 1,000 holds of 0.01 s is not 10.0)
+        self._physics_steps += int(segments.sum())
+        self.sim_time = self._physics_steps * dt
         self.decisions += 1
         discount = None if diverged else self._task.get_termination(self._physics)
         truncated = discount is None and (diverged or self.sim_time >= self.time_limit - 1e-9)

@@ -171,6 +171,7 @@ class ElasticTimeStep(gym.Env):
         self.metadata = dict(getattr(env, "metadata", {}))
         self.render_mode = getattr(env, "render_mode", None)
         self.sim_time = 0.0
+        self._base_steps = 0  # base steps this episode: sim_time is their count times dt, not a running float sum
         self._needs_reset = True
 
     # -- the contract ------------------------------------------------------------
@@ -198,6 +199,7 @@ class ElasticTimeStep(gym.Env):
         super().reset(seed=seed)
         obs, info = self.env.reset(seed=seed, options=options)
         self.sim_time = 0.0
+        self._base_steps = 0
         self._needs_reset = False
         return self.observation(obs), {**info, "duration": 0.0, "sim_time": 0.0}
 
@@ -218,7 +220,9 @@ class ElasticTimeStep(gym.Env):
                 break
         m = len(rewards)
         duration = m * dt
-        self.sim_time += duration
+        # n dt rounded once, so equal episodes have equal times (a sum of 1,000 holds of 0.01 s is not 10.0)
+        self._base_steps += m
+        self.sim_time = self._base_steps * dt
         self._needs_reset = bool(terminated or truncated)
         out = {**info, "duration": duration, "requested_duration": duration if requested is None else requested,
                "base_steps": m, "sim_time": self.sim_time, "terminated": bool(terminated),

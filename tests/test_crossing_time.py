@@ -107,4 +107,6 @@ def test_a_whole_lap_is_the_same_with_and_without_watching():
         laps.append((env.decisions, env.sim_time, env._physics.data.qpos.copy(), env.info["lap_time"]))
     (n1, t1, q1, lap1), (n2, t2, q2, lap2) = laps
     assert (n1, t1) == (n2, t2) and np.array_equal(q1, q2)
-    assert lap1 < lap2 == t2  # only the reported lap time moves, to the line
+    # only the reported lap time moves, to the line; unwatched, it is the task's own clock at the hold's end, a
+    # running sum of the holds (it enters the observation), against the env's n dt rounded once
+    assert lap1 < lap2 and lap2 == pytest.approx(t2, rel=0, abs=1e-9)

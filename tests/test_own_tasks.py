@@ -5,9 +5,12 @@ from __future__ import annotations
 
 import json
 
+from fractions import Fraction
+
 import gymnasium as gym
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 from gymnasium.utils.env_checker import check_env
 
 from lyap_rl import environments, load_policy
@@ -115,6 +118,40 @@ def test_a_truncation_inside_a_hold_is_reported_apart_from_termination():
     _, _, term, trunc, info = wrapped.step(np.array([0.0, 0.25]))
     assert info["base_steps"] == 2 and info["duration"] == pytest.approx(0.1) and trunc and not term
     assert info["truncated"] and not info["terminated"] and info["requested_duration"] == 0.25
+
+
+@settings(max_examples=25, deadline=None)
+@given(holds=st.lists(st.integers(1, 5), min_size=1, max_size=60))
+def test_simulated_time_is_the_base_steps_times_dt_rounded_once(holds):
+    """After any holds, ``sim_time`` is the exact ``n dt`` (``n`` base steps) rounded to the nearest float,
+    computed here in exact rationals: a running float sum of the holds drifts from it."""
+    env = ElasticTimeStep(gym.make("Pendulum-v1"), d_max=0.25, duration_action="seconds")
+    env.reset(seed=0)
+    n = 0
+    for k in holds:
+        _, _, term, trunc, info = env.step(np.array([0.0, k * 0.05]))
+        n += info["base_steps"]
+        assert info["sim_time"] == float(Fraction(0.05) * n)
+        if term or trunc:
+            break
+    assert n == min(sum(holds), 200)  # Pendulum truncates at 200 base steps, mid-hold if need be
+
+
+@settings(max_examples=8, deadline=None)
+@given(holds=st.lists(st.integers(1, 10), min_size=1, max_size=20), seed=st.integers(0, 3))
+def test_every_full_suite_episode_lasts_exactly_its_time_limit(holds, seed):
+    """cartpole's episode is 1,000 periods of 0.01 s whatever the holds: it ends at exactly 10.0 s (a float
+    sum of 1,000 holds of 0.01 s gives 9.999999999999831, and equal episodes would read as different)."""
+    env = make_env("dmc:cartpole-swingup")
+    env.reset(seed=seed)
+    i = 0
+    while True:
+        _, _, term, trunc, info = env.step(np.array([0.0, holds[i % len(holds)] * 0.01]))
+        i += 1
+        if term or trunc:
+            break
+    assert trunc and not term and info["sim_time"] == 10.0
+    env.close()
 
 
 def test_fixed_rate_and_options_on_a_wrapped_env():

@@ -8,9 +8,10 @@ FAILURE_AWARE = ("time_to_finish", "decisions_per_progress")
 # per-episode figures of any task (one without a goal too): their IQMs over seeds, in the returns table
 EPISODE_METRICS = ("mean_energy", "mean_sim_time")
 LOWER_IS_BETTER = {"energy_per_success", "time_per_success", *FAILURE_AWARE}
-# figures in seconds, compared at TIME_DECIMALS decimals (a microsecond): an episode's simulated time is a sum of
-# its holds, so a 10 s episode of 1,000 holds of 0.01 s sums to 9.999999999999831 and one of 100 holds of 0.1 s
-# to 10.000000000000009; a test over seeds would "show" that rounding as a difference. A microsecond is far
+# figures in seconds, compared at TIME_DECIMALS decimals (a microsecond): in older records (and the racing task's
+# lap time) an episode's simulated time is a running sum of its holds, so a 10 s episode of 1,000 holds of 0.01 s
+# sums to 9.999999999999831 and one of 100 holds of 0.1 s to 10.000000000000009; a test over seeds would "show"
+# that rounding as a difference. A microsecond is far
 # below any control period and far above the rounding error of a sum of up to millions of holds (about
 # holds x episode length x 1.1e-16: 1e-7 s for 1e6 holds in a 1,000 s episode).
 SECONDS = ("time_per_success", "time_to_finish", "mean_sim_time")
