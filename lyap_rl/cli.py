@@ -278,9 +278,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--readme", default=None,
                    help="fill a block of this Markdown file (README.md, a docs page) from summary.json")
     r.add_argument("--block", default="sweep-table", help="block to fill: <!-- BLOCK:begin --> ... <!-- BLOCK:end -->")
-    r.add_argument("--env", default="racing", help="the environment whose table --readme writes and --markdown prints")
+    r.add_argument("--env", default="racing", help="the environment whose table --readme writes and --markdown prints "
+                   "(--table overview: 'all' or a comma-separated list of environments)")
     r.add_argument("--table", choices=["headline", "stability", "paired", "seed-level", "returns", "reading", "budget",
-                                                 "verdict"],
+                                                 "verdict", "overview"],
                    default="headline",
                    help="what --readme writes")
     r.add_argument("--no-figures", action="store_true")

@@ -52,6 +52,9 @@ BLOCKS = {("README.md", "sweep-table"): ("paper-10", "headline"),
              for name in BEYOND_DONE
              for part, (folder, table) in {"returns": ("beyond", "returns"), "verdict": ("beyond", "verdict"),
                                            "moseac": ("beyond-moseac", "seed-level")}.items()},
+          # the finished tasks' verdicts in one table, in the page's order
+          ("docs/results/beyond.md", "beyond-overview"): ("beyond", "overview",
+                                                          ",".join(BEYOND_TASKS[n] for n in BEYOND_DONE)),
           ("docs/studies/stability.md", "policy-average-paired-table"): ("policy_average", "paired"),
           ("docs/studies/stability.md", "policy-reg-paired-table"): ("policy_reg", "paired"),
           **{("docs/studies/stability.md", f"{b.split(':')[0]}-table"): (b.split(":")[1], "stability")

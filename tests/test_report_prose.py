@@ -1,6 +1,7 @@
 """lyap_rl.report.prose: the generated reading, on a made-up summary, against hand-stated figures and rules."""
 
 import itertools
+import json
 import math
 from pathlib import Path
 
@@ -98,9 +99,8 @@ def _task(energy: float, ret_diff, dec_diff, time_diff, poi: float = 0.2):
              "mean_sim_time": seed_test(*time_diff)}, {"mean_return": poi})
 
 
-def test_the_verdicts_against_the_fixed_rate_follow_the_readings_rule():
-    from lyap_rl.report import verdict_table
-
+def _verdict_cases() -> tuple[dict, dict]:
+    """Made-up methods of one task against sac, each for one rule of the verdict: (summary, cases)."""
     none = (0.0, -0.1, 0.1, 1.0)
     cases = {  # method -> (decisions per episode, sac minus it in return, in decisions, in simulated time)
         "saver": _task(50.0, (1.0, -4.0, 6.0, 0.6), (150.0, 120.0, 170.0, 0.008), none, poi=0.3),
@@ -120,6 +120,13 @@ def test_the_verdicts_against_the_fixed_rate_follow_the_readings_rule():
                     **{m: c[0] for m, c in cases.items()}},
         "seed_level": {f"sac-{m}": c[1] for m, c in cases.items()},
         "probability_of_improvement": {f"sac>{m}": c[2] for m, c in cases.items()}}}}
+    return summary, cases
+
+
+def test_the_verdicts_against_the_fixed_rate_follow_the_readings_rule():
+    from lyap_rl.report import verdict_table
+
+    summary, cases = _verdict_cases()
     rows = {line.split(" | ")[0][2:]: line for line in verdict_table(summary, "task").splitlines()[2:]}
     # decisions per episode over sac's 200; return as the method minus sac; P(method > sac) = 1 - P(sac > method);
     # a shown difference in decisions as a share of sac's mean of 200 over its seeds (150 / 200 = 75%)
@@ -148,6 +155,40 @@ def test_the_verdicts_against_the_fixed_rate_follow_the_readings_rule():
     # a task whose sac runs are not in (yet)
     without = {"reference": "sac", "envs": {"task": {"methods": {"saver": cases["saver"][0]}, "seed_level": {}}}}
     assert verdict_table(without, "task") == "(no sac runs on task: nothing to compare with)"
+
+
+def test_the_overview_gives_each_tasks_verdicts_in_one_table(tmp_path):
+    from lyap_rl.report import overview_table, update_readme
+
+    summary, cases = _verdict_cases()
+    task = summary["envs"]["task"]
+    # a second task: only two of the methods ran, and its sac runs are not in
+    other = {"methods": {"saver": cases["saver"][0], "busy": cases["busy"][0]}, "seed_level": {}}
+    # a third: sac and one method, one seed each
+    single = {"methods": {"sac": task["methods"]["sac"], "saver": cases["saver"][0]},
+              "seed_level": {"sac-saver": {k: {**v, "ci": None, "p_value": None, "n_x": 1, "n_y": 1}
+                                           for k, v in cases["saver"][1].items()}}}
+    both = {**summary, "envs": {"task": task, "other": other, "single": single}}
+    lines = overview_table(both, "all").splitlines()
+    assert lines[0] == "| method (against sac) | `task` | `other` | `single` |"
+    rows = {(c := line[2:-2].split(" | "))[0]: c[1:] for line in lines[2:]}
+    assert list(rows) == list(cases)  # every method with a verdict somewhere, in the summary's order
+    # the cells are the verdict table's ratio and words (hand-stated there), with the seeds compared
+    assert rows["saver"] == ["0.25x: saves 75% of decisions, return not shown to differ (5 vs 5)", "-",
+                             "0.25x: not tested (1 vs 1 seeds)"]
+    assert rows["faller"][0] == "0.10x: shorter episodes (it fails earlier): 90% fewer decisions, lower return (5 vs 5)"
+    assert rows["busy"][:2] == ["2.00x: 100% more decisions, return not shown to differ (5 vs 5)", "-"]
+    # a chosen list of tasks, in the order given
+    assert overview_table(both, "single, task").splitlines()[0] == "| method (against sac) | `single` | `task` |"
+    with pytest.raises(ValueError, match=r"env must be 'all' or a comma-separated list .* got 'nowhere'"):
+        overview_table(both, "nowhere")
+    assert "--reference sac" in overview_table({**both, "reference": "moseac"}, "all")
+    # a page's block, filled from a summary file (lyap-rl report --table overview --env task,other)
+    (tmp_path / "summary.json").write_text(json.dumps(both))
+    page = tmp_path / "page.md"
+    page.write_text("text\n<!-- o:begin -->\nold\n<!-- o:end -->\nmore\n")
+    update_readme(tmp_path / "summary.json", page, env="task,other", block="o", table="overview")
+    assert page.read_text() == f"text\n<!-- o:begin -->\n{overview_table(both, 'task,other')}\n<!-- o:end -->\nmore\n"
 
 
 @settings(max_examples=200, deadline=None)

@@ -44,7 +44,7 @@ from .tables import (
 )
 from .readme import fill_block, read_summary, update_readme
 from .compare import PolicyComparison, compare_policies, wilcoxon_p
-from .prose import reading, smallest_exact_p, verdict_table
+from .prose import overview_table, reading, smallest_exact_p, verdict_table
 
 __all__ = [
     'METRICS_REPORTED', 'FAILURE_AWARE', 'EPISODE_METRICS', 'LOWER_IS_BETTER', 'REFERENCE', 'BOOTSTRAP_REPS',
@@ -54,6 +54,6 @@ __all__ = [
     'failure_points', 'snapshot_table', 'best_episodes', 'build_report', 'plot_learning_curves', 'plot_boxes',
     'plot_duration_maps', 'plot_pareto', 'pareto_points', 'headline_table', 'returns_table', 'stability_table', 'paired_table', 'seed_level_table',
     'TABLES', 'episodes_table', 'runs_section', 'provenance_section', 'write_report', 'fill_block', 'read_summary', 'update_readme',
-    'PolicyComparison', 'compare_policies', 'wilcoxon_p', 'reading', 'smallest_exact_p', 'verdict_table', 'BudgetChoice',
+    'PolicyComparison', 'compare_policies', 'wilcoxon_p', 'reading', 'smallest_exact_p', 'verdict_table', 'overview_table', 'BudgetChoice',
     'budget_table', 'choose_budget', 'mean_curve', 'rise_point', 'settle_point', 'trailing_mean',
 ]

@@ -167,30 +167,12 @@ def _share(test: dict, reference_per_seed: Sequence[float] | None) -> str:
     return f"{pct:.0f}%" if pct >= 10 else f"{pct:.2g}%"
 
 
-def verdict_table(summary: dict, env: str = "racing") -> str:
-    """Markdown: each method against the fixed-rate one (the report's reference, ``--reference sac``), the
-    verdict on decisions and return per episode by the rule of :func:`reading` (a difference is shown where its
-    seed-level interval excludes 0 and the permutation test rejects at 0.05).
-
-    Per method: the ratio of its decisions per episode to the fixed rate's (of the IQMs over seeds), whether it
-    took fewer or more, its return's difference (its mean minus the fixed rate's, over seeds), the probability
-    that its final policy's return beats the fixed rate's (over seeds: ``1 - P(fixed > method)``, ties
-    counted half), and the verdict, with the size of a shown difference in decisions per episode as a share of
-    the fixed rate's mean over its seeds (:func:`_share`: a significant 0.3% is not a saving like 60%). Where the
-    episodes' simulated time is shown to differ (one method fails earlier), fewer decisions are not a saving: the
-    verdict states the lengths first.
-    """
-    e = summary["envs"].get(env)
-    if e is None:
-        return f"(no {env} runs)"
-    ref = summary.get("reference")
-    if ref is None or _fixed_rate([ref]) is None:
-        return f"(the verdicts compare with the fixed-rate method: build the report with --reference sac, not {ref})"
-    if ref not in e["methods"]:
-        return f"(no {ref} runs on {env}: nothing to compare with)"
+def _verdicts(e: dict, ref: str) -> dict[str, dict[str, Any]]:
+    """Each method of one task's summary against ``ref`` (the fixed-rate method): its seeds (``"5 vs 5"``), the
+    ratio of its decisions per episode to ``ref``'s, its return minus ``ref``'s with the interval, the probability
+    that its return beats ``ref``'s, whether both were tested, and the verdict in words (:func:`verdict_table`)."""
     base = (e["methods"][ref]["final"].get("mean_energy") or {}).get("iqm")
-    lines = [f"| method | seeds | decisions per episode / {ref}'s | return minus {ref}'s [95% CI] | "
-             f"P(return > {ref}'s) | verdict |", "|---|---|---|---|---|---|"]
+    out: dict[str, dict[str, Any]] = {}
     for pair, tests in (e.get("seed_level") or {}).items():
         other = pair[len(ref) + 1:]
         ret, dec, time = (tests.get(k) for k in ("mean_return", "mean_energy", "mean_sim_time"))
@@ -217,7 +199,73 @@ def verdict_table(summary: dict, env: str = "racing") -> str:
                                       -1: f"{size}more decisions"}[fewer] + f", {returns}")
         ci = ret.get("ci")
         flip = lambda v: f"{0.0 - v:+.1f}"  # noqa: E731 - the method minus the reference, without a -0.0
-        diff = flip(ret["difference"]) + (f" [{flip(ci[1])}, {flip(ci[0])}]" if ci else "")
-        lines.append(f"| {other} | {ret['n_y']} vs {ret['n_x']} | {ratio_txt} | {diff} | "
-                     f"{'-' if poi is None else f'{1 - poi:.2f}'} | {words} |")
+        out[other] = {"seeds": f"{ret['n_y']} vs {ret['n_x']}", "tested": _tested(ret) and _tested(dec),
+                      "ratio": ratio_txt,
+                      "return": flip(ret["difference"]) + (f" [{flip(ci[1])}, {flip(ci[0])}]" if ci else ""),
+                      "poi": "-" if poi is None else f"{1 - poi:.2f}", "words": words}
+    return out
+
+
+def _fixed_rate_reference(summary: dict) -> str | None:
+    """The summary's reference where it is the fixed-rate method, else None."""
+    ref = summary.get("reference")
+    return ref if ref is not None and _fixed_rate([ref]) is not None else None
+
+
+def verdict_table(summary: dict, env: str = "racing") -> str:
+    """Markdown: each method against the fixed-rate one (the report's reference, ``--reference sac``), the
+    verdict on decisions and return per episode by the rule of :func:`reading` (a difference is shown where its
+    seed-level interval excludes 0 and the permutation test rejects at 0.05).
+
+    Per method: the ratio of its decisions per episode to the fixed rate's (of the IQMs over seeds), whether it
+    took fewer or more, its return's difference (its mean minus the fixed rate's, over seeds), the probability
+    that its final policy's return beats the fixed rate's (over seeds: ``1 - P(fixed > method)``, ties
+    counted half), and the verdict, with the size of a shown difference in decisions per episode as a share of
+    the fixed rate's mean over its seeds (:func:`_share`: a significant 0.3% is not a saving like 60%). Where the
+    episodes' simulated time is shown to differ (one method fails earlier), fewer decisions are not a saving: the
+    verdict states the lengths first.
+    """
+    e = summary["envs"].get(env)
+    if e is None:
+        return f"(no {env} runs)"
+    ref = _fixed_rate_reference(summary)
+    if ref is None:
+        return ("(the verdicts compare with the fixed-rate method: build the report with --reference sac, not "
+                f"{summary.get('reference')})")
+    if ref not in e["methods"]:
+        return f"(no {ref} runs on {env}: nothing to compare with)"
+    lines = [f"| method | seeds | decisions per episode / {ref}'s | return minus {ref}'s [95% CI] | "
+             f"P(return > {ref}'s) | verdict |", "|---|---|---|---|---|---|"]
+    for other, v in _verdicts(e, ref).items():
+        lines.append(f"| {other} | {v['seeds']} | {v['ratio']} | {v['return']} | {v['poi']} | {v['words']} |")
+    return "\n".join(lines)
+
+
+def overview_table(summary: dict, env: str = "all") -> str:
+    """Markdown: :func:`verdict_table`'s verdict of every method on several tasks at once, one row per method
+    and one column per task, each cell the ratio of its decisions per episode to the fixed rate's, the verdict
+    in words and the seeds compared (``"0.11x: saves 89% of decisions, higher return (5 vs 5)"``).
+
+    ``env`` is ``"all"`` (every task of the summary, in its order) or a comma-separated list of tasks; a cell
+    is ``-`` where the method has no verdict on that task (not run there, or no fixed-rate runs to compare
+    with).
+    """
+    names = list(summary["envs"]) if env == "all" else [x.strip() for x in env.split(",") if x.strip()]
+    unknown = [x for x in names if x not in summary["envs"]]
+    if not names or unknown:
+        raise ValueError(f"env must be 'all' or a comma-separated list of the summary's tasks "
+                         f"{sorted(summary['envs'])}, got {env!r}")
+    ref = _fixed_rate_reference(summary)
+    if ref is None:
+        return ("(the verdicts compare with the fixed-rate method: build the report with --reference sac, not "
+                f"{summary.get('reference')})")
+    cells = {x: _verdicts(summary["envs"][x], ref) if ref in summary["envs"][x]["methods"] else {} for x in names}
+    methods = list(dict.fromkeys(m for x in names for m in cells[x]))
+    lines = [f"| method (against {ref}) | " + " | ".join(f"`{x}`" for x in names) + " |",
+             "|---" * (len(names) + 1) + "|"]
+    for m in methods:
+        # an untested verdict names its seeds already ("not tested (1 vs 1 seeds)")
+        row = [f"{v['ratio']}: {v['words']}" + (f" ({v['seeds']})" if v["tested"] else "") if (v := cells[x].get(m))
+               else "-" for x in names]
+        lines.append(f"| {m} | " + " | ".join(row) + " |")
     return "\n".join(lines)

@@ -35,8 +35,10 @@ def read_summary(path: str | Path, env: str | None = None) -> dict[str, Any]:
 def update_readme(summary_path: str | Path, readme: str | Path, env: str = "racing", block: str = "sweep-table",
                   table: str = "headline") -> None:
     """Replace the block between ``<!-- BLOCK:begin -->`` and ``<!-- BLOCK:end -->`` in ``readme`` by the
-    ``table`` (:data:`TABLES`: ``"headline"`` or ``"stability"``) of ``summary_path``."""
+    ``table`` (a name in :data:`TABLES`) of ``summary_path``; ``env`` names the task (``"overview"``: ``"all"`` or a
+    comma-separated list)."""
     if table not in TABLES:
         raise ValueError(f"table must be one of {sorted(TABLES)}, got {table!r}")
-    summary = read_summary(summary_path, env)
+    # the overview's env is "all" or a list of tasks, which overview_table checks itself
+    summary = read_summary(summary_path, None if table == "overview" else env)
     fill_block(readme, block, TABLES[table](summary, env))

@@ -16,7 +16,7 @@ from ..files import atomic_write_text, remove_stale_temporaries, write_json
 from .budget import budget_table
 from .figures import plot_boxes, plot_duration_maps, plot_learning_curves, plot_pareto
 from .metrics import FAILURE_AWARE, LABELS, METRICS_REPORTED, REFERENCE, has_goal
-from .prose import _fixed_rate, reading, verdict_table
+from .prose import _fixed_rate, overview_table, reading, verdict_table
 from .records import UNRECORDED, Inventory, Report
 
 # -- output -------------------------------------------------------------------------------------------------
@@ -167,7 +167,7 @@ def seed_level_table(summary: dict, env: str = "racing") -> str:
 
 TABLES = {"headline": headline_table, "stability": stability_table, "paired": paired_table,
           "seed-level": seed_level_table, "returns": returns_table, "reading": reading, "budget": budget_table,
-          "verdict": verdict_table}
+          "verdict": verdict_table, "overview": overview_table}
 
 
 def episodes_table(summary: dict, env: str = "racing") -> str:
@@ -313,6 +313,11 @@ def write_report(report: Report, out: str | Path | None = None, figures: bool = 
         lines += ["Runs from the sweep folders " + ", ".join(f"`{p}`" for p in s["sources"]) + "; training seeds "
                   + ", ".join(map(str, s["seeds"])) + ".", ""]
     lines += runs_section(report.inventory) + provenance_section(s)
+    if len(s["envs"]) > 1 and _fixed_rate([s.get("reference") or ""]) is not None:
+        lines += [f"## Every task against the fixed rate ({s['reference']})", "",
+                  "Each task's verdict (its section below; `lyap_rl.report.prose.overview_table`): decisions per "
+                  f"episode over {s['reference']}'s, the verdict on decisions and return, the seeds compared.", "",
+                  overview_table(s, "all"), ""]
     for env, e in s["envs"].items():
         goal = has_goal(e)
         lines += [f"## {env}", ""] + ([headline_table(s, env), ""] if goal else
