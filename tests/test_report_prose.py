@@ -227,3 +227,10 @@ def test_episodes_of_equal_length_are_not_told_apart_by_float_rounding(tmp_path)
     assert t["difference"] == 0.0 and t["ci"] == [0.0, 0.0] and t["p_value"] == 1.0
     row = verdict_table(report.summary, env).splitlines()[2]
     assert row.startswith("| seac | 4 vs 4 |") and "saves 90% of decisions" in row and "fails earlier" not in row
+    # report.md opens with every task's verdicts in one table, before the tasks' own sections
+    from lyap_rl.report import overview_table, write_report
+
+    text = write_report(report, figures=False).read_text()
+    head, first_task = text.split("## Every task against the fixed rate (sac)")[1], text.index("## dmc:cartpole")
+    assert overview_table(report.summary, "all") in head and text.index("## Every task") < first_task
+    assert "| seac | 0.10x: saves 90% of decisions, higher return (4 vs 4) |" in head
