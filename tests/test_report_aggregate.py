@@ -156,3 +156,28 @@ def test_the_bootstraps_statistic_is_rliables_iqm_and_numpys_median_bit_for_bit(
     x = np.array(values).reshape(-1, 1)  # a bootstrap resample as rliable hands it over: (runs, 1 task)
     got = iqm_and_median(x)
     assert got[0] == metrics.aggregate_iqm(x) and got[1] == np.median(x)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False), st.integers(1, 8)),
+                min_size=1, max_size=4), st.integers(0, 3))
+def test_constant_samples_take_the_exact_path_bit_for_bit_as_the_bootstrap(methods, seed):
+    """Where every method's values are one constant each, the estimates are the bootstrap's (rliable's
+    stratified bootstrap run here on the same samples), bit for bit: every resample is the sample."""
+    import warnings
+
+    from rliable import library as rly
+
+    from lyap_rl.report.aggregate import iqm_and_median
+
+    scores = {f"m{i}": np.full(n, c) for i, (c, n) in enumerate(methods)}
+    got = interval_estimates(scores, seed=seed, reps=50)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FutureWarning)
+        point, ci = rly.get_interval_estimates({k: v.reshape(-1, 1) for k, v in scores.items()}, iqm_and_median,
+                                               reps=50, random_state=np.random.RandomState(seed))
+    for k in scores:
+        assert got[k]["n"] == len(scores[k])
+        assert [got[k]["iqm"], got[k]["median"]] == [float(point[k][0]), float(point[k][1])]
+        assert got[k]["iqm_ci"] == [float(ci[k][0, 0]), float(ci[k][1, 0])]
+        assert got[k]["median_ci"] == [float(ci[k][0, 1]), float(ci[k][1, 1])]

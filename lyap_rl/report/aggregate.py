@@ -59,6 +59,14 @@ def interval_estimates(scores: dict[str, np.ndarray], seed: int = 0, reps: int =
            for k in scores}
     if not usable:
         return out
+    if all(np.all(v == v[0]) for v in usable.values()):
+        # every method's values are one constant each (a success rate of 0 on a task without a goal, equal
+        # episode lengths): every resample is the sample itself, so the point estimates and both bounds are the
+        # sample's own, bit for bit what the bootstrap returns, without its 5,000 resamples per method
+        for k, v in usable.items():
+            iqm_v, med_v = (float(z) for z in iqm_and_median(v))
+            out[k].update(iqm=iqm_v, median=med_v, iqm_ci=[iqm_v, iqm_v], median_ci=[med_v, med_v])
+        return out
     # rliable 1.2's StratifiedBootstrap draws its resamples from numpy's global generator (update_indices calls
     # np.random.choice), not from the random_state it is given: without seeding that one the CIs change from
     # call to call (measured: 18 of 60 calls on the same five values gave other bounds). It is seeded here and
