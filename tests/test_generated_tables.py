@@ -26,7 +26,7 @@ STABILITY = ["changes:tried_changes", "baseline-changes:baseline_changes", "laye
 BEYOND_TASKS = {"pendulum": "gym:Pendulum-v1", "cartpole": "dmc:cartpole-swingup", "reacher": "dmc:reacher-easy",
                 "halfcheetah": "gym:HalfCheetah-v5", "hopper": "gym:Hopper-v5"}
 # the tasks whose study runs are all in, with their results on the page
-BEYOND_DONE = ["pendulum", "cartpole", "reacher", "halfcheetah"]
+BEYOND_DONE = ["pendulum", "cartpole", "reacher", "halfcheetah", "hopper"]
 # (page, block) -> (results folder, table[, environment: racing unless given])
 BLOCKS = {("README.md", "sweep-table"): ("paper-10", "headline"),
           ("docs/results/paper.md", "paper-table"): ("paper-10", "headline"),
