@@ -25,8 +25,6 @@ STABILITY = ["changes:tried_changes", "baseline-changes:baseline_changes", "laye
 # the beyond-racing study's tasks by the name their blocks use
 BEYOND_TASKS = {"pendulum": "gym:Pendulum-v1", "cartpole": "dmc:cartpole-swingup", "reacher": "dmc:reacher-easy",
                 "halfcheetah": "gym:HalfCheetah-v5", "hopper": "gym:Hopper-v5"}
-# the tasks whose study runs are all in, with their results on the page
-BEYOND_DONE = ["pendulum", "cartpole", "reacher", "halfcheetah", "hopper"]
 # (page, block) -> (results folder, table[, environment: racing unless given])
 BLOCKS = {("README.md", "sweep-table"): ("paper-10", "headline"),
           ("docs/results/paper.md", "paper-table"): ("paper-10", "headline"),
@@ -50,12 +48,12 @@ BLOCKS = {("README.md", "sweep-table"): ("paper-10", "headline"),
           **{("docs/results/beyond.md", f"beyond-budget-{name}"): ("beyond-pilot", "budget", env)
              for name, env in BEYOND_TASKS.items()},
           **{("docs/results/beyond.md", f"beyond-{name}-{part}"): (folder, table, BEYOND_TASKS[name])
-             for name in BEYOND_DONE
+             for name in BEYOND_TASKS
              for part, (folder, table) in {"returns": ("beyond", "returns"), "verdict": ("beyond", "verdict"),
                                            "moseac": ("beyond-moseac", "seed-level")}.items()},
-          # the finished tasks' verdicts in one table, in the page's order
+          # every task's verdicts in one table, in the page's order
           ("docs/results/beyond.md", "beyond-overview"): ("beyond", "overview",
-                                                          ",".join(BEYOND_TASKS[n] for n in BEYOND_DONE)),
+                                                          ",".join(BEYOND_TASKS.values())),
           ("docs/studies/stability.md", "policy-average-paired-table"): ("policy_average", "paired"),
           ("docs/studies/stability.md", "policy-reg-paired-table"): ("policy_reg", "paired"),
           **{("docs/studies/stability.md", f"{b.split(':')[0]}-table"): (b.split(":")[1], "stability")
