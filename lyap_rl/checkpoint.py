@@ -1,4 +1,10 @@
-"""Atomic checkpoint files, and loading that says in one line what is wrong."""
+"""Atomic checkpoint files, and loading that executes nothing and says in one line what is wrong.
+
+A checkpoint is read with ``torch.load(..., weights_only=True)``: tensors, containers and plain Python values,
+plus exactly the numpy globals that rebuild a numeric array or scalar (:data:`NUMPY_GLOBALS`; checkpoints
+written before the replay buffer was stored as tensors hold numpy arrays). A file that asks the unpickler for
+anything else (a function to call, a class to build) is refused before any of it runs.
+"""
 
 from __future__ import annotations
 
@@ -8,6 +14,7 @@ import zipfile
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 
 from .files import atomic_write
@@ -15,7 +22,14 @@ from .runfolder import BEST, CHECKPOINT
 
 
 class CheckpointError(ValueError):
-    """A checkpoint is missing or unreadable (truncated, not a checkpoint)."""
+    """A checkpoint is missing or unreadable (truncated, not a checkpoint, or asking to run code)."""
+
+
+# what pickling a numeric numpy array or scalar names (numpy 2: numpy._core; numpy 1: numpy.core), nothing more:
+# an object array's items would still have to pass the same restricted unpickler
+NUMPY_GLOBALS = [np.dtype, np.ndarray, np._core.multiarray._reconstruct, np._core.multiarray.scalar,
+                 *(type(np.dtype(t)) for t in ("bool", "int8", "int16", "int32", "int64", "uint8", "uint16",
+                                               "uint32", "uint64", "float16", "float32", "float64"))]
 
 
 def save_atomic(obj: Any, path: str | Path) -> None:
@@ -38,8 +52,20 @@ def load(path: str | Path) -> Any:
     if not path.is_file():
         raise CheckpointError(f"checkpoint {path}: no such file")
     try:
-        # weights_only=False: the checkpoint holds numpy RNG states and buffer arrays we wrote ourselves
-        return torch.load(path, map_location="cpu", weights_only=False)
+        with torch.serialization.safe_globals(NUMPY_GLOBALS):
+            return torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as exc:
+        try:  # a zip checkpoint that names globals beyond the allowed ones; anything else is just unreadable
+            named = [g for g in torch.serialization.get_unsafe_globals_in_checkpoint(path)
+                     if g not in {f"{f.__module__}.{f.__name__}" for f in NUMPY_GLOBALS}]
+        except (ValueError, RuntimeError, EOFError, pickle.UnpicklingError, zipfile.BadZipFile, OSError):
+            named = None
+        if named is None or "Weights only load failed" not in str(exc):
+            raise CheckpointError(f"checkpoint {path}: unreadable (UnpicklingError: {str(exc).splitlines()[0]})") \
+                from None
+        raise CheckpointError(f"checkpoint {path}: refused, it asks to import {', '.join(named) or 'objects'} "
+                              "beyond tensors, plain values and numeric numpy arrays, which no lyap_rl checkpoint "
+                              "holds (nothing from it was run)") from None
     except (RuntimeError, EOFError, pickle.UnpicklingError, zipfile.BadZipFile, OSError) as exc:
         raise CheckpointError(f"checkpoint {path}: unreadable ({type(exc).__name__}: "
                               f"{str(exc).splitlines()[0] if str(exc) else 'truncated'})") from None

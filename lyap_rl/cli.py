@@ -1,4 +1,4 @@
-"""Command line: ``lyap-rl train | evaluate | compare | sweep | report | verify``.
+"""Command line: ``lyap-rl train | evaluate | compare | export | trust | sweep | report | verify``.
 
 ``lyap-rl train`` with no arguments is the main job: MOSEAC on the racing task
 with the default budget (about 10 minutes on 2 cores), then an evaluation,
@@ -17,6 +17,8 @@ from .config import ALGO_CONFIGS, NAMED_PRESETS, TrainConfig, load_config_file
 from .environments import ENV_NAMES, env_slug
 
 DEFAULT_STEPS = TrainConfig.steps  # one default for the CLI and the Python API
+TRUST_HELP = ("rebuild an environment that imports code (a factory 'package.module:function') named by the run "
+              "folder; only for folders whose code you trust (lyap_rl.trust)")
 
 
 def _fmt(v) -> str:
@@ -46,7 +48,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         overrides = {"steps": args.steps} if args.steps is not None else {}
         if args.no_progress:
             overrides["progress"] = False
-        trainer = Trainer.from_run_dir(args.resume, **overrides)
+        trainer = Trainer.from_run_dir(args.resume, trust_code=args.trust_code, **overrides)
         result = trainer.run(resume=True)
     else:
         algo, env = args.algo or "moseac", args.env or "racing"
@@ -70,18 +72,19 @@ def cmd_train(args: argparse.Namespace) -> int:
     print(f"trained {result.decisions} decisions, {result.episodes} episodes, {result.updates} updates "
           f"in {result.wall_time:.0f} s ({result.decisions_per_s:.0f} decisions/s) -> {result.run_dir}")
     if args.eval_episodes > 0:
-        return _evaluate(result.run_dir, args.eval_episodes)
+        # a new run's environment is the one typed on this command line: the user's own
+        return _evaluate(result.run_dir, args.eval_episodes, trust_code=args.trust_code or not args.resume)
     return 0
 
 
-def _evaluate(run_dir: str | Path, episodes: int, best: bool = False) -> int:
+def _evaluate(run_dir: str | Path, episodes: int, best: bool = False, trust_code: bool = False) -> int:
     from . import checkpoint as ckpt
     from .evaluate import evaluate
     from .files import write_json
     from .train import BEST, load_agent
 
     run_dir = Path(run_dir)
-    agent, env, trainer = load_agent(run_dir, best)
+    agent, env, trainer = load_agent(run_dir, best, trust_code=trust_code)
     try:
         res = evaluate(agent, env, episodes, trainer.train_config.seed + 1)
     finally:
@@ -105,11 +108,11 @@ def _evaluate(run_dir: str | Path, episodes: int, best: bool = False) -> int:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    rc = _evaluate(args.run_dir, args.episodes, args.best)
+    rc = _evaluate(args.run_dir, args.episodes, args.best, args.trust_code)
     if args.video:
         from .train import load_agent
 
-        agent, env, trainer = load_agent(args.run_dir, args.best)
+        agent, env, trainer = load_agent(args.run_dir, args.best, trust_code=args.trust_code)
         try:
             if trainer.env_name != "racing":
                 raise ValueError(f"--video renders the racing task; this run trained on {trainer.env_name!r}")
@@ -135,7 +138,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     out_path = Path(args.out)
     if out_path.is_dir():
         raise ValueError(f"--out {out_path} is a folder; give a file name such as compare.json")
-    loaded = {run: load_agent(run, args.best) for run in args.run_dirs}  # a bad folder fails before any evaluation
+    loaded = {run: load_agent(run, args.best, trust_code=args.trust_code) for run in args.run_dirs}  # a bad folder fails before any evaluation
     limits = {run: time_limit_of(tr.env_name, tr.env_kwargs) for run, (_, _, tr) in loaded.items()}
     stated = [t for t in limits.values() if math.isfinite(t)]
     if len(set(stated)) > 1:
@@ -158,6 +161,31 @@ def cmd_compare(args: argparse.Namespace) -> int:
     print(f"p: paired t-test / Wilcoxon signed-rank against {args.run_dirs[0]}, over every episode ({finish}) and "
           f"over the episodes both succeeded in (energy); these {args.episodes} episodes compare these policies, "
           f"not their methods -> {out_path}")
+    return 0
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    from .export import export_policy
+
+    card = export_policy(args.run_dir, args.out, best=args.best, trust_code=args.trust_code)
+    print(f"{'best' if args.best else 'final'} policy of {args.run_dir} -> {card.parent} ({card.name}, "
+          "policy.safetensors); load it with lyap_rl.load_policy")
+    return 0
+
+
+def cmd_trust(args: argparse.Namespace) -> int:
+    from .trust import trust, trust_file, trusted_names
+
+    if args.list:
+        if args.env_name:
+            raise ValueError("--list takes no env_name")
+        names = sorted(trusted_names())
+        print("\n".join(names) if names else f"no trusted names ({trust_file()})")
+        return 0
+    if not args.env_name:
+        raise ValueError("env_name: give the environment name to trust (e.g. 'mypkg.envs:make_env'), or --list")
+    path = trust(args.env_name, remove=args.remove)
+    print(f"{'removed' if args.remove else 'trusted'} {args.env_name!r} -> {path}")
     return 0
 
 
@@ -248,10 +276,12 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--eval-episodes", type=_int_at_least(0), default=5,
                    help="episodes of the final evaluation (0: none)")
     t.add_argument("--no-progress", action="store_true", help="no progress bar")
+    t.add_argument("--trust-code", action="store_true", help=TRUST_HELP)
     t.set_defaults(func=cmd_train)
     e = sub.add_parser("evaluate", help="evaluate a run folder's checkpoint; writes DIR/eval.json")
     e.add_argument("run_dir")
     e.add_argument("--episodes", type=_int_at_least(1), default=10)
+    e.add_argument("--trust-code", action="store_true", help=TRUST_HELP)
     e.add_argument("--best", action="store_true", help="evaluate best_checkpoint.pt (writes eval_best.json)")
     e.add_argument("--video", default=None, metavar="PATH",
                    help="also render one episode (racing) to PATH (.gif; .mp4 with imageio-ffmpeg), D on each frame")
@@ -262,7 +292,22 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--seed", type=_int_at_least(0), default=12345)
     c.add_argument("--best", action="store_true", help="use each run's best_checkpoint.pt")
     c.add_argument("--out", default="compare.json")
+    c.add_argument("--trust-code", action="store_true", help=TRUST_HELP)
     c.set_defaults(func=cmd_compare)
+
+    x = sub.add_parser("export", help="write a run's deployed policy as safetensors + JSON (no pickle)")
+    x.add_argument("run_dir")
+    x.add_argument("--out", required=True, help="folder for policy.safetensors and policy.json")
+    x.add_argument("--best", action="store_true", help="export best_checkpoint.pt's policy")
+    x.add_argument("--trust-code", action="store_true", help=TRUST_HELP)
+    x.set_defaults(func=cmd_export)
+
+    u = sub.add_parser("trust", help="allow an environment name that imports code to be rebuilt from run folders")
+    u.add_argument("env_name", nargs="?", help="e.g. 'mypkg.envs:make_env'")
+    u.add_argument("--remove", action="store_true", help="take the name off the allowlist")
+    u.add_argument("--list", action="store_true", help="print the allowlist")
+    u.set_defaults(func=cmd_trust)
+
     w = sub.add_parser("sweep", help="methods x envs x seeds (Ray), then the report")
     w.add_argument("config", help="sweep config (JSON or TOML), e.g. examples/sweeps/paper.json")
     w.add_argument("--out", required=True, help="sweep folder (runs/, logs/, report.md, summary.json)")

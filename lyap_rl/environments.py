@@ -329,7 +329,11 @@ def env_source(env: "str | Callable[..., gym.Env] | EnvSource") -> EnvSource:
                          "earlier process, which a run folder cannot record; to resume or evaluate it, train with "
                          "a factory 'package.module:function' instead")
     if ":" in env:
-        _import_factory(env)
+        module, _, attr = env.partition(":")
+        if not module or not attr:
+            raise ValueError(f"env must be {_NAMING}, got {env!r}")
+        # parsed only: the factory is imported when the env is built (validated or made), so reading a name
+        # (a report over someone else's run folders) imports nothing
         return EnvSource(env, "factory", env)
     raise ValueError(f"env must be {_NAMING}, got {env!r}")
 

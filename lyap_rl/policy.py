@@ -118,14 +118,25 @@ class Policy:
         self.close()
 
 
-def load_policy(run_dir: str | Path, best: bool = False) -> Policy:
-    """The deployed policy of a run folder: its final checkpoint, or its best one (``best=True``).
+def load_policy(run_dir: str | Path, best: bool = False, trust_code: bool = False) -> Policy:
+    """The deployed policy of a run folder (its final checkpoint, or its best one with ``best=True``), or of a
+    folder an export wrote (``policy.safetensors`` + ``policy.json``, :mod:`lyap_rl.export`).
 
-    A run that kept a policy average deploys the average, as its evaluations did. Errors are one line:
-    no such folder, not a run folder, a missing or truncated checkpoint, a run whose environment cannot
-    be rebuilt (a Python callable of an earlier process).
+    A run that kept a policy average deploys the average, as its evaluations did. Nothing the folder holds
+    is executed: checkpoints load as weights only, and an environment that would import code (a factory
+    ``package.module:function``) is refused unless ``trust_code`` is True or the name is on the user's
+    allowlist (:mod:`lyap_rl.trust`). Errors are one line: no such folder, not a run folder, a missing or
+    truncated checkpoint, untrusted code, a run whose environment cannot be rebuilt (a Python callable of an
+    earlier process).
     """
+    from .export import is_policy_folder, load_exported
     from .train import load_agent
 
-    agent, env, trainer = load_agent(run_dir, best)
+    if is_policy_folder(run_dir):
+        if best:
+            raise ValueError(f"best: {run_dir} holds one exported policy; export the best checkpoint with "
+                             "lyap-rl export --best")
+        agent, env, rc = load_exported(run_dir, trust_code=trust_code)
+        return Policy(agent, env, rc.algo_name, rc.env_name)
+    agent, env, trainer = load_agent(run_dir, best, trust_code=trust_code)
     return Policy(agent, env, trainer.algo, trainer.env_name)

@@ -51,6 +51,7 @@ from .environments import env_slug, env_source
 from .runfolder import CHECKPOINT, CONFIG, CURVES, OUTPUT_ONLY, SWEEP_EVAL, run_name, snapshot_path, without
 from .files import read_json, remove_stale_temporaries, write_json
 from .locks import folder_lock
+from .trust import require_trust
 
 BACKENDS = ("ray", "serial")
 _LABEL = re.compile(r"[A-Za-z0-9_.=+-]+")
@@ -319,8 +320,12 @@ def run_status(run_dir: Path, config: RunConfig, plan: EvalPlan | None = None) -
 
     if not (run_dir / CONFIG).is_file():
         return "new", 0, []
+    found = read_json(run_dir / CONFIG, "run config")
+    # the folder's environment is rebuilt only when it is the one this sweep's own config names
+    require_trust(found.get("env_name") if isinstance(found, dict) else None, run_dir / CONFIG,
+                  trust_code=isinstance(found, dict) and found.get("env_name") == config.env_name)
     try:
-        existing = RunConfig.from_dict(read_json(run_dir / CONFIG, "run config")).to_dict()
+        existing = RunConfig.from_dict(found).to_dict()
     except (ValueError, KeyError, TypeError, AttributeError) as exc:
         raise ValueError(f"{run_dir / CONFIG}: not a valid run configuration ({exc})") from None
     # snapshots and the trained actor's evaluation add files, they do not change the training
@@ -413,7 +418,8 @@ def _run_one(run_dir: Path, rc: RunConfig, plan: EvalPlan) -> dict[str, Any]:
         trainer = Trainer(rc.algo_name, rc.env_name, run_dir, rc.algo, rc.train, rc.env)
         trainer.run(resume=state == "partial", overwrite=state == "new")
     def evaluated(episodes: int, actor: bool = False, **which) -> dict:
-        agent, env, _ = load_agent(run_dir, **which)
+        # run_state found this folder's configuration, environment included, to be the sweep's own
+        agent, env, _ = load_agent(run_dir, trust_code=True, **which)
         try:
             return evaluate(TrainedActor(agent) if actor else agent, env, episodes, plan.seed).to_dict()
         finally:

@@ -39,6 +39,7 @@ from .files import read_json, remove_stale_temporaries, write_json
 from .locks import folder_lock
 from .runlog import EVAL_FIELDS, METRIC_FIELDS, RunLog, plot_curves, truncate_to_checkpoint
 from .seeding import episode_seed
+from .trust import require_trust
 
 __all__ = ["BEST", "CHECKPOINT", "EVAL_FIELDS", "METRIC_FIELDS", "RunDirError", "TrainResult", "Trainer",
            "build_agent", "load_agent", "make_algo_env", "plot_curves"]
@@ -164,12 +165,14 @@ def is_better(mean_return: float, mean_time: float, best_return: float, best_tim
     return abs(mean_return - best_return) <= tol and mean_time < best_time
 
 
-def load_agent(run_dir: str | Path, best: bool = False, snapshot: int | None = None):
+def load_agent(run_dir: str | Path, best: bool = False, snapshot: int | None = None, trust_code: bool = False):
     """Rebuild the agent of a run folder from its final (or best) checkpoint, or with the policy of
     its snapshot at decision ``snapshot``.
 
     A best checkpoint or a snapshot holds the deployed policy (the parameter average, if the run kept
-    one); a snapshot of a ``TrainConfig.eval_actor`` run holds the trained actor as well.
+    one); a snapshot of a ``TrainConfig.eval_actor`` run holds the trained actor as well. A folder whose
+    environment would import code (a factory) is refused unless ``trust_code`` or the user's allowlist
+    allows it (:mod:`lyap_rl.trust`).
 
     Returns
     -------
@@ -177,7 +180,7 @@ def load_agent(run_dir: str | Path, best: bool = False, snapshot: int | None = N
         The agent, a fresh environment of the run's kind, and the run's :class:`Trainer`.
     """
     run_dir = Path(run_dir)
-    trainer = Trainer.from_run_dir(run_dir)
+    trainer = Trainer.from_run_dir(run_dir, trust_code=trust_code)
     if best and snapshot is not None:
         raise ValueError("load_agent: give best or snapshot, not both")
     path = snapshot_path(run_dir, snapshot) if snapshot is not None else run_dir / (BEST if best else CHECKPOINT)
@@ -256,14 +259,20 @@ class Trainer:
         return RunConfig(self.algo, self.env_name, self.algo_config, self.train_config, self.env_kwargs)
 
     @classmethod
-    def from_run_dir(cls, run_dir: str | Path, **train_overrides: Any) -> "Trainer":
-        """Rebuild the trainer of an existing run folder (for ``--resume``, evaluation)."""
+    def from_run_dir(cls, run_dir: str | Path, trust_code: bool = False, **train_overrides: Any) -> "Trainer":
+        """Rebuild the trainer of an existing run folder (for ``--resume``, evaluation).
+
+        An environment name that would import code (a factory ``package.module:function``) is refused before
+        anything is imported, unless ``trust_code`` or the user's allowlist allows it
+        (:func:`lyap_rl.trust.require_trust`): a run folder is data, and may come from someone else.
+        """
         run_dir = Path(run_dir)
         if not run_dir.is_dir():
             raise RunDirError(f"run folder {run_dir}: no such folder")
         if not (run_dir / CONFIG).is_file():
             raise RunDirError(f"{run_dir} is not a run folder (no {CONFIG})")
         d = read_json(run_dir / CONFIG, "run config")
+        require_trust(d.get("env_name") if isinstance(d, dict) else None, run_dir / CONFIG, trust_code)
         try:
             rc = RunConfig.from_dict(d)
             if train_overrides:
