@@ -182,6 +182,12 @@ class SelfTriggeredDriver(ReferenceDriver):
         Speeds (m/s) at which the controllers are built, increasing and > 0 (default 1, 1.5, ..., 12).
     params, line, speed_scale, speed_lead
         As for :class:`ReferenceDriver`.
+
+    Attributes
+    ----------
+    uncertified_holds : int
+        Holds of ``d_min`` the certificate did not cover (not even ``d_min`` certified for that error state),
+        counted since construction: the driver still acts (the plant cannot hold shorter), and says so here.
     """
 
     def __init__(self, env: RacingEnvironment, params: DriverParams = DriverParams(), decay_fraction: float = 0.5,
@@ -202,14 +208,18 @@ class SelfTriggeredDriver(ReferenceDriver):
                                           R=[[4.0]], decay_fraction=decay_fraction, d_min=spec.d_min,
                                           d_max=spec.d_max, dt=spec.physics_dt) for v in grid]
         self.gains = np.array([t.K.reshape(-1) for t in self.triggers])  # equal at every speed (above)
+        self.uncertified_holds = 0
 
     def _duration(self, e: np.ndarray, v: float, window: np.ndarray) -> float:
         j = int(np.searchsorted(self.speed_grid, v, side="left"))
         if j < len(self.triggers):
-            return self.triggers[j].hold(e)
+            cert = self.triggers[j].certify(e)
+            self.uncertified_holds += not cert.certified
+            return cert.hold
         top = self.triggers[-1]
-        end = top.certify(e).certified_to * self.speed_grid[-1] / v
-        return float(min(max(top.quantise(end), top.d_min), top.d_max))
+        end = top.quantise(top.certify(e).certified_to * self.speed_grid[-1] / v)
+        self.uncertified_holds += end < top.d_min - 1e-12
+        return float(min(max(end, top.d_min), top.d_max))
 
 
 @dataclass(frozen=True)

@@ -18,15 +18,30 @@ rule of Mazo, Anta and Tabuada ("An ISS self-triggered implementation of linear 
 46(8), 2010) and Anta and Tabuada (IEEE TAC 55(9), 2010); see the tutorial of Heemels, Johansson and Tabuada
 (CDC 2012).
 
-**Certified, not sampled.** ``f(0) = 0`` and ``f'(0) = x'(-Q_V + lambda P) x < 0``. On each interval
-``[s_j, s_j + h]`` of a grid, ``|f''(s)| <= C_j |x|^2`` with ``C_j`` from the exact matrices at ``s_j``
-(``Lambda' = e^{As} A_cl``, ``Lambda'' = A e^{As} A_cl`` and ``|e^{Ar}| <= e^{|A| r}``; see
-``_curvature_bounds``). So ``f <= 0`` on the first interval when ``f'(0) h + C_0 |x|^2 h^2 / 2 <= 0``
-(Taylor; otherwise on ``[0, 2 |f'(0)| / (C_0 |x|^2)]``), and on a later interval wherever
-``max(f(s_j), f(s_j + h)) + C_j |x|^2 h^2 / 8 <= 0`` (the error of linear interpolation). The certified hold is the end of the first stretch from 0 that these two rules cover, cut at
-``d_max`` and quantised down to the duration grid ``dt``. ``tau(c x) = tau(x)`` because ``f`` is quadratic in
-``x`` (it is computed on ``x / |x|``). :meth:`SelfTriggeredLQR.periodic_bound` applies the same rules to
-``lambda_max(M(s))`` and gives the longest constant period with the same guarantee for every state.
+**Certified, not sampled.** ``f(0) = 0`` and ``f'(0) = x'(-Q_V + lambda P) x < 0``. On a grid of step ``h``
+the exact ``M(s_j)`` and ``M''(s_j)`` are stored, and between grid points the third derivative is bounded by
+matrix norms: ``|x' M'''(s) x| <= D_j |x|^2`` on ``[s_j, s_j + h]`` (``_third_derivative_bounds``). On an interval
+``[a, a + w]`` inside it, ``x' M''(a) x - w D_j <= f''(s) <= x' M''(a) x + w D_j``: the curvature is the state's
+own, the cancellations in ``A_cl' P + P A_cl`` kept, and the norm bound enters only at order ``w``. Then
+
+* the first interval is covered by Taylor, ``f(r) <= f'(0) r + max(0, sup f'') r^2 / 2 <= 0``;
+* a later one where the linear interpolation's error bound keeps ``f`` below 0,
+  ``max(f(a), f(a + w)) + max(0, -inf f'') w^2 / 8 <= 0``;
+* an interval that neither rule covers is bisected (exact ``M`` and ``M''`` at its midpoint), up to
+  :data:`MAX_DEPTH` times: a coarse grid or a near-tangency costs a few more matrix exponentials, not the
+  certificate.
+
+The certified hold is the end of the first stretch from 0 that these rules cover, cut at ``d_max`` and
+quantised down to the duration grid ``dt``. ``tau(c x) = tau(x)`` for every ``c != 0`` because ``f`` is
+quadratic in ``x``: it is computed on ``x / |x|``, normalised without underflow or overflow.
+:meth:`SelfTriggeredLQR.periodic_bound` applies the same rules to ``lambda_max(M(s))`` (with the extreme
+eigenvalues of ``M''`` for the curvature) on a horizon of its own: the longest constant period with the same
+guarantee for every state, beyond ``d_max`` where it lies there.
+
+**Uncertified holds are never silent.** Where even ``d_min`` cannot be certified (the plant cannot hold
+shorter), :meth:`~SelfTriggeredLQR.certify` says so (``certified=False``), and :meth:`~SelfTriggeredLQR.hold` and
+:meth:`~SelfTriggeredLQR.act` raise :class:`UncertifiedHoldError` unless the caller passes
+``allow_uncertified=True``.
 """
 
 from __future__ import annotations
@@ -65,15 +80,104 @@ def hold_map(A: np.ndarray, B: np.ndarray, K: np.ndarray, s: float) -> np.ndarra
     return eas - gamma @ K
 
 
+MAX_DEPTH = 12  # bisections of one grid interval before its stretch is given up (h / 4096)
+REL_TOL = 1e-12  # a bound counts as <= 0 only below -REL_TOL |P| (rounding in the matrix exponentials)
+PERIODIC_HORIZON = 1000.0  # the periodic bound's search stops at this many d_max (reported as a lower bound)
+
+
+class UncertifiedHoldError(ValueError):
+    """No hold in ``[d_min, d_max]`` is certified for this state: even ``d_min`` may leave the envelope."""
+
+
 @dataclass(frozen=True)
 class HoldCertificate:
     """A certified hold: ``hold`` (quantised, in ``[d_min, d_max]``), the certified end ``certified_to``
-    before quantisation, and whether the guarantee covers the returned hold (False only when even ``d_min``
-    could not be certified and ``d_min`` is returned because the plant cannot hold shorter)."""
+    before quantisation (at most ``d_max``), and whether the guarantee covers the returned hold (False only
+    when even ``d_min`` could not be certified and ``d_min`` is returned because the plant cannot hold
+    shorter)."""
 
     hold: float
     certified_to: float
     certified: bool
+
+
+def _unit(x: np.ndarray) -> np.ndarray | None:
+    """``x / |x|`` without underflow or overflow (scaled by its largest entry first); None for ``x = 0``."""
+    top = float(np.max(np.abs(x)))
+    if top == 0.0:
+        return None
+    y = x / top
+    return y / np.linalg.norm(y)
+
+
+class _Grid:
+    """``M``, ``M''`` at ``s_j = j h`` and the third-derivative bounds ``D_j`` of ``[s_j, s_j + h]`` for one
+    controller; ``at(s)`` gives ``(M(s), M''(s))`` anywhere (one matrix exponential)."""
+
+    def __init__(self, ctrl: "SelfTriggeredLQR", h: float, end: float) -> None:
+        self.ctrl, self.h = ctrl, h
+        self.s = np.arange(int(round(end / h)) + 1) * h
+        self.exps = [_hold_blocks(ctrl.A, ctrl.B, s) for s in self.s]
+        pairs = [self._derivatives(E, G, s) for (E, G), s in zip(self.exps, self.s)]
+        self.M = np.array([p[0] for p in pairs])
+        self.M2 = np.array([p[1] for p in pairs])
+        self.D3 = ctrl._third_derivative_bounds(self.s[:-1], self.exps[:-1], h)
+
+    def _derivatives(self, E: np.ndarray, G: np.ndarray, s: float) -> tuple[np.ndarray, np.ndarray]:
+        c = self.ctrl
+        L = E - G @ c.K  # Lambda(s)
+        L1 = E @ c.A_cl  # Lambda'(s) = e^{As} A_cl
+        L2 = c.A @ L1  # Lambda''(s) = A e^{As} A_cl
+        env = math.exp(-c.decay * s)
+        M = L.T @ c.P @ L - env * c.P
+        M2 = L2.T @ c.P @ L + 2 * L1.T @ c.P @ L1 + L.T @ c.P @ L2 - c.decay**2 * env * c.P
+        return (M + M.T) / 2, (M2 + M2.T) / 2
+
+    def at(self, s: float) -> tuple[np.ndarray, np.ndarray]:
+        E, G = _hold_blocks(self.ctrl.A, self.ctrl.B, s)
+        return self._derivatives(E, G, s)
+
+
+def _certified_end(grid: _Grid, f: np.ndarray, lo2: np.ndarray, up2: np.ndarray, slope0: float, value,
+                   tol: float) -> float:
+    """End of the certified stretch from 0 of a function with ``f(0) = 0``, ``f'(0) <= -slope0``, values ``f``
+    and bounds ``lo2 <= f'' <= up2`` at ``grid``'s points; ``value(M, M2)`` maps the exact matrices at a
+    bisection point to ``(f, lo2, up2)`` there (module docstring)."""
+    h, D = grid.h, grid.D3
+    if slope0 <= tol:
+        return 0.0
+
+    def covered(a: float, w: float, fa: float, fb: float, c2: tuple[float, float], j: int) -> bool:
+        if a == 0.0:  # Taylor from f(0) = 0: f(r) <= -slope0 r + max(0, sup f'') r^2 / 2, convex in r
+            return -slope0 * w + max(0.0, c2[1] + w * D[j]) * w * w / 2 <= -tol
+        # the error of linear interpolation: f <= max(f(a), f(a + w)) + max(0, -inf f'') w^2 / 8
+        return max(fa, fb) + max(0.0, -(c2[0] - w * D[j])) * w * w / 8 <= -tol
+
+    def refine(a: float, w: float, fa: float, fb: float, c2: tuple[float, float], j: int, depth: int) -> float:
+        """The certified end within ``[a, a + w]`` (``a + w`` when all of it is)."""
+        if covered(a, w, fa, fb, c2, j):
+            return a + w
+        if depth >= MAX_DEPTH or (a > 0.0 and fa > -tol):
+            return a
+        m = a + w / 2
+        fm, lo, up = value(*grid.at(m))
+        left = refine(a, w / 2, fa, fm, c2, j, depth + 1)
+        return left if left < m else refine(m, w / 2, fm, fb, (lo, up), j, depth + 1)
+
+    ok = np.empty(len(f) - 1, dtype=bool)
+    ok[0] = covered(0.0, h, 0.0, float(f[1]), (float(lo2[0]), float(up2[0])), 0)
+    ok[1:] = np.maximum(f[1:-1], f[2:]) + np.maximum(0.0, -(lo2[1:-1] - h * D[1:])) * h * h / 8 <= -tol
+    j = 0
+    while True:
+        bad = np.flatnonzero(~ok[j:])
+        if not len(bad):
+            return float(grid.s[-1])
+        j += int(bad[0])
+        a = float(grid.s[j])
+        end = refine(a, h, float(f[j]), float(f[j + 1]), (float(lo2[j]), float(up2[j])), j, 0)
+        if end < a + h:
+            return end
+        j += 1
 
 
 class SelfTriggeredLQR:
@@ -156,73 +260,76 @@ class SelfTriggeredLQR:
         self.d_min, self.d_max, self.dt = float(d_min), float(d_max), dt
         self.u_max = None if u_max is None else float(u_max)
         self._h = dt / int(substeps)
-        self._s = np.arange(int(round(self.d_max / self._h)) + 1) * self._h
-        blocks = [_hold_blocks(self.A, self.B, s) for s in self._s]  # one matrix exponential a grid point
-        lams = [eas - gamma @ self.K for eas, gamma in blocks]
-        self._M = np.array([self._m_of(L, s) for L, s in zip(lams, self._s)])
-        self.curvature = self._curvature_bounds([eas for eas, _ in blocks], lams)
         self._slope0 = self.Q_V - self.decay * self.P  # -f'(0) = x' (Q_V - lambda P) x > 0
+        self._tol = REL_TOL * float(np.linalg.norm(self.P, 2))
+        self._grid = _Grid(self, self._h, self.d_max)
 
-    def _m_of(self, L: np.ndarray, s: float) -> np.ndarray:
-        M = L.T @ self.P @ L - math.exp(-self.decay * s) * self.P
-        return (M + M.T) / 2
+    def _third_derivative_bounds(self, starts: np.ndarray, exps: list[tuple[np.ndarray, np.ndarray]],
+                                 h: float) -> np.ndarray:
+        """``D_j >= sup |M'''(s)|`` (spectral norm) over ``s in [s_j, s_j + h]``, from the exact blocks
+        ``(e^{A s_j}, Gamma(s_j))``.
 
-    def _curvature_bounds(self, exps: list[np.ndarray], lams: list[np.ndarray]) -> np.ndarray:
-        """``C_j >= sup |f''(s)|`` over ``s in [s_j, s_j + h]`` for every unit ``x``, from the grid point.
-
-        With ``s = s_j + r``: ``Lambda' = e^{Ar} e^{A s_j} A_cl``, ``Lambda'' = e^{Ar} A e^{A s_j} A_cl`` and
-        ``|e^{Ar}| <= e^{|A| h}``, ``|Lambda(s)| <= |Lambda(s_j)| + h sup |Lambda'|``; then
-        ``|G''| <= |P| (2 |Lambda''| |Lambda| + 2 |Lambda'|^2)`` and the envelope adds ``lambda^2 e^{-lambda s_j} |P|``."""
-        h, grow = self._h, math.exp(np.linalg.norm(self.A, 2) * self._h)
-        npn = np.linalg.norm(self.P, 2)
+        With ``s = s_j + r``, ``Lambda^{(k)}(s) = e^{Ar} A^{k-1} e^{A s_j} A_cl`` for ``k >= 1`` (``A`` commutes with
+        ``e^{Ar}``) and ``|e^{Ar}| <= e^{|A| h}``; ``|Lambda(s)| <= |Lambda(s_j)| + h sup |Lambda'|``. Then
+        ``|G'''| <= |P| (2 |Lambda'''| |Lambda| + 6 |Lambda''| |Lambda'|)`` for ``G = Lambda' P Lambda``, and the
+        envelope adds ``lambda^3 e^{-lambda s_j} |P|``."""
+        grow, npn = math.exp(np.linalg.norm(self.A, 2) * h), float(np.linalg.norm(self.P, 2))
         out = []
-        for sj, E, L in zip(self._s[:-1], exps, lams):
-            l1 = grow * np.linalg.norm(E @ self.A_cl, 2)
-            l2 = grow * np.linalg.norm(self.A @ E @ self.A_cl, 2)
-            l0 = np.linalg.norm(L, 2) + h * l1
-            out.append(npn * (2 * l2 * l0 + 2 * l1**2) + self.decay**2 * math.exp(-self.decay * sj) * npn)
+        for sj, (E, G) in zip(starts, exps):
+            EA = E @ self.A_cl
+            l1 = grow * np.linalg.norm(EA, 2)
+            l2 = grow * np.linalg.norm(self.A @ EA, 2)
+            l3 = grow * np.linalg.norm(self.A @ self.A @ EA, 2)
+            l0 = np.linalg.norm(E - G @ self.K, 2) + h * l1
+            out.append(npn * (2 * l3 * l0 + 6 * l2 * l1) + self.decay**3 * math.exp(-self.decay * sj) * npn)
         return np.array(out)
 
     def M(self, s: float) -> np.ndarray:
         """``M(s) = Lambda(s)' P Lambda(s) - e^{-lambda s} P`` (the hold condition is ``x' M(s) x <= 0``)."""
-        return self._m_of(hold_map(self.A, self.B, self.K, float(s)), float(s))
-
-    def _certified_end(self, f: np.ndarray, slope0: float) -> float:
-        """End of the certified stretch from 0 for the values ``f`` on the grid (a unit state) and the initial
-        slope ``-f'(0) >= slope0``: the first interval by Taylor (``f(r) <= -slope0 r + C_0 r^2 / 2``), the
-        later ones by linear interpolation (``f <= max(f_j, f_j+1) + C_j h^2 / 8``)."""
-        h, C = self._h, self.curvature
-        if slope0 <= 0:
-            return 0.0
-        if -slope0 * h + C[0] * h * h / 2 > 0:  # the grid is too coarse for Taylor's bound: certify its root
-            return float(min(2 * slope0 / C[0], h))
-        ok = np.maximum(f[1:-1], f[2:]) + C[1:] * h * h / 8 <= 0
-        bad = np.flatnonzero(~ok)
-        return float(self._s[bad[0] + 1] if len(bad) else self._s[-1])
+        return self._grid.at(float(s))[0]
 
     def quantise(self, s: float) -> float:
         """``s`` seconds rounded *down* to the duration grid ``dt`` (a shorter hold keeps the certificate)."""
         return math.floor(s / self.dt + 1e-9) * self.dt
 
     def certify(self, x) -> HoldCertificate:
-        """The certified hold for state ``x`` (see :class:`HoldCertificate`)."""
+        """The certified hold for state ``x`` (see :class:`HoldCertificate`); the same for every nonzero
+        multiple of ``x``."""
         x = np.asarray(x, dtype=np.float64).reshape(-1)
         if x.shape != (self.A.shape[0],) or not np.all(np.isfinite(x)):
             raise ValueError(f"x must be a finite state of length {self.A.shape[0]}, got {x!r}")
-        nx = float(np.linalg.norm(x))
-        if nx == 0.0:  # at the equilibrium V stays 0: any hold keeps it
+        u = _unit(x)
+        if u is None:  # at the equilibrium V stays 0: any hold keeps it
             return HoldCertificate(self.d_max, self.d_max, True)
-        u = x / nx
-        f = np.einsum("i,kij,j->k", u, self._M, u)
-        end = self._certified_end(f, float(u @ self._slope0 @ u))
+        g = self._grid
+        f = np.einsum("i,kij,j->k", u, g.M, u)
+        f2 = np.einsum("i,kij,j->k", u, g.M2, u)
+
+        def value(M: np.ndarray, M2: np.ndarray) -> tuple[float, float, float]:
+            c = float(u @ M2 @ u)
+            return float(u @ M @ u), c, c
+
+        end = _certified_end(g, f, f2, f2, float(u @ self._slope0 @ u), value, self._tol)
         q = self.quantise(end)
         if q < self.d_min - 1e-12:
             return HoldCertificate(self.d_min, end, False)
         return HoldCertificate(float(min(q, self.d_max)), end, True)
 
-    def hold(self, x) -> float:
-        """The certified hold ``tau(x)`` quantised down to ``dt`` (``d_min`` if even that is not certified)."""
-        return self.certify(x).hold
+    def hold(self, x, allow_uncertified: bool = False) -> float:
+        """The certified hold ``tau(x)`` quantised down to ``dt``.
+
+        Raises
+        ------
+        UncertifiedHoldError
+            Not even ``d_min`` is certified for ``x``; with ``allow_uncertified=True`` ``d_min`` is returned
+            instead (:meth:`certify` carries the flag).
+        """
+        cert = self.certify(x)
+        if not cert.certified and not allow_uncertified:
+            raise UncertifiedHoldError(f"x: no hold in [{self.d_min:g}, {self.d_max:g}] s is certified for this state "
+                                       f"(the certificate ends at {cert.certified_to:.4g} s); pass "
+                                       "allow_uncertified=True to hold d_min anyway")
+        return cert.hold
 
     def control(self, x) -> np.ndarray:
         """``u = -K x``, clipped to ``u_max`` if set."""
@@ -230,13 +337,35 @@ class SelfTriggeredLQR:
         return u if self.u_max is None else np.clip(u, -self.u_max, self.u_max)
 
     def periodic_bound(self) -> float:
-        """The longest constant period (before quantisation) with the same guarantee for every state:
-        the certified stretch of ``lambda_max(M(s)) <= 0``, with the initial slope ``lambda_min(Q_V - lambda P)``."""
-        lam = np.array([np.linalg.eigvalsh(M).max() for M in self._M])
-        return self._certified_end(lam, float(np.linalg.eigvalsh(self._slope0).min()))
+        """The longest constant period (s, before quantisation and not cut at ``d_max``) with the same guarantee
+        for every state: the certified stretch of ``lambda_max(M(s)) <= 0``, with the initial slope
+        ``lambda_min(Q_V - lambda P)`` and the curvature of ``M''``'s extreme eigenvalues. The search doubles
+        its horizon from ``d_max`` up to :data:`PERIODIC_HORIZON` ``d_max`` (a bound found there is a lower
+        bound). :meth:`periodic_hold` is the admissible period it gives."""
+        slope0 = float(np.linalg.eigvalsh(self._slope0).min())
 
-    def act(self, obs, deterministic: bool = True) -> np.ndarray:
+        def value(M: np.ndarray, M2: np.ndarray) -> tuple[float, float, float]:
+            e2 = np.linalg.eigvalsh(M2)
+            return float(np.linalg.eigvalsh(M).max()), float(e2[0]), float(e2[-1])
+
+        horizon, grid = self.d_max, self._grid
+        while True:
+            f = np.linalg.eigvalsh(grid.M)[:, -1]
+            e2 = np.linalg.eigvalsh(grid.M2)
+            end = _certified_end(grid, f, e2[:, 0], e2[:, -1], slope0, value, self._tol)
+            if end < horizon or horizon >= PERIODIC_HORIZON * self.d_max:
+                return end
+            horizon *= 2
+            grid = _Grid(self, self._h * horizon / self.d_max, horizon)  # as many points, a coarser step
+
+    def periodic_hold(self) -> float:
+        """The longest admissible constant period with the guarantee: :meth:`periodic_bound` cut at ``d_max``
+        and quantised down to ``dt`` (below ``d_min``: no admissible period has it, and ``d_min`` is returned)."""
+        return float(max(min(self.quantise(self.periodic_bound()), self.d_max), self.d_min))
+
+    def act(self, obs, deterministic: bool = True, allow_uncertified: bool = False) -> np.ndarray:
         """Control and duration (seconds) for an observation whose first ``n`` entries are the state, in the
-        action convention of the library's environments (``make_env``): ``[u..., D]``."""
+        action convention of the library's environments (``make_env``): ``[u..., D]``. An uncertified hold
+        raises :class:`UncertifiedHoldError` unless ``allow_uncertified`` (see :meth:`hold`)."""
         x = np.asarray(obs, dtype=np.float64).reshape(-1)[: self.A.shape[0]]
-        return np.append(self.control(x), self.hold(x))
+        return np.append(self.control(x), self.hold(x, allow_uncertified))

@@ -1,0 +1,166 @@
+"""The certified hold at its edges, each case built from an audit's numbers and checked against an exact first
+crossing computed here independently of the library: ``P`` from ``scipy.linalg.solve_continuous_lyapunov``, the
+decay from scipy's generalised eigenvalues, the held trajectory from ``expm([[A, -BK], [0, 0]] s)`` applied to
+``[x; x]`` (not the library's hold map), the crossing of ``f(s) = x(s)' P x(s) - e^{-lambda s} x' P x`` bracketed
+on a dense grid and refined by ``brentq``."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+from scipy import linalg
+from scipy.optimize import brentq
+
+from lyap_rl.triggering import SelfTriggeredLQR, UncertifiedHoldError
+
+A_T, B_T, K_T = [[0.0, 1.0], [-2.0, 3.0]], [[0.0], [1.0]], [[-1.0, 4.0]]  # Tabuada's example (u = -K x)
+W, ZETA = 4.0, 0.02  # the lightly damped oscillator: natural frequency 4 rad/s, damping ratio 0.02
+A_OSC = [[0.0, 1.0], [-W * W, -2 * ZETA * W]]
+
+
+def exact_crossing(ctrl: SelfTriggeredLQR, x: np.ndarray, horizon: float, points: int = 2000) -> float:
+    """First s in (0, horizon] where V leaves the envelope (``horizon`` when it does not), independently."""
+    A, B, K = ctrl.A, ctrl.B, ctrl.K
+    n = len(A)
+    P = linalg.solve_continuous_lyapunov((A - B @ K).T, -ctrl.Q_V)
+    lam = (ctrl.decay / ctrl.lambda_0) * min(linalg.eigvals(ctrl.Q_V, P).real)
+    big = np.zeros((2 * n, 2 * n))
+    big[:n, :n], big[:n, n:] = A, -B @ K
+    z0, v0 = np.concatenate([x, x]), float(x @ P @ x)
+
+    def f(s: float) -> float:
+        xs = (linalg.expm(big * s) @ z0)[:n]
+        return float(xs @ P @ xs) / v0 - np.exp(-lam * s)
+
+    grid = np.linspace(0.0, horizon, points + 1)[1:]
+    values = np.array([f(s) for s in grid])
+    pos = np.flatnonzero(values > 0)
+    if not len(pos):
+        return horizon
+    i = int(pos[0])
+    return float(brentq(f, grid[i - 1] if i else 1e-9, grid[i], xtol=1e-12))
+
+
+def directions(k: int) -> np.ndarray:
+    th = np.linspace(0.0, np.pi, k, endpoint=False)
+    return np.stack([np.cos(th), np.sin(th)], axis=1)
+
+
+@pytest.fixture(scope="module")
+def tabuada():
+    return SelfTriggeredLQR(A_T, B_T, K=K_T, decay_fraction=0.5, d_min=0.01, d_max=2.0, dt=0.01)
+
+
+@pytest.fixture(scope="module")
+def oscillator():
+    return SelfTriggeredLQR(A_OSC, [[0.0], [1.0]], decay_fraction=0.5, d_min=0.01, d_max=4.0, dt=0.01)
+
+
+def test_tiny_and_huge_norms_give_the_unit_states_hold(tabuada):
+    """norm() underflowed below 1e-162 and the x = 0 branch certified d_max; about 1e160 overflowed."""
+    unit = tabuada.certify([1.0, 0.0])
+    assert unit.certified and unit.hold == pytest.approx(0.51)
+    assert unit.certified_to <= exact_crossing(tabuada, np.array([1.0, 0.0]), 2.0) == pytest.approx(0.516, abs=1e-3)
+    for x in ([1e-170, 0.0], [1e160, 0.0], [5e-324, 0.0], [-1e300, 0.0]):
+        assert tabuada.certify(x) == unit
+    assert tabuada.certify([0.0, 0.0]).hold == tabuada.d_max  # the equilibrium stays at V = 0
+
+
+@settings(max_examples=60, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(angle=st.floats(0.0, 2 * np.pi), exponent=st.integers(-320, 300), sign=st.sampled_from([-1.0, 1.0]))
+def test_the_hold_depends_on_the_direction_only(tabuada, angle, exponent, sign):
+    x = np.array([np.cos(angle), np.sin(angle)])
+    scaled = sign * x * 10.0**exponent
+    assume(np.any(scaled != 0.0))  # 1e-320 of a tiny component is still a direction; 0 is not
+    assert tabuada.certify(scaled).hold == tabuada.certify(x).hold
+
+
+def test_an_uncertified_hold_is_never_silent():
+    """d_min = 0.6 s on Tabuada's plant: the certificate of [1, 0] ends at 0.516 s."""
+    c = SelfTriggeredLQR(A_T, B_T, K=K_T, decay_fraction=0.5, d_min=0.6, d_max=2.0, dt=0.01)
+    cert = c.certify([1.0, 0.0])
+    assert not cert.certified and cert.hold == 0.6 and cert.certified_to < 0.6
+    assert cert.certified_to <= exact_crossing(c, np.array([1.0, 0.0]), 2.0) < 0.6
+    with pytest.raises(UncertifiedHoldError, match=r"^x: no hold in \[0.6, 2\] s is certified"):
+        c.hold([1.0, 0.0])
+    with pytest.raises(UncertifiedHoldError):
+        c.act([1.0, 0.0])
+    assert c.hold([1.0, 0.0], allow_uncertified=True) == 0.6
+    assert c.act([1.0, 0.0], allow_uncertified=True)[-1] == 0.6
+
+
+@pytest.mark.parametrize("plant, k, fraction", [("tabuada", 90, 0.95), ("oscillator", 60, 0.90)])
+def test_the_certificate_is_never_longer_and_nearly_exact(plant, k, fraction, request):
+    """The norm-based curvature bound certified none of 732 oscillator directions (true holds 0.21-3.0 s)."""
+    c = request.getfixturevalue(plant)
+    for x in directions(k):
+        true = exact_crossing(c, x, c.d_max)
+        end = c.certify(x).certified_to
+        assert end <= true + 1e-9
+        assert end >= fraction * true, (x, end, true)
+
+
+def test_near_the_tangency_and_on_a_coarse_grid(tabuada):
+    """Near 150.8 degrees f nearly touches 0 at 1.29 s before its crossing at 1.93 s (the old bound: 1.27 s
+    against 1.93 s); the touching direction is 150.79632 degrees (bisected on the exact crossing); within about
+    1e-6 degrees of it the touch's margin is below the rounding tolerance and the certificate honestly stops
+    there. With one grid point per dt (substeps = 1) the old bound certified none of 730 directions."""
+    for angle in (150.7962, 150.7960, 150.79):
+        x = np.array([np.cos(np.radians(angle)), np.sin(np.radians(angle))])
+        true = exact_crossing(tabuada, x, 2.0, points=20000)
+        assert true == pytest.approx(1.93, abs=0.01)
+        assert 0.95 * true <= tabuada.certify(x).certified_to <= true + 1e-9
+    coarse = SelfTriggeredLQR(A_T, B_T, K=K_T, decay_fraction=0.5, d_min=0.01, d_max=2.0, dt=0.01, substeps=1)
+    for x in directions(45):
+        cert = coarse.certify(x)
+        assert cert.certified and 0.95 * exact_crossing(coarse, x, 2.0) <= cert.certified_to
+
+
+def test_the_periodic_bound_is_the_true_one_not_the_cap():
+    """Point mass (d_max = 0.25 s): the bound is 0.475 s, found past d_max; periodic_hold is the cap."""
+    c = SelfTriggeredLQR([[0.0, 1.0], [0.0, 0.0]], [[0.0], [1.0]], Q=np.eye(2), R=[[0.1]], decay_fraction=0.5,
+                         d_min=0.05, d_max=0.25, dt=0.05)
+    P = linalg.solve_continuous_lyapunov((c.A - c.B @ c.K).T, -c.Q_V)
+    lam = 0.5 * min(linalg.eigvals(c.Q_V, P).real)
+    big = np.block([[c.A, -c.B @ c.K], [np.zeros((2, 4))]])
+
+    def worst(s):  # lambda_max of Lambda' P Lambda - e^{-lambda s} P, with Lambda from the [x; x] exponential
+        L = linalg.expm(big * s)[:2, :2] + linalg.expm(big * s)[:2, 2:]
+        return np.linalg.eigvalsh(L.T @ P @ L - np.exp(-lam * s) * P).max()
+
+    ss = np.arange(1, 1001) * 0.001
+    first_bad = next(s for s in ss if worst(s) > 0)
+    assert first_bad == pytest.approx(0.475, abs=0.002)
+    assert first_bad - 0.005 < c.periodic_bound() <= first_bad
+    assert c.periodic_hold() == 0.25
+
+
+@st.composite
+def plants(draw):
+    n = draw(st.integers(2, 3))
+    entries = st.floats(-3.0, 3.0, allow_nan=False, allow_infinity=False)
+    A = np.array(draw(st.lists(entries, min_size=n * n, max_size=n * n))).reshape(n, n)
+    B = np.array(draw(st.lists(entries, min_size=n, max_size=n))).reshape(n, 1)
+    angle = draw(st.lists(st.floats(-1.0, 1.0), min_size=n, max_size=n))
+    return A, B, np.array(angle)
+
+
+@settings(max_examples=25, derandomize=True)
+@given(plants())
+def test_every_certified_hold_against_the_exact_crossing(plant):
+    """Random stabilisable plants (LQR gain): a certified hold is never past the exact crossing and reaches
+    at least 90% of it (or of d_max)."""
+    A, B, direction = plant
+    assume(np.linalg.norm(direction) > 1e-3)
+    ctrb = np.hstack([np.linalg.matrix_power(A, k) @ B for k in range(len(A))])
+    assume(np.linalg.svd(ctrb, compute_uv=False).min() > 1e-2)  # well controllable: the LQR is well posed
+    c = SelfTriggeredLQR(A, B, decay_fraction=0.5, d_min=0.01, d_max=1.0, dt=0.01)
+    x = direction / np.linalg.norm(direction)
+    true = exact_crossing(c, x, 1.0)
+    cert = c.certify(x)
+    assert cert.certified_to <= true + 1e-9
+    assert cert.certified_to >= 0.9 * true
+    if cert.certified:
+        assert cert.hold <= cert.certified_to + 1e-12
