@@ -105,15 +105,15 @@ def train_lyap_rl(task: Task, width: int, seed: int, steps: int, every: int) -> 
         # one checkpoint at the end (the replay buffer of 1e6 is not rewritten every few thousand decisions)
         tc = TrainConfig(steps=steps, seed=seed, eval_every=0, eval_episodes=1, progress=False, snapshots=marks,
                          checkpoint_every=steps, checkpoint_seconds=1e9, torch_threads=1)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         Trainer("sac", task.env, run, cfg, tc).run()
-        seconds = time.perf_counter() - t0
+        seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
         curve = []
         for k in marks:
             agent, env, _ = load_agent(run, snapshot=k)
             curve.append({"decision": k, **evaluate(lambda o: agent.act(o, True), env, EVAL_SEEDS)})
             env.close()
-    return {"train_seconds": seconds, "curve": curve}
+    return {"train_seconds": seconds, "train_cpu_seconds": cpu, "curve": curve}
 
 
 def train_sb3(task: Task, width: int, seed: int, steps: int, every: int) -> dict[str, Any]:
@@ -124,27 +124,28 @@ def train_sb3(task: Task, width: int, seed: int, steps: int, every: int) -> dict
     torch.set_num_threads(1)
     env, eval_env = make(task), make(task)
     curve: list[dict] = []
-    spent = [0.0]  # seconds spent evaluating, taken out of the training time
+    spent = [0.0, 0.0]  # wall and CPU seconds spent evaluating, taken out of the training time
 
     class Evaluate(BaseCallback):
         def _on_step(self) -> bool:
             if self.num_timesteps % every == 0:
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 act = lambda o: self.model.predict(o, deterministic=True)[0]  # noqa: E731
                 curve.append({"decision": self.num_timesteps, **evaluate(act, eval_env, EVAL_SEEDS)})
                 spent[0] += time.perf_counter() - t0
+                spent[1] += time.process_time() - c0
             return True
 
     model = SAC("MlpPolicy", env, learning_rate=HYPER["learning_rate"], buffer_size=HYPER["buffer_size"],
                 learning_starts=HYPER["learning_starts"], batch_size=HYPER["batch_size"], tau=HYPER["tau"],
                 gamma=HYPER["gamma"], train_freq=1, gradient_steps=1, ent_coef="auto_1.0",
                 policy_kwargs={"net_arch": [width, width]}, device="cpu", seed=seed, verbose=0)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     model.learn(total_timesteps=steps, callback=Evaluate())
-    seconds = time.perf_counter() - t0 - spent[0]
+    seconds, cpu = time.perf_counter() - t0 - spent[0], time.process_time() - c0 - spent[1]
     env.close()
     eval_env.close()
-    return {"train_seconds": seconds, "curve": curve}
+    return {"train_seconds": seconds, "train_cpu_seconds": cpu, "curve": curve}
 
 
 def run_one(out: Path, task_name: str, width: int, impl: str, seed: int, steps: int | None, every: int) -> Path:
@@ -164,7 +165,8 @@ def run_one(out: Path, task_name: str, width: int, impl: str, seed: int, steps: 
         versions["stable_baselines3"] = stable_baselines3.__version__
     record = {"task": task_name, "env": task.env, "rate_hz": task.rate_hz, "width": width, "impl": impl,
               "seed": seed, "steps": steps, "eval_every": every, "eval_seeds": list(EVAL_SEEDS), "hyper": HYPER,
-              "seconds_per_decision": result["train_seconds"] / steps, **result, "versions": versions,
+              "seconds_per_decision": result["train_seconds"] / steps,
+              "cpu_seconds_per_decision": result["train_cpu_seconds"] / steps, **result, "versions": versions,
               "machine": platform.processor() or platform.machine()}
     path = record_path(out, task_name, width, impl, seed)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -191,6 +193,11 @@ def iqm(x: np.ndarray) -> float:
     from scipy.stats import trim_mean
 
     return float(trim_mean(x, 0.25))
+
+
+def _median(records: list[dict], key: str) -> float | None:
+    values = [r[key] for r in records if key in r]
+    return float(np.median(values)) if values else None
 
 
 def summarise(out: Path) -> dict[str, Any]:
@@ -222,8 +229,9 @@ def summarise(out: Path) -> dict[str, Any]:
             "final_returns": {impl: v.tolist() for impl, v in final.items()},
             "final_lengths": {impl: [float(np.mean(r["curve"][-1]["lengths"])) for r in rs] for impl, rs in rec.items()},
             "iqm": {impl: iqm(v) for impl, v in final.items()},
-            "seconds_per_decision": {impl: float(np.median([r["seconds_per_decision"] for r in rs]))
-                                     for impl, rs in rec.items()},
+            "seconds_per_decision": {impl: _median(rs, "seconds_per_decision") for impl, rs in rec.items()},
+            # CPU time of the one-threaded run: unaffected by what else the machine ran (records that have it)
+            "cpu_seconds_per_decision": {impl: _median(rs, "cpu_seconds_per_decision") for impl, rs in rec.items()},
             "difference": d.to_dict(), "margin": margin, "verdict": verdict,
             "curves": {impl: {"decisions": [c["decision"] for c in rs[0]["curve"]],
                               "mean_return": [[float(np.mean(c["returns"])) for c in r["curve"]] for r in rs]}
