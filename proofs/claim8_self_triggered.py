@@ -2,7 +2,9 @@
 ``V(x(t)) <= exp(-lambda t) V(x_0)`` along the sampled-data loop.
 
 Checked on Tabuada's example (``A = [[0, 1], [-2, 3]]``, ``B = [[0], [1]]``, gain ``[1, -4]`` in his sign
-convention) and on the double integrator of the elastic point mass (LQR gain, holds in [0.05, 0.25] s), by
+convention), on the double integrator of the elastic point mass (LQR gain, holds in [0.05, 0.25] s) and on a
+lightly damped oscillator (natural frequency 4 rad/s, damping ratio 0.02, LQR gain, holds in [0.01, 4] s: the
+plant on which a norm-based curvature bound certified no direction), by
 :func:`lyap_rl.verify.triggering.check_sampled_data_decay`: an independent simulation of the loop, decided
 by the controller's certified curvature bound.
 """
@@ -28,10 +30,17 @@ def point_mass() -> SelfTriggeredLQR:
                             d_min=0.05, d_max=0.25, dt=0.05, u_max=1.0)
 
 
+def oscillator() -> SelfTriggeredLQR:
+    w, zeta = 4.0, 0.02
+    return SelfTriggeredLQR([[0.0, 1.0], [-w * w, -2 * zeta * w]], [[0.0], [1.0]], decay_fraction=0.5, d_min=0.01,
+                            d_max=4.0, dt=0.01)
+
+
 def run(quick: bool = False, seed: int = 0) -> list[VerificationResult]:
     n = 20 if quick else 200
     out = []
-    for cid, name, ctrl in (("8a", "Tabuada's example", tabuada()), ("8b", "point-mass double integrator", point_mass())):
+    for cid, name, ctrl in (("8a", "Tabuada's example", tabuada()), ("8b", "point-mass double integrator", point_mass()),
+                            ("8c", "lightly damped oscillator", oscillator())):
         r = check_sampled_data_decay(ctrl, n_states=n, horizon=3.0, seed=seed, name=name)
         r.claim_id = cid
         out.append(r)

@@ -41,9 +41,11 @@ def test_the_reading_states_the_summary_with_its_n():
     assert "140.0 [135.0, 145.0] decisions per lap (n=5)" in text
     # decisions per lap against the fixed-rate method: 160 / 640 and 140 / 640
     assert "relative to sac (ratio of the IQMs): moseac 0.25x, seac 0.22x." in text
-    assert "+20.00 [5.00, 35.00] decisions per lap, p = 0.008 (5 vs 5 seeds): seac better" in text
+    # Benjamini-Hochberg over the family's three tests (0.008, 0.17, 0.5): q = 3 * 0.008 / 1 = 0.024, by hand
+    assert "+20.00 [5.00, 35.00] decisions per lap, p = 0.008, q = 0.024 (5 vs 5 seeds): seac better" in text
+    assert "adjusted by Benjamini-Hochberg over the 3 tests below (q)" in text
     assert "(5 vs 5 seeds): the interval excludes 0 (moseac ahead) but the test does not reject" in text
-    assert "-1.00 [-3.00, 1.50] s per lap, p = 0.5 (5 vs 5 seeds): no difference shown" in text
+    assert "-1.00 [-3.00, 1.50] s per lap, p = 0.5, q = 0.5 (5 vs 5 seeds): no difference shown" in text
     assert "p = 0.0079 for 5 vs 5 seeds" in text
     assert reading(SUMMARY, env="point_mass") == "(no point_mass runs)"
 
@@ -88,7 +90,7 @@ def test_a_task_without_successes_is_read_by_return_and_decisions():
     assert "success rate" not in text and "seeds at >=" not in text
     assert "**moseac**: -140.0 [-141.0, -139.0] return (n=3); 150.0 [148.0, 152.0] decisions per episode (n=3)." in text
     assert "Decisions per episode relative to sac (ratio of the IQMs): moseac 0.75x." in text
-    assert "-50.00 [-60.00, -40.00] decisions per episode, p = 0.1 (3 vs 3 seeds): the interval excludes 0 " \
+    assert "-50.00 [-60.00, -40.00] decisions per episode, p = 0.1, q = 0.1 (3 vs 3 seeds): the interval excludes 0 " \
            "(moseac fewer) but the test does not reject" in text
 
 
@@ -155,6 +157,39 @@ def test_the_verdicts_against_the_fixed_rate_follow_the_readings_rule():
     # a task whose sac runs are not in (yet)
     without = {"reference": "sac", "envs": {"task": {"methods": {"saver": cases["saver"][0]}, "seed_level": {}}}}
     assert verdict_table(without, "task") == "(no sac runs on task: nothing to compare with)"
+
+
+def test_benjamini_hochberg_by_hand_and_a_verdict_it_withdraws():
+    from lyap_rl.report import verdict_table
+    from lyap_rl.report.prose import adjusted_p
+
+    summary, cases = _verdict_cases()
+    q = adjusted_p(summary["envs"]["task"]["seed_level"], ("mean_return", "mean_energy", "mean_sim_time"))
+    # 24 tests: twelve p = 0.008 (q = 24 * 0.008 / 12), one 0.016 (24 * 0.016 / 13), one 0.1 (24 * 0.1 / 14),
+    # two 0.6 (24 * 0.6 / 16), two 0.9 (24 * 0.9 / 18 > the 1.0s' 24 * 1 / 24), six 1.0
+    assert len(q) == 24
+    assert q[("sac-costly", "mean_energy")] == pytest.approx(0.016)
+    assert q[("sac-better", "mean_return")] == pytest.approx(24 * 0.016 / 13)
+    assert q[("sac-unsure", "mean_energy")] == pytest.approx(24 * 0.1 / 14)
+    assert q[("sac-saver", "mean_return")] == pytest.approx(24 * 0.6 / 16)
+    assert q[("sac-busy", "mean_return")] == pytest.approx(1.0) and q[("sac-saver", "mean_sim_time")] == 1.0
+    # one difference at p = 0.02 among 15 tests of one task: shown alone, withdrawn by the family (q = 0.3)
+    lone = _task(50.0, (0.0, -1.0, 1.0, 0.9), (150.0, 120.0, 170.0, 0.02), (0.0, -0.1, 0.1, 0.5))
+    others = {f"m{i}": _task(200.0, (0.0, -1.0, 1.0, 0.5), (0.0, -1.0, 1.0, 0.5), (0.0, -0.1, 0.1, 0.5))
+              for i in range(4)}
+    family = {"reference": "sac", "envs": {"task": {
+        "methods": {"sac": summary["envs"]["task"]["methods"]["sac"], "lone": lone[0],
+                    **{k: v[0] for k, v in others.items()}},
+        "seed_level": {"sac-lone": lone[1], **{f"sac-{k}": v[1] for k, v in others.items()}}}}}
+    assert "| lone | 5 vs 5 | 0.25x |" in verdict_table(family, "task")
+    assert verdict_table(family, "task").splitlines()[2].endswith("| no saving shown, return not shown to differ |")
+    single = {"reference": "sac", "envs": {"task": {**family["envs"]["task"], "seed_level": {"sac-lone": lone[1]}}}}
+    # alone (3 tests: 0.02 -> q = 0.06) it is not shown either; with a p of 0.01 (q = 0.03) it is
+    assert verdict_table(single, "task").splitlines()[2].endswith("| no saving shown, return not shown to differ |")
+    sure = _task(50.0, (0.0, -1.0, 1.0, 0.9), (150.0, 120.0, 170.0, 0.01), (0.0, -0.1, 0.1, 0.5))
+    single["envs"]["task"]["seed_level"] = {"sac-lone": sure[1]}
+    assert verdict_table(single, "task").splitlines()[2].endswith("| saves 75% of decisions, return not shown to "
+                                                                  "differ |")
 
 
 def test_the_overview_gives_each_tasks_verdicts_in_one_table(tmp_path):

@@ -4,7 +4,9 @@
 page puts under its tables: each method's final policies with their n, the decisions per success relative to the
 fixed-rate method, and for each pair the seed-level differences with their intervals and permutation p-values,
 each turned into words by one rule (an interval that excludes 0 names the better method; one that includes 0 says
-no difference was shown at that n). ``lyap-rl report --readme PAGE --block B --table reading`` fills a page's
+no difference was shown at that n). The tests of one task are a family: their p-values are adjusted by
+Benjamini and Hochberg's step-up rule (:func:`adjusted_p`, ``scipy.stats.false_discovery_control``), and a verdict
+rests on the adjusted ``q``, so that a task read through 15 tests does not call a difference at its nominal 5%. ``lyap-rl report --readme PAGE --block B --table reading`` fills a page's
 block with it, and the test that binds every generated block to its summary keeps the prose current.
 """
 
@@ -13,6 +15,8 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from typing import Any
+
+from scipy.stats import false_discovery_control
 
 from .metrics import LOWER_IS_BETTER, has_goal
 
@@ -24,6 +28,9 @@ PAIR_METRICS = {"energy_per_success": "decisions per {success}", "time_per_succe
 # differences stated by their direction, not as better or worse: an episode that ends early (a fall) also has
 # fewer decisions
 DIRECTION_ONLY = {"mean_energy"}
+# the tests behind each method's verdict against the fixed rate (:func:`verdict_table`)
+VERDICT_METRICS = ("mean_return", "mean_energy", "mean_sim_time")
+ALPHA = 0.05  # the false discovery rate of a task's family of tests
 
 
 def _num(v: float, d: int) -> str:
@@ -54,12 +61,27 @@ def _tested(t: dict | None) -> bool:
     return bool(t and t.get("ci") and t.get("p_value") is not None and math.isfinite(t["p_value"]))
 
 
-def _verdict(metric: str, t: dict, ref: str, other: str, alpha: float = 0.05) -> str:
+def adjusted_p(pairs: dict[str, dict[str, dict]], metrics: Sequence[str]) -> dict[tuple[str, str], float]:
+    """Benjamini-Hochberg adjusted p-values (``q``) of one task's family: every tested seed-level difference of
+    ``pairs`` (``summary["envs"][env]["seed_level"]``) in ``metrics``, keyed by ``(pair, metric)``.
+
+    With the ``m`` p-values sorted, ``p_(1) <= ... <= p_(m)``, ``q_(i) = min_{j >= i} min(1, m p_(j) / j)``;
+    rejecting where ``q <= alpha`` controls the false discovery rate of the family at ``alpha`` (Benjamini and
+    Hochberg 1995; for tests that are independent or positively dependent)."""
+    keys = [(pair, m) for pair, tests in pairs.items() for m in metrics if _tested(tests.get(m))]
+    if not keys:
+        return {}
+    q = false_discovery_control([pairs[pair][m]["p_value"] for pair, m in keys], method="bh")
+    return {k: float(v) for k, v in zip(keys, q)}
+
+
+def _verdict(metric: str, t: dict, ref: str, other: str, q: float | None = None, alpha: float = ALPHA) -> str:
     """Words for one seed-level difference (reference minus other): a method is called better only where the
-    interval excludes 0 *and* the permutation test rejects at ``alpha``; where the two disagree, it says so."""
+    interval excludes 0 *and* the test rejects at ``alpha``, on the family-adjusted ``q`` where given (else the
+    raw p); where the two disagree, it says so."""
     if not _tested(t):
         return "not tested"
-    ci, p = t["ci"], t["p_value"]
+    ci, p = t["ci"], (t["p_value"] if q is None else q)
     lower = metric in LOWER_IS_BETTER
     if ci[0] > 0 or ci[1] < 0:
         ref_higher = ci[0] > 0
@@ -118,10 +140,13 @@ def reading(summary: dict, env: str = "racing") -> str:
             lines += ["", f"{what} relative to {fixed} (ratio of the IQMs): " + ", ".join(ratios) + "."]
     pairs = e.get("seed_level") or {}
     if pairs:
+        shown = [m for m in PAIR_METRICS if goal or m != "success_rate"]
+        qs = adjusted_p(pairs, shown)
         lines += ["", f"Seed level ({ref} minus each method: the difference of the means over seeds, its 95% "
-                      f"bootstrap interval over seeds and the permutation test over seeds; a method is called "
-                      f"better where the interval excludes 0 and p < 0.05, and decisions per episode are read by "
-                      f"direction, fewer or more, since an episode that ends early has fewer):", ""]
+                      f"bootstrap interval over seeds and the permutation test over seeds, its p adjusted by "
+                      f"Benjamini-Hochberg over the {len(qs)} tests below (q); a method is called better where the "
+                      f"interval excludes 0 and q < {ALPHA:g}, and decisions per episode are read by direction, "
+                      f"fewer or more, since an episode that ends early has fewer):", ""]
         for pair, tests in pairs.items():
             other = pair[len(ref) + 1:] if ref and pair.startswith(f"{ref}-") else pair
             parts = []
@@ -132,9 +157,10 @@ def reading(summary: dict, env: str = "racing") -> str:
                 if metric == "success_rate" and not goal:
                     continue
                 d = 2
+                q = qs.get((pair, metric))
                 parts.append(f"{t['difference']:+.{d}f}{_ci(t.get('ci'), d)} {unit.format(success=success)}, "
-                             f"{_p(t.get('p_value'))} ({t['n_x']} vs {t['n_y']} seeds): "
-                             f"{_verdict(metric, t, ref, other)}")
+                             f"{_p(t.get('p_value'))}" + ("" if q is None else f", q = {q:.2g}") +
+                             f" ({t['n_x']} vs {t['n_y']} seeds): {_verdict(metric, t, ref, other, q)}")
             if parts:
                 lines.append(f"- {ref} vs **{other}**: " + "; ".join(parts) + ".")
         sizes = {(t["n_x"], t["n_y"]) for tests in pairs.values() for t in tests.values()
@@ -146,10 +172,10 @@ def reading(summary: dict, env: str = "racing") -> str:
     return "\n".join(lines)
 
 
-def _shown(t: dict | None, alpha: float = 0.05) -> int:
-    """+1 where the seed-level difference (reference minus other) is shown positive (interval above 0 and
-    p < alpha), -1 where shown negative, 0 where not shown or not tested."""
-    if not _tested(t) or t["p_value"] >= alpha:
+def _shown(t: dict | None, q: float | None, alpha: float = ALPHA) -> int:
+    """+1 where the seed-level difference (reference minus other) is shown positive (interval above 0 and the
+    family-adjusted ``q`` < alpha), -1 where shown negative, 0 where not shown or not tested."""
+    if not _tested(t) or q is None or q >= alpha:
         return 0
     lo, hi = t["ci"]
     return 1 if lo > 0 else -1 if hi < 0 else 0
@@ -173,7 +199,9 @@ def _verdicts(e: dict, ref: str) -> dict[str, dict[str, Any]]:
     that its return beats ``ref``'s, whether both were tested, and the verdict in words (:func:`verdict_table`)."""
     base = (e["methods"][ref]["final"].get("mean_energy") or {}).get("iqm")
     out: dict[str, dict[str, Any]] = {}
-    for pair, tests in (e.get("seed_level") or {}).items():
+    pairs = {pair: tests for pair, tests in (e.get("seed_level") or {}).items() if pair.startswith(f"{ref}-")}
+    qs = adjusted_p(pairs, VERDICT_METRICS)  # the family: every method's three tests against the fixed rate
+    for pair, tests in pairs.items():
         other = pair[len(ref) + 1:]
         ret, dec, time = (tests.get(k) for k in ("mean_return", "mean_energy", "mean_sim_time"))
         if not ret or ret.get("difference") is None:
@@ -183,7 +211,9 @@ def _verdicts(e: dict, ref: str) -> dict[str, dict[str, Any]]:
         ratio_txt = f"{ratio / base:.2f}x" if ratio is not None and base else "-"
         poi = (e.get("probability_of_improvement", {}).get(f"{ref}>{other}") or {}).get("mean_return")
         # the tests are the reference minus the method: flip them to read as the method against the reference
-        fewer, higher, shorter = _shown(dec), -_shown(ret), _shown(time)
+        fewer = _shown(dec, qs.get((pair, "mean_energy")))
+        higher = -_shown(ret, qs.get((pair, "mean_return")))
+        shorter = _shown(time, qs.get((pair, "mean_sim_time")))
         returns = {1: "higher return", 0: "return not shown to differ", -1: "lower return"}[higher]
         # the size of a shown difference, so that a significant 0.3% is not read as a saving like 60%
         share = _share(dec, (e["methods"][ref]["final"].get("mean_energy") or {}).get("per_seed")) if fewer else ""
@@ -215,7 +245,9 @@ def _fixed_rate_reference(summary: dict) -> str | None:
 def verdict_table(summary: dict, env: str = "racing") -> str:
     """Markdown: each method against the fixed-rate one (the report's reference, ``--reference sac``), the
     verdict on decisions and return per episode by the rule of :func:`reading` (a difference is shown where its
-    seed-level interval excludes 0 and the permutation test rejects at 0.05).
+    seed-level interval excludes 0 and the permutation test rejects at 0.05 after the Benjamini-Hochberg
+    adjustment over the task's family: every method's return, decisions and simulated time against the fixed
+    rate, :data:`VERDICT_METRICS`).
 
     Per method: the ratio of its decisions per episode to the fixed rate's (of the IQMs over seeds), whether it
     took fewer or more, its return's difference (its mean minus the fixed rate's, over seeds), the probability

@@ -5,7 +5,7 @@ rtol 1e-10, dense output), and each hold is checked at many instants inside it a
 the envelope from the hold's start, ``V(x(t_k + s)) <= e^{-lambda s} V(x_k)``; the envelopes chain to the
 whole trajectory. The verdict follows the library's rules: *refuted* with the state, hold and instant of a
 violation; *holds* when no violation is found **and** the controller's periodic bound is at least
-``d_min``: then every direction's hold is certified by the curvature bound (``tau(x) >= periodic bound``), so
+``d_min``: then every direction's hold is certified by the controller's certificate (``tau(x) >= periodic bound``), so
 the guarantee is analytic for every initial state and the simulation checks that the code does what the
 bound says; *inconclusive* otherwise (some directions cannot be certified down to ``d_min``).
 """
@@ -69,7 +69,7 @@ def check_sampled_data_decay(ctrl, *, n_states: int = 50, horizon: float = 5.0, 
                  f"holds in [{ctrl.d_min}, {ctrl.d_max}] s)")
     method = ("simulation of the loop by solve_ivp (independent of the controller's hold map), "
               f"{points_per_hold} instants per hold, {n_states} random initial states, {horizon} s each; "
-              "holds certified by the controller's curvature bound")
+              "holds certified by the controller's certificate (grid, per-state curvature, bisection)")
     runtime = time.perf_counter() - t0
     if found is not None:
         return VerificationResult(f"triggering:{name}", statement, "refuted", worst, method, n_checked, seed, found,
