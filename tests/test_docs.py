@@ -46,3 +46,15 @@ def test_the_site_builds_strictly(tmp_path):
     assert "compare_policies" in (site / "api/analysis/index.html").read_text()
     assert (site / "figures/paper/boxes_racing.png").is_file()  # a report's figure, copied by docs/hooks.py
     assert (site / "notebooks/01_elastic_time_steps/index.html").is_file()
+    # the mathematics: arithmatex marks the pages' TeX, and MathJax is served from the site itself (no CDN)
+    moseac = (site / "algorithms/moseac/index.html").read_text()
+    assert '<div class="arithmatex">' in moseac and r"\alpha_m R_t R_\tau" in moseac
+    assert "javascripts/mathjax/tex-svg.js" in moseac and (site / "javascripts/mathjax/tex-svg.js").is_file()
+    assert "<title>2. The MOSEAC reward and its multiplier α_m" in \
+        (site / "notebooks/02_moseac_reward_and_alpha_m/index.html").read_text()
+    # the docstrings' Sphinx roles become links (or code), never raw markup
+    import re
+
+    for page in (site / "api").rglob("index.html"):
+        assert not re.search(r":(func|class|meth|mod|data|attr):", page.read_text()), page
+    assert 'href="#lyap_rl.config.default_algo_config"' in (site / "api/configuration/index.html").read_text()
