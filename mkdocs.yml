@@ -20,6 +20,7 @@ nav:
       - The paper's comparison: results/paper.md
       - Beyond racing, two Gymnasium tasks: results/own-tasks.md
       - Beyond racing, five tasks: results/beyond.md
+      - The baseline against Stable-Baselines3: results/parity.md
   - Studies:
       - Training stability: studies/stability.md
       - Per-decision or per-second discount: studies/discount.md

@@ -24,7 +24,7 @@ Run::
 
     python examples/benchmarks/parity_sb3.py run --workers 2            # every missing record of the plan
     python examples/benchmarks/parity_sb3.py run --task hopper --width 64 --seeds 0 --steps 3000   # a smoke run
-    python examples/benchmarks/parity_sb3.py summarise                  # summary.json, the tables, curves.png
+    python examples/benchmarks/parity_sb3.py summarise --fill           # summary.json, curves.png, the docs table
 
 Needs ``pip install -e ".[bench]"`` (Stable-Baselines3).
 """
@@ -239,18 +239,27 @@ def summarise(out: Path) -> dict[str, Any]:
     return {"margin_fraction": MARGIN, "eval_seeds": list(EVAL_SEEDS), "hyper": HYPER, "cells": cells}
 
 
+def _ms(v: float | None) -> str:
+    return "-" if v is None else f"{1e3 * v:.2f}"
+
+
 def table(summary: dict[str, Any]) -> str:
+    """Markdown: one row per (task, width): each learner's final mean returns by seed (n = seeds), their IQMs,
+    the seed-level difference with its interval and permutation p, the margin, the verdict, and the median
+    wall-clock and CPU milliseconds per decision of training."""
     lines = ["| task | width | lyap_rl final returns | SB3 final returns | IQM lyap_rl / SB3 | lyap_rl - SB3 [95% CI] "
-             "| permutation p | margin | verdict | ms per decision lyap_rl / SB3 |",
+             "| permutation p | margin | verdict | ms per decision, wall (CPU): lyap_rl / SB3 |",
              "|---|---|---|---|---|---|---|---|---|---|"]
     for c in summary["cells"]:
         d = c["difference"]
         ci = "" if d["ci"] is None else f" [{d['ci'][0]:,.0f}, {d['ci'][1]:,.0f}]"
+        p = "-" if d["p_value"] != d["p_value"] else f"{d['p_value']:.3g}"
         fr = {k: ", ".join(f"{x:,.0f}" for x in v) for k, v in c["final_returns"].items()}
+        wall, cpu = c["seconds_per_decision"], c["cpu_seconds_per_decision"]
         lines.append(f"| {c['env']} | {c['width']}x{c['width']} | {fr['lyap_rl']} (n={d['n_x']}) | {fr['sb3']} "
                      f"(n={d['n_y']}) | {c['iqm']['lyap_rl']:,.0f} / {c['iqm']['sb3']:,.0f} | {d['difference']:,.0f}{ci} "
-                     f"| {d['p_value']:.3g} | +-{c['margin']:,.0f} | {c['verdict']} | "
-                     f"{1e3 * c['seconds_per_decision']['lyap_rl']:.2f} / {1e3 * c['seconds_per_decision']['sb3']:.2f} |")
+                     f"| {p} | +-{c['margin']:,.0f} | {c['verdict']} | {_ms(wall['lyap_rl'])} ({_ms(cpu['lyap_rl'])}) / "
+                     f"{_ms(wall['sb3'])} ({_ms(cpu['sb3'])}) |")
     return "\n".join(lines)
 
 
@@ -279,14 +288,21 @@ def figure(summary: dict[str, Any], path: Path) -> None:
     plt.close(fig)
 
 
+ROOT = Path(__file__).resolve().parents[2]
+PAGES = (("docs/results/parity.md", "parity-table"),)  # where the table goes (a test binds it to summary.json)
+
+
 def cmd_summarise(args: argparse.Namespace) -> None:
-    from lyap_rl.files import atomic_write_text, write_json
+    from lyap_rl.files import write_json
+    from lyap_rl.report import fill_block
 
     s = summarise(args.out)
     args.out.mkdir(parents=True, exist_ok=True)
     write_json(args.out / "summary.json", s)
-    atomic_write_text(args.out / "table.md", table(s) + "\n")
     figure(s, args.out / "curves.png")
+    if args.fill:
+        for page, block in PAGES:
+            fill_block(ROOT / page, block, table(s))
     print(table(s))
 
 
@@ -302,8 +318,9 @@ def main(argv: list[str] | None = None) -> None:
     r.add_argument("--workers", type=int, default=1)
     r.add_argument("--force", action="store_true", help="redo runs whose record exists")
     r.add_argument("--out", type=Path, default=OUT)
-    s = sub.add_parser("summarise", help="summary.json, table.md and curves.png from the records")
+    s = sub.add_parser("summarise", help="summary.json and curves.png from the records, the table printed")
     s.add_argument("--out", type=Path, default=OUT)
+    s.add_argument("--fill", action="store_true", help="also write the table into the docs page (PAGES)")
     args = p.parse_args(argv)
     {"run": cmd_run, "summarise": cmd_summarise}[args.cmd](args)
 
