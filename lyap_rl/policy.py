@@ -51,24 +51,50 @@ class Policy:
         self.env_name = env_name
         self.durations: DurationSpec = env.unwrapped.durations
 
+    def __repr__(self) -> str:
+        d = self.durations
+        hold = (f"fixed {d.fixed_duration:g} s" if d.fixed_duration is not None
+                else f"D in [{d.d_min:g}, {d.d_max:g}] s")
+        return (f"Policy(algo={self.algo!r}, env={self.env_name!r}, obs_dim={self._obs_dim}, {hold}, "
+                f"base period {d.physics_dt:g} s)")
+
+    @property
+    def _obs_dim(self) -> int:
+        return int(np.prod(self.env.observation_space.shape))
+
     def _observation(self, obs: Any) -> np.ndarray:
-        base = getattr(self.env.unwrapped, "observation", None)
-        if isinstance(obs, dict) and callable(base):  # a raw Dict observation of a wrapped env: flatten it
-            obs = base(obs)
+        if isinstance(obs, tuple) and len(obs) == 2 and isinstance(obs[1], dict):
+            raise ValueError("obs must be the observation, got an (obs, info) pair: pass obs, e.g. "
+                             "`obs, info = env.reset()` then predict(obs)")
+        if isinstance(obs, dict):  # a Dict observation (a wrapped env's, a dm_control TimeStep's): flatten it
+            base = getattr(self.env.unwrapped, "observation", None)
+            if callable(base):
+                obs = base(obs)
+            else:  # as the library's dm_control adapter does: entries in sorted key order
+                from .envs.gym_adapter import flatten_observation
+
+                obs = flatten_observation(obs)
         x = np.asarray(obs, dtype=np.float32).reshape(-1)
-        shape = self.env.observation_space.shape
-        if x.shape != (int(np.prod(shape)),):
-            raise ValueError(f"obs must have {int(np.prod(shape))} entries (the run's observation space {shape}), "
+        if x.shape != (self._obs_dim,):
+            shape = self.env.observation_space.shape
+            raise ValueError(f"obs must have {self._obs_dim} entries (the run's observation space {shape}), "
                              f"got {x.shape[0]}")
         if not np.all(np.isfinite(x)):
             raise ValueError("obs must be finite")
         return x
 
+    def _is_batch(self, obs: Any) -> bool:
+        a = obs if isinstance(obs, np.ndarray) else None
+        return a is not None and a.ndim == 2 and a.shape[1] == self._obs_dim
+
     def act(self, obs: Any, deterministic: bool = True) -> np.ndarray:
-        """The action of the library's elastic env (``self.env``): the control(s), then the duration in s."""
+        """The action of the library's elastic env (``self.env``): the control(s), then the duration in s.
+        A batch ``(k, obs_dim)`` gives ``(k, action_dim)``."""
+        if self._is_batch(obs):
+            return np.stack([self.act(o, deterministic) for o in obs])
         return self.agent.act(self._observation(obs), deterministic)
 
-    def predict(self, obs: Any, deterministic: bool = True) -> tuple[np.ndarray, float]:
+    def predict(self, obs: Any, deterministic: bool = True):
         """The control to apply and how long to hold it (s) for observation ``obs``.
 
         Parameters
@@ -87,7 +113,21 @@ class Policy:
         duration : float
             The executed hold ``k dt`` (quantised and clipped to ``[d_min, d_max]``; a fixed-rate run's
             period).
+
+        A batch of observations, an array ``(n, obs_dim)``, gives ``(controls, durations)`` stacked over the
+        batch (a list of controls for CTCO, whose holds differ in length). An ``(obs, info)`` pair is refused
+        in one line; a Dict observation (a dm_control ``TimeStep.observation``) is flattened in sorted key order.
+
+        Examples
+        --------
+        >>> policy = load_policy("runs/moseac-gym_Pendulum-v1-s0")  # doctest: +SKIP
+        >>> control, duration = policy.predict(obs)                  # doctest: +SKIP
         """
+        if self._is_batch(obs):
+            pairs = [self.predict(o, deterministic) for o in obs]
+            controls = [c for c, _ in pairs]
+            same = len({np.shape(c) for c in controls}) == 1
+            return (np.stack(controls) if same else controls), np.array([d for _, d in pairs])
         a = self.act(obs, deterministic)
         env = self.env.unwrapped
         if hasattr(env, "hold_controls"):  # a wrapped env: its own map from action to base controls

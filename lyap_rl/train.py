@@ -18,6 +18,7 @@ import functools
 import math
 import shutil
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar, Sequence
@@ -146,6 +147,35 @@ def make_algo_env(algo: str, env_name: Any, config: SACConfig, env_kwargs: dict 
     """The environment ``algo`` trains on (at its fixed rate, with its options, or plain elastic); ``env_name``
     is any name of :mod:`lyap_rl.environments`, a callable or an :class:`~lyap_rl.environments.EnvSource`."""
     return make_env(env_name, **ALGORITHMS[algo].env_options(config), **(env_kwargs or {}))
+
+
+class NoUpdatesWarning(UserWarning):
+    """A run whose budget ends before its first gradient update (``steps <= k_init``)."""
+
+
+class NonFiniteEnvError(ValueError):
+    """The environment returned a non-finite observation, reward or duration (refused before it is stored)."""
+
+
+def check_env_output(decision: int, obs: Any, reward: Any, info: dict, checkpoint: Path) -> None:
+    """Refuse, in one line, a decision whose observation, reward or executed duration is not finite, before
+    it reaches the replay buffer (one NaN there poisons every later update, and the checkpointed buffer with
+    it): names the decision, the field and, for a wrapped env's reward, the base step of the hold."""
+    problems = []
+    x = np.asarray(obs, dtype=np.float64)
+    if not np.all(np.isfinite(x)):
+        bad = np.flatnonzero(~np.isfinite(x.reshape(-1)))
+        problems.append(f"observation (entries {bad[:5].tolist()}, after the hold's last base step)")
+    if not math.isfinite(float(reward)):
+        sub = np.asarray(info.get("substep_rewards", []), dtype=np.float64)
+        where = f" at base step {int(np.flatnonzero(~np.isfinite(sub))[0]) + 1} of {len(sub)} in the hold" \
+            if len(sub) and not np.all(np.isfinite(sub)) else ""
+        problems.append(f"reward ({float(reward)}{where})")
+    if "duration" in info and not math.isfinite(float(info["duration"])):
+        problems.append(f"duration ({info['duration']})")
+    if problems:
+        raise NonFiniteEnvError(f"decision {decision}: the environment returned a non-finite {'; '.join(problems)}; "
+                                f"nothing of it entered the replay buffer, and the run resumes from {checkpoint}")
 
 
 RETURN_TIE = 1e-6  # relative: returns that differ by float rounding only (all episodes lapped) are a tie
@@ -350,6 +380,10 @@ class Trainer:
             raise RunDirError(f"run folder {self.out} is a file, not a folder")
         if resume and not (self.out / CONFIG).is_file():
             raise RunDirError(f"cannot resume {self.out}: not a run folder (no {CONFIG})")
+        if self.train_config.steps <= self.algo_config.k_init:
+            warnings.warn(f"steps = {self.train_config.steps} <= k_init = {self.algo_config.k_init}: the run takes "
+                          "random actions only and makes no gradient update, so it saves the initial network; "
+                          "train more steps than k_init or lower k_init", NoUpdatesWarning, stacklevel=2)
         # one process per run folder, for the run's lifetime: a second one is refused before it writes
         with folder_lock(self.out, f"training {self.algo} on {self.env_name}"):
             return self._run(resume, overwrite, callbacks)
@@ -402,6 +436,8 @@ class Trainer:
             else:
                 next_obs, r_task, term, trunc, info = env.step(agent.normalised_to_env(y))
             s.decision += 1
+            if not info.get("diverged", False):  # a diverged physics step is the env's own, handled below
+                check_env_output(s.decision, next_obs, r_task, info, self.out / CHECKPOINT)
             shaped = None
             if not info.get("diverged", False):
                 shaped = agent.store(obs, y, float(info["duration"]), float(r_task), bool(term), bool(trunc), next_obs,
@@ -453,9 +489,9 @@ class Trainer:
             for cb in self._callbacks:
                 cb.on_update(agent, s.updates, s.decision)
             if not bool(torch.isfinite(losses).all()):
-                raise NonFiniteLossError(
-                    f"non-finite loss at decision {s.decision} (critic, actor, temperature, entropy = "
-                    f"{losses.tolist()}); the last good checkpoint is {self.out / CHECKPOINT}")
+                named = ", ".join(f"{n} = {v:.4g}" for n, v in zip(LOSS_NAMES, losses.tolist()))
+                raise NonFiniteLossError(f"non-finite loss at decision {s.decision} ({named}); the last good "
+                                         f"checkpoint is {self.out / CHECKPOINT}")
         return losses
 
     def _end_episode(self, agent: Agent, s: LoopState, ep: _Episode, info: dict, losses: torch.Tensor, log: RunLog,

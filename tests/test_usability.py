@@ -1,0 +1,94 @@
+"""What an SB3 user reaches for: a policy that takes what their env gives, runs that warn when they cannot learn,
+and an env whose output is non-finite refused before it poisons the replay buffer."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+
+from lyap_rl import SEACConfig, TrainConfig, Trainer, load_policy
+from lyap_rl.train import NonFiniteEnvError, NoUpdatesWarning
+
+SMALL = dict(batch_size=16, hidden=(16, 16))
+NAN_FACTORY = '''
+import gymnasium as gym
+import numpy as np
+
+FIRED = []  # the NaN comes once per process: a resumed run meets a healthy env
+
+
+class NaNOnce(gym.Wrapper):
+    def __init__(self, env, at):
+        super().__init__(env)
+        self.at, self.n = at, 0
+
+    def step(self, action):
+        obs, r, term, trunc, info = self.env.step(action)
+        self.n += 1
+        if self.n == self.at and not FIRED:
+            FIRED.append(self.n)
+            r = float("nan")
+        return obs, r, term, trunc, info
+
+
+def make(at=300):
+    return NaNOnce(gym.make("Pendulum-v1"), at)
+'''
+
+
+def test_a_run_that_cannot_update_warns_before_it_starts(tmp_path):
+    with pytest.warns(NoUpdatesWarning, match=r"steps = 50 <= k_init = 100: .* no gradient update"):
+        Trainer("seac", "gym:Pendulum-v1", tmp_path / "a", SEACConfig(k_init=100, **SMALL),
+                TrainConfig(steps=50, eval_every=0, eval_episodes=1, progress=False), env_kwargs={"d_max": 0.25}).run()
+    cfg = tmp_path / "c.json"
+    cfg.write_text(json.dumps({"algo": {"k_init": 100, "batch_size": 16, "hidden": [16, 16]}, "env": {"d_max": 0.25}}))
+    r = subprocess.run([sys.executable, "-m", "lyap_rl.cli", "train", "--algo", "seac", "--env", "gym:Pendulum-v1",
+                        "--config", str(cfg), "--steps", "40", "--out", str(tmp_path / "b"), "--no-progress",
+                        "--eval-episodes", "0"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert r.stderr.startswith("lyap-rl: warning: steps = 40 <= k_init = 100") and r.stderr.count("\n") == 1
+
+
+def test_a_non_finite_reward_is_refused_where_it_happens_and_the_run_resumes(tmp_path, monkeypatch):
+    (tmp_path / "nan_once_mod.py").write_text(NAN_FACTORY)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    cfg, tc = SEACConfig(k_init=50, **SMALL), TrainConfig(steps=400, eval_every=0, eval_episodes=1, progress=False,
+                                                          checkpoint_every=100)
+    out = tmp_path / "run"
+    with pytest.raises(NonFiniteEnvError) as err:
+        Trainer("seac", "nan_once_mod:make", out, cfg, tc, env_kwargs={"d_max": 0.25}).run()
+    msg = str(err.value)
+    # the base env's 300th step is the NaN: which decision holds it depends on the policy's holds
+    assert "\n" not in msg and "non-finite reward (nan at base step" in msg and "in the hold)" in msg
+    assert msg.startswith("decision ") and str(out / "checkpoint.pt") in msg
+    state = torch.load(out / "checkpoint.pt", weights_only=True)
+    assert torch.isfinite(state["agent"]["buffer"]["r_task"]).all()
+    result = Trainer("seac", "nan_once_mod:make", out, cfg, tc, env_kwargs={"d_max": 0.25}).run(resume=True)
+    assert result.decisions == 400 and result.updates > 0
+
+
+def test_predict_takes_what_an_env_gives(tmp_path):
+    Trainer("seac", "dmc:cartpole-balance", tmp_path / "r", SEACConfig(k_init=10, **SMALL),
+            TrainConfig(steps=40, eval_every=0, eval_episodes=1, progress=False),
+            env_kwargs={"d_max": 0.1, "time_limit": 1.0}).run()
+    from dm_control import suite
+
+    with load_policy(tmp_path / "r") as policy:
+        assert repr(policy) == ("Policy(algo='seac', env='dmc:cartpole-balance', obs_dim=5, D in [0.01, 0.1] s, "
+                                "base period 0.01 s)")
+        ts = suite.load("cartpole", "balance", task_kwargs={"random": 0}).reset()
+        by_hand = np.concatenate([np.ravel(ts.observation[k]) for k in sorted(ts.observation)])
+        c1, d1 = policy.predict(ts.observation)  # the dm_control TimeStep's OrderedDict
+        c2, d2 = policy.predict(by_hand)
+        assert np.array_equal(c1, c2) and d1 == d2
+        batch = np.stack([by_hand, by_hand * 0.5, by_hand + 0.1]).astype(np.float32)
+        cs, ds = policy.predict(batch)
+        assert cs.shape == (3, 1) and ds.shape == (3,)
+        for i, o in enumerate(batch):
+            c, d = policy.predict(o)
+            assert np.array_equal(cs[i], c) and ds[i] == d
+        with pytest.raises(ValueError, match=r"^obs must be the observation, got an \(obs, info\) pair"):
+            policy.predict((by_hand, {}))
