@@ -257,7 +257,8 @@ def _int_at_least(lo: int):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="lyap-rl", description=__doc__.split("\n\n")[0])
+    # the docstring's first line without its reStructuredText markup: --help is plain text
+    p = argparse.ArgumentParser(prog="lyap-rl", description=__doc__.split("\n\n")[0].replace("``", ""))
     sub = p.add_subparsers(dest="command")
     t = sub.add_parser("train", help="train an agent (default: MOSEAC on the racing task, then evaluate)")
     t.add_argument("--algo", choices=sorted(ALGO_CONFIGS), default=None, help="algorithm (default moseac)")

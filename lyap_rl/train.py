@@ -52,7 +52,21 @@ class RunDirError(ValueError):
 
 @dataclass
 class TrainResult:
-    """What a training run leaves behind."""
+    """What a training run leaves behind.
+
+    Attributes
+    ----------
+    run_dir : pathlib.Path
+        The run folder.
+    decisions, episodes, updates : int
+        Decisions taken, episodes begun and gradient updates made, in all (a resumed run counts its earlier part).
+    wall_time : float
+        Seconds of training (a resumed run adds its earlier part).
+    final_eval : EvalResult
+        The final policy's evaluation at the end of training (``TrainConfig.eval_episodes`` episodes).
+    decisions_per_s : float
+        ``decisions / wall_time``.
+    """
 
     run_dir: Path
     decisions: int
@@ -247,20 +261,30 @@ class Trainer:
 
     Parameters
     ----------
-    algo
-        ``"moseac"``, ``"seac"`` or ``"sac"``.
-    env_name
+    algo : str
+        ``"moseac"``, ``"seac"``, ``"ctco"`` or ``"sac"`` (SAC at a fixed rate).
+    env_name : str or callable
         The environment: a registered name (:data:`lyap_rl.environments.ENVS`), ``"gym:ID"``,
         ``"dmc:DOMAIN-TASK"``, ``"package.module:function"`` or a callable returning a fixed-step
         Gymnasium env (see :mod:`lyap_rl.environments`).
-    out_dir
+    out_dir : str or pathlib.Path
         Run folder: config.json, metrics.csv, eval_metrics.csv, checkpoint.pt,
         best_checkpoint.pt, curves.png, TensorBoard events under tb/.
-    algo_config, train_config
-        Configurations; None means :func:`~lyap_rl.config.default_algo_config`
-        (dataclass defaults plus the environment's preset) and ``TrainConfig()``.
-    env_kwargs
+    algo_config : SACConfig or None
+        The algorithm's configuration (:class:`~lyap_rl.config.MOSEACConfig`, ``SEACConfig``, ``CTCOConfig``,
+        ``FixedSACConfig``); None means :func:`~lyap_rl.config.default_algo_config` (dataclass defaults plus
+        the environment's preset).
+    train_config : TrainConfig or None
+        The training budget and schedule; None means ``TrainConfig()``.
+    env_kwargs : dict or None
         The environment's configuration (validated here).
+
+    Examples
+    --------
+    >>> from lyap_rl import Trainer, TrainConfig
+    >>> result = Trainer("seac", "gym:Pendulum-v1", "runs/pendulum", train_config=TrainConfig(steps=20_000),
+    ...                  env_kwargs={"d_max": 0.25}).run()  # doctest: +SKIP
+    >>> result.final_eval.summary()["mean_return"]  # doctest: +SKIP
     """
 
     def __init__(self, algo: str, env_name: Any, out_dir: str | Path, algo_config: SACConfig | None = None,
