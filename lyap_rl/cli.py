@@ -167,9 +167,16 @@ def cmd_compare(args: argparse.Namespace) -> int:
 def cmd_export(args: argparse.Namespace) -> int:
     from .export import export_policy
 
+    which = "best" if args.best else "final"
+    if args.format == "onnx":
+        from .export import export_onnx
+
+        path = export_onnx(args.run_dir, args.out, best=args.best, trust_code=args.trust_code)
+        print(f"{which} policy of {args.run_dir} -> {path} (inputs obs (n, obs_dim); outputs control, duration in s)")
+        return 0
     card = export_policy(args.run_dir, args.out, best=args.best, trust_code=args.trust_code)
-    print(f"{'best' if args.best else 'final'} policy of {args.run_dir} -> {card.parent} ({card.name}, "
-          "policy.safetensors); load it with lyap_rl.load_policy")
+    print(f"{which} policy of {args.run_dir} -> {card.parent} ({card.name}, policy.safetensors); load it with "
+          "lyap_rl.load_policy")
     return 0
 
 
@@ -296,10 +303,12 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--trust-code", action="store_true", help=TRUST_HELP)
     c.set_defaults(func=cmd_compare)
 
-    x = sub.add_parser("export", help="write a run's deployed policy as safetensors + JSON (no pickle)")
+    x = sub.add_parser("export", help="write a run's deployed policy as safetensors + JSON (no pickle), or ONNX")
     x.add_argument("run_dir")
     x.add_argument("--out", required=True, help="folder for policy.safetensors and policy.json")
     x.add_argument("--best", action="store_true", help="export best_checkpoint.pt's policy")
+    x.add_argument("--format", choices=["safetensors", "onnx"], default="safetensors",
+                   help="safetensors + JSON (lyap_rl.load_policy reads it) or ONNX (any ONNX runtime)")
     x.add_argument("--trust-code", action="store_true", help=TRUST_HELP)
     x.set_defaults(func=cmd_export)
 

@@ -1,4 +1,4 @@
-"""A shareable policy that needs no pickle: the deployed actor's weights as safetensors, its description as JSON.
+r"""Policies that leave the library: safetensors + JSON (no pickle), and ONNX (no torch, no lyap_rl).
 
 ``lyap-rl export RUN --out DIR`` (or :func:`export_policy`) writes into ``DIR``
 
@@ -10,6 +10,20 @@
 
 :func:`lyap_rl.load_policy` reads such a folder as it reads a run folder. Its environment name passes the same
 trust check (:mod:`lyap_rl.trust`): the description is data from whoever sent it.
+
+``lyap-rl export RUN --format onnx --out DIR`` (or :func:`export_onnx`) writes ``policy.onnx``: the deterministic
+policy from observation to what :meth:`lyap_rl.policy.Policy.predict` answers, in the environment's units,
+
+.. math::
+
+    y = \tanh \mu_\theta(o), \qquad u = \ell + (h - \ell)\,\frac{y_{1..m} + 1}{2} \ \text{(a wrapped env; else }
+    \operatorname{clip}(y_{1..m}, \ell, h)\text{)}, \qquad
+    D = \Delta t\,\operatorname{clip}\!\Bigl(\operatorname{round}\frac{D_{min} + (D_{max} - D_{min})(y_{m+1} + 1)/2}
+    {\Delta t},\ n_{min},\ n_{max}\Bigr)
+
+(a fixed-rate run's ``D`` is its period), with inputs ``obs`` ``(n, obs_dim)`` and outputs ``control`` ``(n, m)`` and
+``duration`` ``(n,)``: any runtime with ONNX (onnxruntime, TensorRT) deploys it. CTCO's decision is a control
+that varies within its hold (an option), which this graph does not express: its export is refused.
 """
 
 from __future__ import annotations
@@ -117,3 +131,89 @@ def load_exported(folder: str | Path, trust_code: bool = False) -> tuple[Any, An
         raise ValueError(f"{weights}: does not fit the network {card_path.name} describes "
                          f"({type(exc).__name__})") from None
     return agent, env, rc
+
+
+POLICY_ONNX = "policy.onnx"
+
+
+def export_onnx(run_dir: str | Path, out: str | Path, best: bool = False, trust_code: bool = False) -> Path:
+    """Write the deployed policy of run folder ``run_dir`` as ``out/policy.onnx`` (see the module docstring).
+
+    Parameters
+    ----------
+    run_dir, out, best, trust_code
+        As for :func:`export_policy`.
+
+    Returns
+    -------
+    pathlib.Path
+        The ONNX file written.
+    """
+    import io
+    import warnings
+
+    import torch
+
+    from .policy import load_policy
+
+    policy = load_policy(run_dir, best, trust_code=trust_code)
+    try:
+        module = _deployed_module(policy)
+        n_obs = policy._obs_dim
+        buf = io.BytesIO()
+        with warnings.catch_warnings():  # the TorchScript exporter: no onnxscript needed, deprecated upstream
+            warnings.simplefilter("ignore")
+            torch.onnx.export(module, (torch.zeros(1, n_obs),), buf, input_names=["obs"],
+                              output_names=["control", "duration"],
+                              dynamic_axes={"obs": {0: "n"}, "control": {0: "n"}, "duration": {0: "n"}},
+                              dynamo=False)
+    finally:
+        policy.close()
+    Path(out).mkdir(parents=True, exist_ok=True)
+    path = Path(out) / POLICY_ONNX
+    atomic_write(path, lambda f: f.write(buf.getvalue()))
+    return path
+
+
+def _deployed_module(policy: Any):
+    """A torch module computing what ``policy.predict`` answers, in operations ONNX has."""
+    import numpy as np
+    import torch
+
+    if policy.algo == "ctco":
+        raise ValueError("format: onnx exports a constant control per hold; CTCO's option varies within its hold "
+                         "(export it as safetensors instead)")
+    env = policy.env.unwrapped
+    d = policy.durations
+    space = policy.env.action_space
+    wrapped = hasattr(env, "hold_controls")
+    elastic = d.fixed_duration is None
+    m = int(np.prod(space.shape)) - (1 if elastic else 0)
+    low = np.asarray(env._ctrl_low if wrapped else space.low[:m], np.float64)
+    high = np.asarray(env._ctrl_high if wrapped else space.high[:m], np.float64)
+    net = policy.agent.sac.policy
+
+    class Deployed(torch.nn.Module):
+        def __init__(self) -> None:
+            super().__init__()
+            self.net = net
+            self.register_buffer("low", torch.as_tensor(low, dtype=torch.float64))
+            self.register_buffer("high", torch.as_tensor(high, dtype=torch.float64))
+
+        def forward(self, obs: torch.Tensor):
+            # the network in float32 as in training; the map to the env's units in float64, as predict does it
+            y = self.net.sample(obs, deterministic=True).double()
+            yc = y[:, :m]
+            if wrapped:
+                control = self.low + (self.high - self.low) * (torch.clamp(yc, -1.0, 1.0) + 1.0) / 2.0
+            else:
+                control = torch.minimum(torch.maximum(yc, self.low), self.high)
+            if elastic:
+                seconds = d.d_min + (d.d_max - d.d_min) * (y[:, m] + 1.0) * 0.5
+                n = torch.clamp(torch.round(seconds / d.physics_dt), d.n_min, d.n_max)
+                duration = n * d.physics_dt
+            else:
+                duration = torch.full_like(y[:, 0], float(d.quantise(0.0)[1]))
+            return control, duration
+
+    return Deployed().eval()
