@@ -14,7 +14,8 @@ import sys
 from pathlib import Path
 
 from .config import ALGO_CONFIGS, NAMED_PRESETS, TrainConfig, load_config_file
-from .environments import ENV_NAMES, env_slug
+from .environments import ENV_NAMES
+from .runfolder import run_name
 
 DEFAULT_STEPS = TrainConfig.steps  # one default for the CLI and the Python API
 TRUST_HELP = ("rebuild an environment that imports code (a factory 'package.module:function') named by the run "
@@ -54,20 +55,20 @@ def cmd_train(args: argparse.Namespace) -> int:
         algo, env = args.algo or "moseac", args.env or "racing"
         sections = load_config_file(args.config) if args.config else {}
         train = {"steps": DEFAULT_STEPS, **sections.get("train", {})}
-        if args.config:
-            # the file is validated as written: a flag overriding a field must not hide a bad value there
-            try:
-                RunConfig.build(algo, env, {**sections, "train": train}, preset=args.preset)
-            except ValueError as err:
-                raise ValueError(f"{args.config}: {err}") from None
+        # resolved once (its env built once to check it); the file is validated as written, so a flag
+        # overriding a field must not hide a bad value there
+        try:
+            rc = RunConfig.build(algo, env, {**sections, "train": train}, preset=args.preset)
+        except ValueError as err:
+            raise ValueError(f"{args.config}: {err}" if args.config else str(err)) from None
         for key, value in (("steps", args.steps), ("seed", args.seed)):
             if value is not None:
                 train[key] = value
         if args.no_progress:
             train["progress"] = False
-        rc = RunConfig.build(algo, env, {**sections, "train": train}, preset=args.preset)
-        out = args.out or f"runs/{algo}-{env_slug(rc.env_name)}-s{rc.train.seed}"
-        trainer = Trainer(rc.algo_name, rc.env_name, out, rc.algo, rc.train, rc.env)
+        rc.train = TrainConfig.from_dict(train, "train")  # the flags touch the train section only
+        out = args.out or f"runs/{run_name(algo, rc.env_name, rc.train.seed)}"
+        trainer = Trainer.from_config(rc, out)
         result = trainer.run(overwrite=args.overwrite)
     print(f"trained {result.decisions} decisions, {result.episodes} episodes, {result.updates} updates "
           f"in {result.wall_time:.0f} s ({result.decisions_per_s:.0f} decisions/s) -> {result.run_dir}")

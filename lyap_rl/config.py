@@ -465,10 +465,11 @@ class RunConfig:
 
     @classmethod
     def build(cls, algo_name: str, env_name: Any, sections: dict[str, Any] | None = None,
-              preset: str | None = None) -> "RunConfig":
+              preset: str | None = None, build_env: bool = True) -> "RunConfig":
         """Validate ``sections`` (``algo`` / ``train`` / ``env``, as in a config file) for ``algo_name`` on
         ``env_name`` (any name of :mod:`lyap_rl.environments`, or a callable); the algorithm section goes on
-        top of :func:`default_algo_config` (with ``preset``)."""
+        top of :func:`default_algo_config` (with ``preset``). A wrapped env is built once to check its settings
+        unless ``build_env=False`` (:meth:`lyap_rl.environments.EnvSource.validate`)."""
         from .environments import env_source
 
         sections = dict(sections or {})
@@ -481,7 +482,8 @@ class RunConfig:
         source = env_source(env_name)
         algo = default_algo_config(algo_name, source, preset, **sections.get("algo", {}))
         # a fixed rate must be a whole number of a wrapped env's periods: checked here, before anything trains
-        env = source.validate(sections.get("env", {}), fixed_rate_hz=getattr(algo, "fixed_rate_hz", None))
+        env = source.validate(sections.get("env", {}), fixed_rate_hz=getattr(algo, "fixed_rate_hz", None),
+                              build=build_env)
         train = TrainConfig.from_dict(sections.get("train", {}), "train")
         return cls(algo_name, source.name, algo, train, env)
 
@@ -490,8 +492,10 @@ class RunConfig:
                 "train": self.train.to_dict(), "env": dict(self.env)}
 
     @classmethod
-    def from_dict(cls, d: Any) -> "RunConfig":
-        """Rebuild from :meth:`to_dict` output (a run folder's config.json)."""
+    def from_dict(cls, d: Any, build_env: bool = False) -> "RunConfig":
+        """Rebuild from :meth:`to_dict` output (a run folder's config.json): every section validated, the env
+        not built unless ``build_env`` (whoever reads a run folder builds its env next, and a bad setting
+        fails there)."""
         if not isinstance(d, dict) or not {"algo_name", "env_name"} <= set(d):
             raise ValueError("run config must be an object with algo_name, env_name, algo, train, env")
-        return cls.build(d["algo_name"], d["env_name"], {k: d.get(k, {}) for k in SECTIONS})
+        return cls.build(d["algo_name"], d["env_name"], {k: d.get(k, {}) for k in SECTIONS}, build_env=build_env)

@@ -187,13 +187,14 @@ class EnvSource:
                                  f"{type(base).__name__}")
         return base
 
-    def validate(self, config: Any, *, fixed_rate_hz: float | None = None) -> dict[str, Any]:
+    def validate(self, config: Any, *, fixed_rate_hz: float | None = None, build: bool = True) -> dict[str, Any]:
         """Check an ``env`` config section for this environment; returns its validated values.
 
         A registered env or a dm_control pair is checked by its typed configuration without a
         simulator; a wrapped kind is built once (with ``fixed_rate_hz``, when given) and closed, so a bad
         keyword, a non-Box action space or a duration that is not a whole number of periods fails here,
-        before anything trains.
+        before anything trains. ``build=False`` checks the section without building (a run folder's settings,
+        validated when the run was written, whose env is built right after by whoever reads it).
         """
         if not isinstance(config, dict):
             raise ValueError(f"env must be an object of {self.name} settings, got {config!r}")
@@ -218,7 +219,8 @@ class EnvSource:
             except (TypeError, ValueError):
                 raise ValueError(f"env.{k}: a run folder records its settings as JSON, got {v!r}") from None
         wrapper = {k: v for k, v in ElasticTimeStepConfig.from_dict(wrapper, "env").to_dict().items() if k in wrapper}
-        self.make(fixed_rate_hz=fixed_rate_hz, **wrapper, **kwargs).close()
+        if build:
+            self.make(fixed_rate_hz=fixed_rate_hz, **wrapper, **kwargs).close()
         return {**wrapper, **kwargs}
 
     def make(self, *, duration_action: str = "seconds", fixed_rate_hz: float | None = None, option: Any = None,

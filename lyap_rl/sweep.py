@@ -415,7 +415,7 @@ def _run_one(run_dir: Path, rc: RunConfig, plan: EvalPlan) -> dict[str, Any]:
     if state == "done":
         return {"status": "skipped", "wall_time": 0.0}
     if state in ("new", "partial"):
-        trainer = Trainer(rc.algo_name, rc.env_name, run_dir, rc.algo, rc.train, rc.env)
+        trainer = Trainer.from_config(rc, run_dir)
         trainer.run(resume=state == "partial", overwrite=state == "new")
     def evaluated(episodes: int, actor: bool = False, **which) -> dict:
         # run_state found this folder's configuration, environment included, to be the sweep's own

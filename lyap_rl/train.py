@@ -163,6 +163,22 @@ def make_algo_env(algo: str, env_name: Any, config: SACConfig, env_kwargs: dict 
     return make_env(env_name, **ALGORITHMS[algo].env_options(config), **(env_kwargs or {}))
 
 
+class PresetReplacedWarning(UserWarning):
+    """A configuration object given for a task with a preset differs from the preset where it sets a value."""
+
+
+def _warn_preset_replaced(algo: str, source: Any, config: SACConfig) -> None:
+    """Say once which of the task's preset values a full configuration object replaced (a dataclass holds every
+    field, so its defaults cannot be told from the caller's choices)."""
+    preset = default_algo_config(algo, source)
+    lost = [f"{k}={getattr(preset, k)!r} (given {getattr(config, k)!r})" for k in preset.to_dict()
+            if getattr(preset, k) != getattr(config, k) and getattr(preset, k) != getattr(type(preset)(), k)]
+    if lost:
+        warnings.warn(f"algo_config replaces the {source.name} preset of {algo} whole: it sets {', '.join(lost)}; "
+                      f"pass a dict of the settings to change (e.g. algo_config={{'eps_coef': 0.01}}) to keep the "
+                      "preset's other values", PresetReplacedWarning, stacklevel=3)
+
+
 class NoUpdatesWarning(UserWarning):
     """A run whose budget ends before its first gradient update (``steps <= k_init``)."""
 
@@ -270,10 +286,12 @@ class Trainer:
     out_dir : str or pathlib.Path
         Run folder: config.json, metrics.csv, eval_metrics.csv, checkpoint.pt,
         best_checkpoint.pt, curves.png, TensorBoard events under tb/.
-    algo_config : SACConfig or None
-        The algorithm's configuration (:class:`~lyap_rl.config.MOSEACConfig`, ``SEACConfig``, ``CTCOConfig``,
-        ``FixedSACConfig``); None means :func:`~lyap_rl.config.default_algo_config` (dataclass defaults plus
-        the environment's preset).
+    algo_config : SACConfig, dict or None
+        The algorithm's configuration. A dict holds the settings to change, each on top of the environment's
+        preset (:func:`~lyap_rl.config.default_algo_config`: dataclass defaults, then the preset, then the
+        dict); None is the preset itself. A configuration object (:class:`~lyap_rl.config.MOSEACConfig`,
+        ``SEACConfig``, ``CTCOConfig``, ``FixedSACConfig``) is used as it is, replacing the preset whole, and a
+        :class:`PresetReplacedWarning` names the preset values it changed.
     train_config : TrainConfig or None
         The training budget and schedule; None means ``TrainConfig()``.
     env_kwargs : dict or None
@@ -292,13 +310,32 @@ class Trainer:
         self.algo = check_algo(algo)
         self.env_source = env_source(env_name)
         self.env_name = self.env_source.name  # as the run folder records it
-        self.algo_config = algo_config if algo_config is not None else default_algo_config(algo, self.env_source)
-        if not isinstance(self.algo_config, ALGO_CONFIGS[algo]):
-            raise ValueError(f"algo_config must be a {ALGO_CONFIGS[algo].__name__} for {algo!r}, "
-                             f"got {type(self.algo_config).__name__}")
+        if algo_config is None or isinstance(algo_config, dict):  # overrides, field by field, on the preset
+            algo_config = default_algo_config(algo, self.env_source, **(algo_config or {}))
+        elif not isinstance(algo_config, ALGO_CONFIGS[algo]):
+            raise ValueError(f"algo_config must be a {ALGO_CONFIGS[algo].__name__} for {algo!r} or a dict of its "
+                             f"settings, got {type(algo_config).__name__}")
+        else:
+            _warn_preset_replaced(algo, self.env_source, algo_config)
+        self.algo_config = algo_config
         self.env_kwargs = self.env_source.validate(dict(env_kwargs or {}),
                                                    fixed_rate_hz=getattr(self.algo_config, "fixed_rate_hz", None))
-        self.train_config = train_config or TrainConfig()
+        self._finish(train_config or TrainConfig(), out_dir)
+
+    @classmethod
+    def from_config(cls, run_config: RunConfig, out_dir: str | Path) -> "Trainer":
+        """The trainer of a resolved run description (:meth:`RunConfig.build` validated it, its env included):
+        nothing is resolved or built again, so the CLI, a sweep and a run folder hand one description on."""
+        self = cls.__new__(cls)
+        self.algo = run_config.algo_name
+        self.env_source = env_source(run_config.env_name)
+        self.env_name = self.env_source.name
+        self.algo_config, self.env_kwargs = run_config.algo, dict(run_config.env)
+        self._finish(run_config.train, out_dir)
+        return self
+
+    def _finish(self, train_config: TrainConfig, out_dir: str | Path) -> None:
+        self.train_config = train_config
         if self.train_config.async_env and not self.env_source.recordable:
             raise ValueError(f"train.async_env: the env {self.env_name} is a Python callable of this process, which "
                              "a worker process cannot rebuild; give a factory 'package.module:function'")
@@ -333,7 +370,7 @@ class Trainer:
                 rc.train = TrainConfig.from_dict({**rc.train.to_dict(), **train_overrides}, "train")
         except ValueError as exc:
             raise RunDirError(f"{run_dir / CONFIG}: {exc}") from None
-        return cls(rc.algo_name, rc.env_name, run_dir, rc.algo, rc.train, rc.env)
+        return cls.from_config(rc, run_dir)
 
     def _prepare_folder(self, resume: bool, overwrite: bool) -> None:
         if self.out.exists() and not self.out.is_dir():

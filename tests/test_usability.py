@@ -4,6 +4,7 @@ and an env whose output is non-finite refused before it poisons the replay buffe
 import json
 import subprocess
 import sys
+import warnings
 
 import numpy as np
 import pytest
@@ -92,3 +93,40 @@ def test_predict_takes_what_an_env_gives(tmp_path):
             assert np.array_equal(cs[i], c) and ds[i] == d
         with pytest.raises(ValueError, match=r"^obs must be the observation, got an \(obs, info\) pair"):
             policy.predict((by_hand, {}))
+
+
+def test_a_gym_run_builds_its_env_once_to_validate_and_once_per_use(tmp_path, monkeypatch):
+    """`lyap-rl train --env gym:Pendulum-v1 --config f` then its evaluation: one build to validate the settings,
+    the training and evaluation envs, and the final evaluation's env (it built seven before)."""
+    import gymnasium
+
+    from lyap_rl.cli import main
+
+    made = []
+    real = gymnasium.make
+    monkeypatch.setattr(gymnasium, "make", lambda *a, **k: made.append(a[0]) or real(*a, **k))
+    cfg = tmp_path / "c.json"
+    cfg.write_text(json.dumps({"algo": {"k_init": 100, "batch_size": 16, "hidden": [16, 16]}, "env": {"d_max": 0.25}}))
+    assert main(["train", "--algo", "seac", "--env", "gym:Pendulum-v1", "--config", str(cfg), "--steps", "300",
+                 "--out", str(tmp_path / "r"), "--no-progress", "--eval-episodes", "1"]) == 0
+    assert made == ["Pendulum-v1"] * 4
+    made.clear()
+    load_policy(tmp_path / "r").close()  # reading a run folder builds the one env the policy holds
+    assert made == ["Pendulum-v1"]
+
+
+def test_settings_change_the_preset_field_by_field_and_a_whole_object_says_what_it_replaced(tmp_path):
+    from lyap_rl import MOSEACConfig
+    from lyap_rl.config import ENV_PRESETS
+    from lyap_rl.train import PresetReplacedWarning
+
+    racing = ENV_PRESETS["racing"]["moseac"]
+    t = Trainer("moseac", "racing", tmp_path / "a", {"eps_coef": 0.02})
+    assert t.algo_config.eps_coef == 0.02 and t.algo_config.policy_average_rate == racing["policy_average_rate"]
+    with pytest.warns(PresetReplacedWarning, match=r"replaces the racing preset of moseac whole: it sets "
+                                                   r"policy_average_rate=0\.0005 \(given 0\.0\)"):
+        t = Trainer("moseac", "racing", tmp_path / "b", MOSEACConfig(eps_coef=0.01))
+    assert t.algo_config.policy_average_rate == 0.0  # used as given
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a task without a preset for the algorithm: nothing to say
+        Trainer("moseac", "point_mass", tmp_path / "c", MOSEACConfig(eps_coef=0.01))

@@ -18,7 +18,10 @@ window.MathJax = {
 if (typeof document$ !== "undefined") {
   document$.subscribe(() => {
     if (window.MathJax && MathJax.typesetPromise) {
-      MathJax.startup.output.clearCache();
+      // the SVG output keeps no per-page cache to clear (clearCache is the CHTML output's)
+      if (MathJax.startup.output && typeof MathJax.startup.output.clearCache === "function") {
+        MathJax.startup.output.clearCache();
+      }
       MathJax.typesetClear();
       MathJax.texReset();
       MathJax.typesetPromise();
