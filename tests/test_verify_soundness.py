@@ -214,6 +214,17 @@ def test_log_factors_get_no_lean(f):
     assert ev["evidence_leans"] == "none" and ev["log_factor_suspected"]
 
 
+@pytest.mark.parametrize("c, b, p, lean", [(5.0, 100.0, 0.7, "holds"), (0.1, 5000.0, 0.75, "holds"),
+                                           (1.0, 300.0, 0.3, "refuted"), (2.0, 1000.0, 1.0, "none")])
+def test_an_offset_power_law_leans_by_its_exponent(c, b, p, lean):
+    """c / (k + b)^p: its exponent against k alone drifts from p k / (k + b) towards p along the tail, which read
+    as a log factor (no lean for 5 / (k + 100)^0.7); the fitted offset takes it out."""
+    ev = check_robbins_monro(lambda k: c / (k + b) ** p).evidence
+    assert ev["fitted_offset"] == pytest.approx(b, rel=0.05)
+    assert ev["fitted_exponent"] == pytest.approx(p, abs=5e-3)
+    assert ev["evidence_leans"] == lean and not ev["log_factor_suspected"]
+
+
 @pytest.mark.parametrize("p, lean", [(0.75, "holds"), (2.0, "refuted"), (0.3, "refuted"), (1.0, "none")])
 def test_pure_power_laws_lean_by_their_exponent(p, lean):
     ev = check_robbins_monro(lambda k: (k + 1.0) ** -p).evidence

@@ -134,6 +134,30 @@ def _exact(schedule: StepSize) -> tuple[bool, bool, dict, str]:
     raise TypeError(f"no exact rule for {type(schedule).__name__}")
 
 
+def _fit_offset(k: np.ndarray, log_a: np.ndarray) -> float:
+    """The ``b >= 0`` for which ``log a`` is most nearly a straight line in ``log(k + b)`` (least squares), searched
+    from 0 to ten times the tail's first index (a bounded scalar search on ``log b`` after a coarse grid)."""
+    from scipy.optimize import minimize_scalar
+
+    def ssr(b: float) -> float:
+        x = np.log(k + b)
+        coef = np.polyfit(x, log_a, 1)
+        return float(np.sum((np.polyval(coef, x) - log_a) ** 2))
+
+    if len(k) < 3:
+        return 0.0
+    grid = np.concatenate([[0.0], k[0] * np.logspace(-3, 1, 41)])
+    errs = [ssr(b) for b in grid]
+    best = int(np.argmin(errs))
+    if best == 0 or errs[0] <= 1e-20 * len(k):  # already a straight line in log k (a constant, a pure power law)
+        return 0.0
+    lo, hi = math.log(grid[max(best - 1, 1)]), math.log(grid[min(best + 1, len(grid) - 1)])
+    res = minimize_scalar(lambda lb: ssr(math.exp(lb)), bounds=(lo, hi), method="bounded",
+                          options={"xatol": 1e-6})
+    b = math.exp(res.x) if res.fun < errs[best] else float(grid[best])
+    return b if ssr(b) < errs[0] else 0.0
+
+
 def check_robbins_monro(schedule: StepSize | Callable[[int], float], *, name: str = "schedule",
                         k_max: int = 10**7) -> VerificationResult:
     """Check the Robbins-Monro conditions for ``schedule``.
@@ -146,7 +170,9 @@ def check_robbins_monro(schedule: StepSize | Callable[[int], float], *, name: st
         with the fitted decay exponent as evidence; NaN, infinite or negative step sizes are a
         ValueError). The evidence leans ("holds"/"refuted") only where a power law decides: no lean
         within ``NEAR_BOUNDARY`` of p = 1/2 or p = 1, nor when the local exponent drifts along the
-        tail (a log factor such as ``1/(k log k)``, which a fitted exponent misjudges).
+        tail (a log factor such as ``1/(k log k)``, which a fitted exponent misjudges). The fit is of
+        ``log a_k = log c - p log(k + b)`` with the offset ``b >= 0`` fitted too (``c / (k + b)^p``, a standard
+        step size, is a pure power law in ``k + b``; its exponent against ``k`` alone drifts).
     name
         Label in the result.
     k_max
@@ -169,13 +195,17 @@ def check_robbins_monro(schedule: StepSize | Callable[[int], float], *, name: st
     if np.any(~np.isfinite(a)) or np.any(a < 0):
         raise ValueError(f"{name}: step sizes must be finite and >= 0")
     if np.all(a == 0):
-        p_hat, drift = float("inf"), 0.0
+        p_hat, drift, offset = float("inf"), 0.0, 0.0
     else:
         pos = a > 0
-        lk, la = np.log(ks[pos]), np.log(a[pos])
+        kp, la = ks[pos].astype(np.float64), np.log(a[pos])
+        # an offset, c (k + b)^-p (a standard step size), bends log a against log k: its local exponent
+        # p k / (k + b) rises towards p. Fit b too, so that only a log factor is left to drift
+        offset = _fit_offset(kp, la)
+        lk = np.log(kp + offset)
         p_hat = float(-np.polyfit(lk, la, 1)[0])
         # a log factor (1/(k log k), 1/(k log^2 k)) shows as a local exponent that drifts along the tail:
-        # d log a / d log k = p + q / log k; a pure power law's local exponent is constant
+        # d log a / d log k = p + q / log k falls, which no offset b >= 0 (it makes the exponent rise) can absorb
         half = len(lk) // 2
         drift = float(-np.polyfit(lk[:half], la[:half], 1)[0] + np.polyfit(lk[half:], la[half:], 1)[0]) \
             if half >= 2 else 0.0
@@ -190,7 +220,7 @@ def check_robbins_monro(schedule: StepSize | Callable[[int], float], *, name: st
         claim_id=f"robbins-monro:{name}", statement=STATEMENT, status="inconclusive",
         margin=float("nan"), method="numerical tail analysis of a black-box callable (no proof possible)",
         n_checked=len(ks), runtime=time.perf_counter() - t0,
-        evidence={"fitted_exponent": p_hat, "evidence_leans": lean, "near_boundary": near,
+        evidence={"fitted_exponent": p_hat, "fitted_offset": offset, "evidence_leans": lean, "near_boundary": near,
                   "local_exponent_drift": drift, "log_factor_suspected": log_factor,
                   "k_range": [int(ks[0]), int(ks[-1])]})
 
