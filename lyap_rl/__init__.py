@@ -9,11 +9,11 @@ the testbeds of :mod:`lyap_rl.envs` or on any Gymnasium or dm_control task (:mod
 from . import rewards, schedules
 from .algos import CTCO, MOSEAC, SAC, SEAC
 from .config import CTCOConfig, FixedSACConfig, MOSEACConfig, SACConfig, SEACConfig, TrainConfig
-from .policy import Policy, load_policy
+from .policy import Policy, evaluate_policy, load_policy
 from .schedules import AlphaMSchedule
 from .train import Trainer, TrainResult
 
 __version__ = "0.1.0"
 
 __all__ = ["CTCO", "CTCOConfig", "MOSEAC", "SAC", "SEAC", "AlphaMSchedule", "FixedSACConfig", "MOSEACConfig", "SACConfig", "SEACConfig",
-           "Policy", "TrainConfig", "load_policy", "TrainResult", "Trainer", "rewards", "schedules"]
+           "Policy", "TrainConfig", "evaluate_policy", "load_policy", "TrainResult", "Trainer", "rewards", "schedules"]

@@ -24,11 +24,14 @@ what the elastic env executed in training::
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .durations import DurationSpec
+
+if TYPE_CHECKING:
+    from .evaluate import EvalResult
 
 
 class Policy:
@@ -147,6 +150,11 @@ class Policy:
         space = self.env.action_space
         return np.clip(control, space.low[:len(control)], space.high[:len(control)]), duration
 
+    def rollout(self, env: Any, episodes: int = 1, seed: int = 0) -> "EvalResult":
+        """Run the deterministic policy on ``env``, the raw task the user holds, executing each hold in the
+        env's own steps; see :func:`evaluate_policy`."""
+        return evaluate_policy(self, env, episodes, seed)
+
     def close(self) -> None:
         """Free the environment."""
         self.env.close()
@@ -156,6 +164,94 @@ class Policy:
 
     def __exit__(self, *exc: Any) -> None:
         self.close()
+
+
+def _steps_per_hold(duration: float, step: float, what: str) -> int:
+    k = duration / step
+    if abs(k - round(k)) > 1e-6 or round(k) < 1:
+        raise ValueError(f"env: the run's hold of {duration:g} s is {k:g} of this env's {what} of {step:g} s; its holds "
+                         "cannot be replayed on it (use the run's own env, policy.env)")
+    return int(round(k))
+
+
+def evaluate_policy(policy: Policy, env: Any, episodes: int = 1, seed: int = 0) -> "EvalResult":
+    """Run ``policy`` (deterministic) for ``episodes`` episodes on ``env``, the raw task: a Gymnasium env (the
+    run's base env, e.g. ``gymnasium.make("Pendulum-v1")``) or a dm_control environment (``suite.load(...)``).
+
+    Each decision's control is held for its duration in the env's own steps: ``round(D / dt)`` steps of a
+    Gymnasium env's ``dt``; for dm_control, control steps of ``env.control_timestep()`` (a run whose holds are
+    not whole control steps is refused in one line: its holds were physics steps of the suite's physics).
+    A CTCO decision applies its per-base-step controls in turn.
+
+    Parameters
+    ----------
+    policy
+        A :class:`Policy` (:func:`load_policy`).
+    env
+        The raw task.
+    episodes
+        Episodes to run, >= 1.
+    seed
+        A Gymnasium env's episode ``j`` is reset with ``episode_seed(seed, "eval", j)``; a dm_control env keeps
+        its own random state (seed it when you load it: ``task_kwargs={"random": seed}``).
+
+    Returns
+    -------
+    EvalResult
+        Per episode: the return (the env's rewards summed over its steps: dm_control's per control step), the
+        decisions, the simulated seconds, and success where the env reports one (``info["is_success"]`` or
+        ``info["success"]``).
+
+    Examples
+    --------
+    >>> import gymnasium as gym
+    >>> result = load_policy("runs/moseac-gym_Pendulum-v1-s0").rollout(gym.make("Pendulum-v1"), 5)  # doctest: +SKIP
+    >>> result.summary()["mean_return"]  # doctest: +SKIP
+    """
+    from .evaluate import EpisodeStats, EvalResult
+    from .seeding import episode_seed
+
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise ValueError(f"episodes must be an integer >= 1, got {episodes!r}")
+    dm = hasattr(env, "action_spec") and hasattr(env, "control_timestep")
+    if not dm and not (hasattr(env, "step") and hasattr(env, "reset")):
+        raise ValueError(f"env must be a Gymnasium env or a dm_control environment, got {type(env).__name__}")
+    step = float(env.control_timestep()) if dm else float(getattr(env.unwrapped, "dt", float("nan")))
+    if not np.isfinite(step):
+        raise ValueError("env: a Gymnasium env with no dt (env.unwrapped.dt) cannot replay holds in seconds")
+    what = "control steps" if dm else "steps"
+    out = []
+    for j in range(episodes):
+        if dm:
+            ts = env.reset()
+            obs, done = ts.observation, False
+        else:
+            obs, info = env.reset(seed=episode_seed(seed, "eval", j))
+            done = False
+        ret, decisions, t, success = 0.0, 0, 0.0, False
+        while not done:
+            control, duration = policy.predict(obs)
+            k = _steps_per_hold(float(duration), step, what)
+            rows = control if control.ndim == 2 else np.repeat(control[None, :], k, axis=0)
+            if len(rows) != k:  # CTCO: a control per base step of the run, finer than this env's step
+                raise ValueError(f"env: the run's option changes its control every {duration / len(rows):g} s, "
+                                 f"finer than this env's {what} of {step:g} s; replay it on policy.env")
+            decisions += 1
+            for u in rows:
+                if dm:
+                    ts = env.step(u)
+                    ret += float(ts.reward or 0.0)
+                    obs, done = ts.observation, ts.last()
+                else:
+                    obs, r, term, trunc, info = env.step(u.astype(np.float32))
+                    ret += float(r)
+                    done = term or trunc
+                    success = bool(info.get("is_success", info.get("success", success)))
+                t += step
+                if done:
+                    break
+        out.append(EpisodeStats(ret, decisions, t, success, float("nan"), t if success else float("nan")))
+    return EvalResult(out)
 
 
 def load_policy(run_dir: str | Path, best: bool = False, trust_code: bool = False) -> Policy:

@@ -130,3 +130,41 @@ def test_settings_change_the_preset_field_by_field_and_a_whole_object_says_what_
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # a task without a preset for the algorithm: nothing to say
         Trainer("moseac", "point_mass", tmp_path / "c", MOSEACConfig(eps_coef=0.01))
+
+
+def test_a_policy_runs_on_the_raw_task_the_user_holds(tmp_path):
+    """Policy.rollout on gymnasium.make("Pendulum-v1") gives what the library's elastic env gave on the same episode
+    seeds, return for return (two independent paths: the wrapper's hold and the loop here); on a dm_control suite
+    env a run whose holds are not whole control steps is refused in one line."""
+    import gymnasium as gym
+    from dm_control import suite
+
+    from lyap_rl import evaluate_policy
+    from lyap_rl.evaluate import evaluate
+
+    Trainer("seac", "gym:Pendulum-v1", tmp_path / "p", SEACConfig(k_init=50, **SMALL),
+            TrainConfig(steps=150, eval_every=0, eval_episodes=1, progress=False), env_kwargs={"d_max": 0.25}).run()
+    with load_policy(tmp_path / "p") as policy:
+        raw = gym.make("Pendulum-v1")
+        mine = policy.rollout(raw, episodes=2, seed=7)
+        ours = evaluate(policy.agent, policy.env, 2, 7)
+        for a, b in zip(mine.episodes, ours.episodes):
+            assert a.ret == pytest.approx(b.ret, rel=1e-12) and a.energy == b.energy
+            assert a.sim_time == pytest.approx(b.sim_time)
+        with pytest.raises(ValueError, match="episodes must be an integer >= 1"):
+            evaluate_policy(policy, raw, 0)
+    Trainer("seac", "dmc:walker-stand", tmp_path / "w", SEACConfig(k_init=10, **SMALL),
+            TrainConfig(steps=20, eval_every=0, eval_episodes=1, progress=False),
+            env_kwargs={"d_min": 0.0075, "d_max": 0.0175, "time_limit": 1.0}).run()
+    with load_policy(tmp_path / "w") as policy:
+        with pytest.raises(ValueError, match=r"^env: the run's hold of .* s is .* of this env's control steps of "
+                                             r"0.025 s; its holds cannot be replayed"):
+            policy.rollout(suite.load("walker", "stand", task_kwargs={"random": 0}))
+    Trainer("seac", "dmc:cartpole-balance", tmp_path / "c", SEACConfig(k_init=10, **SMALL),
+            TrainConfig(steps=20, eval_every=0, eval_episodes=1, progress=False),
+            env_kwargs={"d_max": 0.1, "time_limit": 1.0}).run()
+    with load_policy(tmp_path / "c") as policy:  # physics and control steps are both 0.01 s: its holds replay
+        env = suite.load("cartpole", "balance", task_kwargs={"random": 0, "time_limit": 1.0})
+        (ep,) = policy.rollout(env).episodes
+        # dm_control's own scale: a reward in [0, 1] per control step of the 1 s episode
+        assert ep.sim_time == pytest.approx(1.0) and 0 < ep.energy <= 100 and 0 <= ep.ret <= 100
