@@ -7,6 +7,7 @@ nav:
   - Concepts: concepts.md
   - Using lyap_rl: usage.md
   - Your own task: own-tasks.md
+  - Architecture: architecture.md
   - Algorithms:
       - Overview and defaults: algorithms/index.md
       - MOSEAC: algorithms/moseac.md
