@@ -168,3 +168,15 @@ def test_a_policy_runs_on_the_raw_task_the_user_holds(tmp_path):
         (ep,) = policy.rollout(env).episodes
         # dm_control's own scale: a reward in [0, 1] per control step of the 1 s episode
         assert ep.sim_time == pytest.approx(1.0) and 0 < ep.energy <= 100 and 0 <= ep.ret <= 100
+
+
+def test_evaluate_leads_with_the_return_and_states_success_only_where_there_is_one(tmp_path, capsys):
+    from lyap_rl.cli import main
+
+    Trainer("seac", "gym:Pendulum-v1", tmp_path / "p", SEACConfig(k_init=20, **SMALL),
+            TrainConfig(steps=40, eval_every=0, eval_episodes=1, progress=False), env_kwargs={"d_max": 0.25}).run()
+    assert main(["evaluate", str(tmp_path / "p"), "--episodes", "2"]) == 0
+    last = capsys.readouterr().out.strip().splitlines()[-1]
+    rets = [e["ret"] for e in json.loads((tmp_path / "p" / "eval.json").read_text())["episodes"]]
+    assert last.startswith(f"return {np.mean(rets):.3f} (sd {np.std(rets, ddof=1):.3f} over 2 episodes)")
+    assert "(no episode succeeded)" in last and "energy/success" not in last
