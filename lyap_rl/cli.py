@@ -105,9 +105,11 @@ def _evaluate(run_dir: str | Path, episodes: int, best: bool = False, trust_code
             for i, e in enumerate(res.episodes)]
     print(format_table(rows, ["episode", "return", "energy", "sim_time", "success", "success_time", "progress"]))
     s = res.summary()
-    sd = float(np.std([e.ret for e in res.episodes], ddof=1)) if len(res.episodes) > 1 else math.nan
-    line = (f"return {_fmt(s['mean_return'])} (sd {_fmt(sd)} over {s['episodes']} episodes)  decisions/episode "
-            f"{_fmt(s['mean_energy'])}  time {_fmt(s['mean_sim_time'])} s")
+    n = s["episodes"]
+    spread = (f"sd {_fmt(float(np.std([e.ret for e in res.episodes], ddof=1)))} over {n} episodes" if n > 1
+              else "1 episode")
+    line = (f"return {_fmt(s['mean_return'])} ({spread})  decisions/episode {_fmt(s['mean_energy'])}  "
+            f"time {_fmt(s['mean_sim_time'])} s")
     if res.successes():  # a task read by its goal as well; one without a success is read by its return alone
         line += (f"  success {s['success_rate'] * 100:.0f}%  energy/success {_fmt(s['energy_per_success'])}  "
                  f"time/success {_fmt(s['time_per_success'])} s")
