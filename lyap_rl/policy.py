@@ -87,8 +87,7 @@ class Policy:
         return x
 
     def _is_batch(self, obs: Any) -> bool:
-        a = obs if isinstance(obs, np.ndarray) else None
-        return a is not None and a.ndim == 2 and a.shape[1] == self._obs_dim
+        return isinstance(obs, np.ndarray) and obs.ndim == 2 and obs.shape[1] == self._obs_dim
 
     def act(self, obs: Any, deterministic: bool = True) -> np.ndarray:
         """The action of the library's elastic env (``self.env``): the control(s), then the duration in s.
@@ -97,7 +96,8 @@ class Policy:
             return np.stack([self.act(o, deterministic) for o in obs])
         return self.agent.act(self._observation(obs), deterministic)
 
-    def predict(self, obs: Any, deterministic: bool = True):
+    def predict(self, obs: Any, deterministic: bool = True
+                ) -> tuple[np.ndarray | list[np.ndarray], float | np.ndarray]:
         """The control to apply and how long to hold it (s) for observation ``obs``.
 
         Parameters
@@ -169,8 +169,8 @@ class Policy:
 def _steps_per_hold(duration: float, step: float, what: str) -> int:
     k = duration / step
     if abs(k - round(k)) > 1e-6 or round(k) < 1:
-        raise ValueError(f"env: the run's hold of {duration:g} s is {k:g} of this env's {what} of {step:g} s; its holds "
-                         "cannot be replayed on it (use the run's own env, policy.env)")
+        raise ValueError(f"env: the run's hold of {duration:g} s is {k:g} of this env's {what} of {step:g} s; "
+                         "its holds cannot be replayed on it (use the run's own env, policy.env)")
     return int(round(k))
 
 

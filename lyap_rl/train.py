@@ -30,7 +30,7 @@ from .algos import ALGORITHMS, NonFiniteLossError
 from .algos.sac_core import LOSS_NAMES
 from .algos.agent import Agent, TrainedActor
 from .checkpoint import BEST, CHECKPOINT, CheckpointError, CheckpointManager, load, save_atomic
-from .config import ALGO_CONFIGS, RunConfig, SACConfig, TrainConfig, check_algo, default_algo_config
+from .config import ALGO_CONFIGS, ENV_PRESETS, RunConfig, SACConfig, TrainConfig, check_algo, default_algo_config
 from .env_worker import EnvWorker
 from .environments import env_durations, env_source, make_env
 from .provenance import provenance_entry
@@ -171,8 +171,9 @@ def _warn_preset_replaced(algo: str, source: Any, config: SACConfig) -> None:
     """Say once which of the task's preset values a full configuration object replaced (a dataclass holds every
     field, so its defaults cannot be told from the caller's choices)."""
     preset = default_algo_config(algo, source)
-    lost = [f"{k}={getattr(preset, k)!r} (given {getattr(config, k)!r})" for k in preset.to_dict()
-            if getattr(preset, k) != getattr(config, k) and getattr(preset, k) != getattr(type(preset)(), k)]
+    # the fields the task's preset sets, from the one preset table
+    lost = [f"{k}={getattr(preset, k)!r} (given {getattr(config, k)!r})"
+            for k in ENV_PRESETS.get(source.preset, {}).get(algo, {}) if getattr(preset, k) != getattr(config, k)]
     if lost:
         warnings.warn(f"algo_config replaces the {source.name} preset of {algo} whole: it sets {', '.join(lost)}; "
                       f"pass a dict of the settings to change (e.g. algo_config={{'eps_coef': 0.01}}) to keep the "
