@@ -376,6 +376,16 @@ ALGO_CONFIGS: dict[str, type[SACConfig]] = {"moseac": MOSEACConfig, "seac": SEAC
                                              "sac": FixedSACConfig}
 
 
+# The field's standard SAC settings where the library's defaults (chosen on the racing task) differ from them
+# (Stable-Baselines3's SAC, Haarnoja et al. 2018; REFERENCE.md "Standard SAC settings"): the temperature
+# starts at 1.0 and is tuned, the critics regress with the squared error (a Huber loss with delta 1 caps the
+# critic's gradient when returns are in the hundreds), a replay buffer of 1e6, 1,000 decisions of warm-up
+# (RL Zoo's MuJoCo value is 10,000, SB3's default 100). They are exactly the lyap_rl side of the parity study
+# against Stable-Baselines3 (examples/benchmarks/parity_sb3.py, docs/results/parity.md; a test binds the two);
+# the width stays the library's 64x64.
+STANDARD_SAC: dict[str, Any] = {"init_temperature": 1.0, "critic_loss": "mse", "buffer_size": 1_000_000,
+                                "k_init": 1000}
+
 # Per-environment recommended overrides, applied on top of the dataclass
 # defaults when no configuration is given (documented in docs/studies/stability.md).
 # lr (k0 / (k + k0))^p over updates k: the actor's rate falls to about 0.15x and the critic's to 0.32x by 60k decisions
@@ -388,9 +398,13 @@ ENV_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
                "seac": {"critic_layer_norm": True, **_DECAY}, "sac": {"critic_layer_norm": True}},
     # the point mass's time quantum is 0.05 s: re-evaluate the option's control every quantum
     "point_mass": {"ctco": {"option_substep": 1}},
-    # a task made elastic by ElasticTimeStep (a Gymnasium id, a factory): its quantum is the base env's period,
-    # a control step already, so the option's control is re-evaluated at every base step
-    "elastic_time_step": {"ctco": {"option_substep": 1}},
+    # a task made elastic by ElasticTimeStep (a Gymnasium id, a factory): the field's standard SAC settings for
+    # the shared learner (docs/results/parity.md); its quantum is the base env's period, a control step already,
+    # so the option's control is re-evaluated at every base step
+    "elastic_time_step": {"moseac": {**STANDARD_SAC}, "seac": {**STANDARD_SAC}, "sac": {**STANDARD_SAC},
+                          "ctco": {**STANDARD_SAC, "option_substep": 1}},
+    # a dm_control suite task (dmc:DOMAIN-TASK): the same standard settings
+    "dm_control": {a: {**STANDARD_SAC} for a in ("moseac", "seac", "sac", "ctco")},
 }
 
 

@@ -123,6 +123,7 @@ GYM, DMC, CALLABLE = "gym:", "dmc:", "callable:"
 SOURCE_KINDS = ("registered", "gym", "dmc", "factory", "callable")
 # ENV_PRESETS key of every task made elastic by ElasticTimeStep (a Gymnasium id, a factory, a callable)
 WRAPPED = "elastic_time_step"
+DM_CONTROL = "dm_control"  # ENV_PRESETS key of every dm_control suite task (dmc:DOMAIN-TASK)
 _CALLABLES: dict[str, Callable[..., gym.Env]] = {}  # this process's unrecordable callables, by their names
 _CALLABLE_IDS = itertools.count()
 _NAMING = ("a registered name (" + ", ".join(ENV_NAMES) + "), 'gym:ID' (a Gymnasium id), 'dmc:DOMAIN-TASK' "
@@ -156,7 +157,7 @@ class EnvSource:
     @property
     def preset(self) -> str:
         """The :data:`lyap_rl.config.ENV_PRESETS` key of its algorithm defaults."""
-        return self.target if self.kind == "registered" else (WRAPPED if self.kind != "dmc" else "")
+        return self.target if self.kind == "registered" else (WRAPPED if self.kind != "dmc" else DM_CONTROL)
 
     def _split(self, config: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
         from .envs.wrapper import WRAPPER_KEYS

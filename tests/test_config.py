@@ -103,13 +103,25 @@ def test_a_bound_set_by_another_parameter_names_both(kwargs, names):
 def test_defaults_table_reads_each_layer():
     from lyap_rl.defaults import defaults_table
 
-    rows = {line.split(" | ")[0].strip("| `").split("`")[0]: line.split(" | ") for line in
-            defaults_table("moseac").splitlines()[2:]}
-    # default, racing preset, paper preset: eps_coef's three layers, each from its own place in the code
-    assert rows["eps_coef"][1:] == [str(MOSEACConfig().eps_coef), "0.01", "0.02 |"]
-    assert rows["hidden"][1:] == ["(64, 64)", "", "(256, 256) |"]
-    ctco = defaults_table("ctco")
-    assert "`gamma` (not used)" in ctco and "| `option_substep` | 5 |  | 1 | 1 |" in ctco
+    def cells(algo):
+        lines = defaults_table(algo).splitlines()
+        header = [c.strip() for c in lines[0].strip("|").split("|")]
+        return {r[0].strip("` ").split("`")[0]: dict(zip(header[1:], r[1:])) for r in
+                ([c.strip() for c in line.strip("|").split("|")] for line in lines[2:])}
+
+    rows = cells("moseac")
+    # default, racing preset, wrapped-task presets, paper preset: each from its own place in the code
+    assert rows["eps_coef"] == {"default": str(MOSEACConfig().eps_coef), "`racing` preset": "0.01",
+                                "`elastic_time_step` preset": "", "`dm_control` preset": "",
+                                "`--preset paper`": "0.02"}
+    assert rows["hidden"]["default"] == "(64, 64)" and rows["hidden"]["`--preset paper`"] == "(256, 256)"
+    assert rows["critic_loss"] == {"default": "huber", "`racing` preset": "", "`elastic_time_step` preset": "mse",
+                                   "`dm_control` preset": "mse", "`--preset paper`": "mse"}
+    ctco = cells("ctco")
+    assert "gamma" in ctco and "`gamma` (not used)" in defaults_table("ctco")
+    assert ctco["option_substep"] == {"default": "5", "`racing` preset": "", "`point_mass` preset": "1",
+                                      "`elastic_time_step` preset": "1", "`dm_control` preset": "",
+                                      "`--preset paper`": ""}
     with pytest.raises(ValueError, match="algo must be one of"):
         defaults_table("ppo")
 

@@ -45,3 +45,20 @@ def test_both_learners_on_the_same_episodes_and_the_summary(parity, tmp_path):
     assert (cell["task"], cell["width"], cell["verdict"]) == ("hopper", 64, "too few seeds")
     assert cell["final_returns"] == {impl: [float(np.mean(r["curve"][-1]["returns"]))] for impl, r in recs.items()}
     assert "(n=1)" in parity.table(summary)
+
+
+@pytest.mark.parametrize("task", ["hopper", "halfcheetah", "reacher"])
+def test_the_wrapped_task_preset_is_the_studys_configuration(parity, task):
+    """The library's default on a wrapped or dm_control task is, setting for setting, what the parity study
+    trained (at its 64x64 width and the task's rate), so its records are evidence about the default."""
+    from lyap_rl.config import default_algo_config
+
+    t = parity.TASKS[task]
+    assert default_algo_config("sac", t.env, fixed_rate_hz=t.rate_hz) == parity.lyap_rl_config(t, 64)
+    # every method's shared learner starts from the same settings
+    for algo in ("moseac", "seac", "ctco"):
+        c = default_algo_config(algo, t.env)
+        assert (c.init_temperature, c.critic_loss, c.buffer_size, c.k_init, c.hidden) == (1.0, "mse", 10**6, 1000,
+                                                                                          (64, 64))
+    # the racing task keeps its own preset
+    assert default_algo_config("sac", "racing").critic_loss == "huber"

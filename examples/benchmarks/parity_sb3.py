@@ -39,9 +39,12 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from lyap_rl import FixedSACConfig
 
 OUT = Path(__file__).resolve().parents[1] / "results" / "parity"
 EVAL_SEEDS = tuple(range(1000, 1010))
@@ -89,16 +92,23 @@ def make(task: Task) -> Any:
     return make_env(task.env, fixed_rate_hz=task.rate_hz)
 
 
-def train_lyap_rl(task: Task, width: int, seed: int, steps: int, every: int) -> dict[str, Any]:
-    from lyap_rl import FixedSACConfig, TrainConfig, Trainer
-    from lyap_rl.train import load_agent
+def lyap_rl_config(task: Task, width: int) -> FixedSACConfig:
+    """lyap_rl's side of the study: SB3's settings (``HYPER``) spelled in the library's configuration."""
+    from lyap_rl import FixedSACConfig
 
-    cfg = FixedSACConfig(hidden=(width, width), actor_lr=HYPER["learning_rate"], critic_lr=HYPER["learning_rate"],
+    return FixedSACConfig(hidden=(width, width), actor_lr=HYPER["learning_rate"], critic_lr=HYPER["learning_rate"],
                          temperature_lr=HYPER["learning_rate"], batch_size=HYPER["batch_size"],
                          buffer_size=HYPER["buffer_size"], gamma=HYPER["gamma"], tau=HYPER["tau"],
                          k_init=HYPER["learning_starts"], init_temperature=HYPER["init_temperature"],
                          temperature="auto", utd=1.0, critic_loss="mse", critic_layer_norm=False,
                          fixed_rate_hz=task.rate_hz)
+
+
+def train_lyap_rl(task: Task, width: int, seed: int, steps: int, every: int) -> dict[str, Any]:
+    from lyap_rl import TrainConfig, Trainer
+    from lyap_rl.train import load_agent
+
+    cfg = lyap_rl_config(task, width)
     marks = tuple(range(every, steps + 1, every))
     with tempfile.TemporaryDirectory() as tmp:
         run = Path(tmp) / "run"
