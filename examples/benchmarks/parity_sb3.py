@@ -242,7 +242,9 @@ def summarise(out: Path) -> dict[str, Any]:
             "seconds_per_decision": {impl: _median(rs, "seconds_per_decision") for impl, rs in rec.items()},
             # CPU time of the one-threaded run: unaffected by what else the machine ran (records that have it)
             "cpu_seconds_per_decision": {impl: _median(rs, "cpu_seconds_per_decision") for impl, rs in rec.items()},
-            "difference": d.to_dict(), "margin": margin, "verdict": verdict,
+            # JSON has no NaN: an undefined p (too few seeds) is null, in the file and in memory alike
+            "difference": {k: (None if isinstance(v, float) and v != v else v) for k, v in d.to_dict().items()},
+            "margin": margin, "verdict": verdict,
             "curves": {impl: {"decisions": [c["decision"] for c in rs[0]["curve"]],
                               "mean_return": [[float(np.mean(c["returns"])) for c in r["curve"]] for r in rs]}
                        for impl, rs in rec.items()}})
@@ -263,7 +265,7 @@ def table(summary: dict[str, Any]) -> str:
     for c in summary["cells"]:
         d = c["difference"]
         ci = "" if d["ci"] is None else f" [{d['ci'][0]:,.0f}, {d['ci'][1]:,.0f}]"
-        p = "-" if d["p_value"] != d["p_value"] else f"{d['p_value']:.3g}"
+        p = "-" if d["p_value"] is None else f"{d['p_value']:.3g}"
         fr = {k: ", ".join(f"{x:,.0f}" for x in v) for k, v in c["final_returns"].items()}
         wall, cpu = c["seconds_per_decision"], c["cpu_seconds_per_decision"]
         lines.append(f"| {c['env']} | {c['width']}x{c['width']} | {fr['lyap_rl']} (n={d['n_x']}) | {fr['sb3']} "
