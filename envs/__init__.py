@@ -1,6 +1,6 @@
 """Elastic-time-step testbeds (installed as ``lyap_rl.envs``).
 
-Importing this package registers the Gymnasium ids (``lyap_rl.environments.ENVS``) and
+Importing this package registers the Gymnasium ids of its registry (``lyap_rl.envs.registry.ENVS``) and
 imports no simulator: the MuJoCo testbeds load on first use of their names, so the
 point mass (``lyap_rl.envs.point_mass``) works without MuJoCo.
 
@@ -17,7 +17,7 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from lyap_rl.durations import DurationSpec  # noqa: E402
-from lyap_rl.environments import register_gym_ids  # noqa: E402
+from .registry import register_gym_ids  # noqa: E402
 
 _LAZY = {
     "ElasticEnvironment": "elastic", "ElasticTask": "elastic", "SuiteConfig": "elastic", "elastic_suite": "elastic", "suite_task": "elastic",

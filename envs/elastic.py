@@ -34,9 +34,10 @@ from dm_control.rl import control
 from dm_control.suite import base
 from dm_env import specs
 
-from lyap_rl.config import ConfigBase, check_range
+from lyap_rl.configbase import ConfigBase, check_range
 from lyap_rl.durations import DurationSpec
-from lyap_rl.environments import SUITE_TASKS
+
+from .registry import SUITE_TASKS
 
 
 class ElasticTask(base.Task, abc.ABC):

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import gymnasium as gym
 import numpy as np
 
-from lyap_rl.config import ConfigBase, check_range
+from lyap_rl.configbase import ConfigBase, check_range
 from lyap_rl.durations import DurationSpec, action_bounds, parse_action
 from lyap_rl.options import OptionSpec
 

@@ -17,7 +17,7 @@ import numpy as np
 from dm_control import mujoco as dm_mujoco
 from dm_env import specs
 
-from lyap_rl.config import ConfigBase, check_range
+from lyap_rl.configbase import ConfigBase, check_range
 from lyap_rl.durations import DurationSpec
 
 from .elastic import ElasticEnvironment, ElasticTask, disable_sensors

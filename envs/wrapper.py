@@ -34,7 +34,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from lyap_rl.config import ConfigBase, check_range
+from lyap_rl.configbase import ConfigBase, check_range
 from lyap_rl.durations import DURATION_ACTIONS, DurationSpec, parse_action
 from lyap_rl.options import OptionSpec
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import ALGO_CONFIGS, NAMED_PRESETS, TrainConfig, load_config_file
+from .config import ALGORITHMS, NAMED_PRESETS, TrainConfig, load_config_file
 from .environments import ENV_NAMES
 from .runfolder import run_name
 
@@ -280,7 +280,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="lyap-rl", description=__doc__.split("\n\n")[0].replace("``", ""))
     sub = p.add_subparsers(dest="command")
     t = sub.add_parser("train", help="train an agent (default: MOSEAC on the racing task, then evaluate)")
-    t.add_argument("--algo", choices=sorted(ALGO_CONFIGS), default=None, help="algorithm (default moseac)")
+    t.add_argument("--algo", choices=sorted(ALGORITHMS), default=None, help="algorithm (default moseac)")
     t.add_argument("--env", default=None, metavar="ENV",
                    help=f"environment (default racing): {', '.join(ENV_NAMES)}, gym:ID (a Gymnasium id), "
                    "dmc:DOMAIN-TASK (a dm_control suite task) or package.module:function (a factory of a "

@@ -372,8 +372,42 @@ class TrainConfig(ConfigBase):
 
 
 
-ALGO_CONFIGS: dict[str, type[SACConfig]] = {"moseac": MOSEACConfig, "seac": SEACConfig, "ctco": CTCOConfig,
-                                             "sac": FixedSACConfig}
+@dataclass(frozen=True)
+class Algorithm:
+    """One entry of the algorithm registry :data:`ALGORITHMS`: what a name means everywhere (the CLI's
+    ``--algo``, a config file, a sweep, a run folder's ``config.json``, the report, the docs' tables).
+
+    Attributes
+    ----------
+    name
+        The name a user types (``"moseac"``).
+    config_cls
+        Its configuration dataclass.
+    agent
+        ``"module:Class"`` of its agent, imported when :attr:`agent_cls` is first read: the agents import
+        torch, the configuration does not.
+    """
+
+    name: str
+    config_cls: type[SACConfig]
+    agent: str
+
+    @property
+    def agent_cls(self) -> type:
+        """The agent class (a :class:`lyap_rl.algos.Agent` subclass whose ``config_cls`` is :attr:`config_cls`)."""
+        import importlib
+
+        module, cls = self.agent.split(":")
+        return getattr(importlib.import_module(module), cls)
+
+
+# The one algorithm registry, in the order the docs and the CLI list them.
+ALGORITHMS: dict[str, Algorithm] = {a.name: a for a in (
+    Algorithm("moseac", MOSEACConfig, "lyap_rl.algos.moseac:MOSEAC"),
+    Algorithm("seac", SEACConfig, "lyap_rl.algos.seac:SEAC"),
+    Algorithm("ctco", CTCOConfig, "lyap_rl.algos.ctco:CTCO"),
+    Algorithm("sac", FixedSACConfig, "lyap_rl.algos.sac:SAC"),
+)}
 
 
 # The field's standard SAC settings where the library's defaults (chosen on the racing task) differ from them
@@ -426,10 +460,15 @@ NAMED_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
 
 
 def check_algo(algo: Any) -> str:
-    """``algo`` if it names an algorithm (a key of :data:`ALGO_CONFIGS`), else a one-line ValueError."""
-    if not isinstance(algo, str) or algo not in ALGO_CONFIGS:
-        raise ValueError(f"algo must be one of {sorted(ALGO_CONFIGS)}, got {algo!r}")
+    """``algo`` if it names an algorithm (a key of :data:`ALGORITHMS`), else a one-line ValueError."""
+    if not isinstance(algo, str) or algo not in ALGORITHMS:
+        raise ValueError(f"algo must be one of {sorted(ALGORITHMS)}, got {algo!r}")
     return algo
+
+
+def algorithm(algo: Any) -> Algorithm:
+    """The registry entry of ``algo`` (checked by :func:`check_algo`)."""
+    return ALGORITHMS[check_algo(algo)]
 
 
 def default_algo_config(algo: str, env_name: Any, preset: str | None = None, **overrides: Any) -> SACConfig:
@@ -443,7 +482,7 @@ def default_algo_config(algo: str, env_name: Any, preset: str | None = None, **o
         raise ValueError(f"preset must be one of {sorted(NAMED_PRESETS)} or None, got {preset!r}")
     named = NAMED_PRESETS[preset][algo] if preset is not None else {}
     env_preset = ENV_PRESETS.get(env_source(env_name).preset, {}).get(algo, {})
-    return ALGO_CONFIGS[algo].from_dict({**env_preset, **named, **overrides}, "algo")
+    return ALGORITHMS[algo].config_cls.from_dict({**env_preset, **named, **overrides}, "algo")
 
 
 SECTIONS = ("algo", "train", "env")

@@ -12,7 +12,7 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
-from .config import ALGO_CONFIGS, ENV_PRESETS, NAMED_PRESETS, TrainConfig, check_algo
+from .config import ALGORITHMS, ENV_PRESETS, NAMED_PRESETS, TrainConfig, algorithm
 
 # inherited SAC settings an algorithm does not read (its docstring says why)
 UNUSED = {"ctco": ("gamma", "discount", "dt_ref")}
@@ -35,9 +35,9 @@ def defaults_table(algo: str) -> str:
     Parameters
     ----------
     algo
-        One of :data:`~lyap_rl.config.ALGO_CONFIGS`.
+        One of :data:`~lyap_rl.config.ALGORITHMS`.
     """
-    cls = ALGO_CONFIGS[check_algo(algo)]
+    cls = algorithm(algo).config_cls
     default = cls()
     tasks = [t for t, p in ENV_PRESETS.items() if p.get(algo)]
     named = [n for n, p in NAMED_PRESETS.items() if p.get(algo)]
@@ -68,7 +68,7 @@ def train_defaults_table() -> str:
 def blocks() -> dict[tuple[str, str], str]:
     """The generated blocks of the docs, by page: ``defaults-ALGO`` on ``docs/algorithms/ALGO.md`` and
     ``defaults-train`` on ``docs/algorithms/index.md``."""
-    return {**{(f"docs/algorithms/{a}.md", f"defaults-{a}"): defaults_table(a) for a in ALGO_CONFIGS},
+    return {**{(f"docs/algorithms/{a}.md", f"defaults-{a}"): defaults_table(a) for a in ALGORITHMS},
             ("docs/algorithms/index.md", "defaults-train"): train_defaults_table()}
 
 

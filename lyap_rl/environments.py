@@ -25,7 +25,8 @@ Each :class:`EnvEntry` names a factory (``"module:callable"``, imported only whe
 built, so listing or validating registered environments needs no simulator) that returns a
 Gymnasium env whose action is the control followed, in elastic mode, by the duration, and whose
 ``env.unwrapped.durations`` is a :class:`~lyap_rl.durations.DurationSpec`. The CLI's
-registered names, :func:`make_env` and the Gymnasium registration all read :data:`ENVS`.
+registered names, :func:`make_env` and the Gymnasium registration all read :data:`ENVS`, which the
+tasks declare themselves (:mod:`lyap_rl.envs.registry`, re-exported here).
 """
 
 from __future__ import annotations
@@ -35,76 +36,15 @@ import itertools
 import json
 import math
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Callable
 
 import gymnasium as gym
 
 from .durations import DurationSpec
+from .envs.registry import ENV_NAMES, ENVS, SUITE_TASKS, EnvEntry, gym_ids, register_gym_ids  # noqa: F401
 
 
-@dataclass(frozen=True)
-class EnvEntry:
-    """One registered environment.
-
-    Attributes
-    ----------
-    name
-        Trainer / CLI name.
-    gym_id
-        Gymnasium id of the elastic variant (duration normalised to [-1, 1]).
-    factory
-        ``"module:callable"`` called as ``factory(duration_action=..., fixed_rate_hz=..., **kwargs, **config)``.
-    config
-        ``"module:Class"``: the typed configuration that validates an ``env`` config section.
-    kwargs
-        Fixed factory arguments (the suite task's name).
-    gym_kwargs
-        Extra arguments of the Gymnasium ids only.
-    fixed_rate_ids
-        Extra Gymnasium ids at a fixed control rate: ``{id: rate_hz}``.
-    mujoco
-        Whether building it needs MuJoCo.
-    """
-
-    name: str
-    gym_id: str
-    factory: str
-    config: str
-    kwargs: dict[str, Any] = field(default_factory=dict)
-    gym_kwargs: dict[str, Any] = field(default_factory=dict)
-    fixed_rate_ids: dict[str, float] = field(default_factory=dict)
-    mujoco: bool = True
-
-
-_GYM = "lyap_rl.envs.gym_adapter"
-# dm_control suite tasks made elastic by lyap_rl.envs.elastic_suite: name -> (domain, task)
-SUITE_TASKS: dict[str, tuple[str, str]] = {
-    "cartpole_swingup": ("cartpole", "swingup"), "reacher_easy": ("reacher", "easy"),
-    "reacher_hard": ("reacher", "hard"), "cheetah_run": ("cheetah", "run"),
-    "pendulum_swingup": ("pendulum", "swingup"), "walker_walk": ("walker", "walk"),
-}
-
-
-def _suite_gym_id(name: str) -> str:
-    return "lyap_rl/Elastic" + "".join(w.capitalize() for w in name.split("_")) + "-v0"
-
-
-ENVS: dict[str, EnvEntry] = {
-    e.name: e for e in [
-        EnvEntry("racing", "lyap_rl/Racing-v0", f"{_GYM}:make_racing_gym", "lyap_rl.envs.racing:RacingConfig",
-                 fixed_rate_ids={"lyap_rl/RacingFixed20Hz-v0": 20.0}),
-        EnvEntry("point_mass", "lyap_rl/ElasticPointMass-v0", "lyap_rl.envs.point_mass:PointMassEnv",
-                 "lyap_rl.envs.point_mass:PointMassConfig", gym_kwargs={"duration_action": "normalised"},
-                 mujoco=False),
-        EnvEntry("finite_smdp", "lyap_rl/FiniteSMDP-v0", "lyap_rl.verify.smdp_env:SMDPEnv",
-                 "lyap_rl.verify.smdp_env:SMDPEnvConfig", gym_kwargs={"duration_action": "normalised"},
-                 mujoco=False),
-        *(EnvEntry(name, _suite_gym_id(name), f"{_GYM}:make_suite_gym", "lyap_rl.envs.elastic:SuiteConfig",
-                   kwargs={"domain": name}) for name in SUITE_TASKS),
-    ]
-}
-ENV_NAMES = tuple(ENVS)
 
 
 def resolve(path: str) -> Any:
@@ -389,20 +329,3 @@ def make_env(name: "str | Callable | EnvSource", *, fixed_rate_hz: float | None 
 def env_durations(env: gym.Env) -> DurationSpec:
     """The :class:`DurationSpec` of an environment built by :func:`make_env`."""
     return env.unwrapped.durations
-
-
-def gym_ids() -> dict[str, tuple[str, dict[str, Any]]]:
-    """Every Gymnasium id with its entry point and keyword arguments."""
-    ids = {}
-    for e in ENVS.values():
-        ids[e.gym_id] = (e.factory, {**e.kwargs, **e.gym_kwargs})
-        for gid, hz in e.fixed_rate_ids.items():
-            ids[gid] = (e.factory, {**e.kwargs, **e.gym_kwargs, "fixed_rate_hz": hz})
-    return ids
-
-
-def register_gym_ids() -> None:
-    """Register :func:`gym_ids` with Gymnasium (idempotent)."""
-    for env_id, (entry_point, kwargs) in gym_ids().items():
-        if env_id not in gym.registry:
-            gym.register(env_id, entry_point=entry_point, kwargs=kwargs, disable_env_checker=True)

@@ -19,7 +19,6 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
-import numpy as np
 import torch
 from torch import nn
 from torch.nn import functional as F
@@ -42,37 +41,6 @@ def mlp(sizes: list[int], activation: Callable[[], nn.Module] = relu) -> nn.Sequ
         if i < len(sizes) - 2:
             layers.append(activation())
     return nn.Sequential(*layers)
-
-
-def rbf_features(tau, n: int) -> np.ndarray:
-    """Normalised Gaussian radial basis features of CTCO's option controller.
-
-    ``phi_i(tau) = exp(-(tau - c_i)^2 / (2 h)) / sum_j exp(-(tau - c_j)^2 / (2 h))`` with centres
-    ``c = linspace(-0.5/n, 1 + 0.5/n, n)`` and ``h = 0.5 ((1 + 1/n) / n)^2`` (Karimi et al. 2023,
-    eqs. 7-8, as in their code); ``tau = t / D`` is the fraction of the hold elapsed.
-
-    Parameters
-    ----------
-    tau
-        Phases, shape ``(T,)`` (any real values; the option uses [0, 1)).
-    n
-        Number of basis functions, >= 1.
-
-    Returns
-    -------
-    numpy.ndarray
-        Shape ``(T, n)``; every row sums to 1.
-    """
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-        raise ValueError(f"n must be an integer >= 1, got {n!r}")
-    t = np.asarray(tau, dtype=np.float64)
-    if t.ndim != 1 or not np.all(np.isfinite(t)):
-        raise ValueError(f"tau must be a finite 1-D array, got shape {t.shape}")
-    c = np.linspace(-0.5 / n, 1 + 0.5 / n, n)
-    h = 0.5 * ((1 + 1 / n) / n) ** 2
-    logits = -((t[:, None] - c[None, :]) ** 2) / (2 * h)
-    w = np.exp(logits - logits.max(axis=1, keepdims=True))  # shifted: the ratio is unchanged, no underflow
-    return w / w.sum(axis=1, keepdims=True)
 
 
 def float32_layer(layer: nn.Module, x: torch.Tensor) -> torch.Tensor:

@@ -3,7 +3,7 @@
 An option is a parameter vector ``z`` in [-1, 1]^z_dim and a duration ``D``. Over the hold the
 control is evaluated at control substeps of ``substep`` physics steps: segment ``k`` starts at
 ``t_k`` and applies ``a(t_k) = phi(t_k / D)^T W`` (kind ``"rbf"``; ``W`` is ``z`` scaled to the
-control bounds and reshaped to ``(ctrl_dim, n_basis)``, ``phi`` are :func:`lyap_rl.nets.rbf_features`)
+control bounds and reshaped to ``(ctrl_dim, n_basis)``, ``phi`` are :func:`rbf_features`)
 or the constant ``W`` (kind ``"hold"``, ``z_dim = ctrl_dim``, FiGAR-like). Because the features
 sum to 1, the RBF control is a convex combination of in-bounds weights and stays in bounds.
 """
@@ -16,9 +16,39 @@ from dataclasses import dataclass
 import numpy as np
 
 from .configbase import ConfigBase, check_range
-from .nets import rbf_features
 
 OPTION_KINDS = ("rbf", "hold")
+
+
+def rbf_features(tau, n: int) -> np.ndarray:
+    """Normalised Gaussian radial basis features of CTCO's option controller.
+
+    ``phi_i(tau) = exp(-(tau - c_i)^2 / (2 h)) / sum_j exp(-(tau - c_j)^2 / (2 h))`` with centres
+    ``c = linspace(-0.5/n, 1 + 0.5/n, n)`` and ``h = 0.5 ((1 + 1/n) / n)^2`` (Karimi et al. 2023,
+    eqs. 7-8, as in their code); ``tau = t / D`` is the fraction of the hold elapsed.
+
+    Parameters
+    ----------
+    tau
+        Phases, shape ``(T,)`` (any real values; the option uses [0, 1)).
+    n
+        Number of basis functions, >= 1.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(T, n)``; every row sums to 1.
+    """
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ValueError(f"n must be an integer >= 1, got {n!r}")
+    t = np.asarray(tau, dtype=np.float64)
+    if t.ndim != 1 or not np.all(np.isfinite(t)):
+        raise ValueError(f"tau must be a finite 1-D array, got shape {t.shape}")
+    c = np.linspace(-0.5 / n, 1 + 0.5 / n, n)
+    h = 0.5 * ((1 + 1 / n) / n) ** 2
+    logits = -((t[:, None] - c[None, :]) ** 2) / (2 * h)
+    w = np.exp(logits - logits.max(axis=1, keepdims=True))  # shifted: the ratio is unchanged, no underflow
+    return w / w.sum(axis=1, keepdims=True)
 
 
 @dataclass(frozen=True)

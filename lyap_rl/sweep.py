@@ -46,7 +46,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
-from .config import ALGO_CONFIGS, MAX_SEED, NAMED_PRESETS, ConfigBase, RunConfig, TrainConfig, check_range
+from .config import ALGORITHMS, MAX_SEED, NAMED_PRESETS, ConfigBase, RunConfig, TrainConfig, check_range
 from .environments import env_slug, env_source
 from .runfolder import CHECKPOINT, CONFIG, CURVES, OUTPUT_ONLY, SWEEP_EVAL, run_name, snapshot_path, without
 from .files import read_json, remove_stale_temporaries, write_json
@@ -134,7 +134,7 @@ class SweepConfig:
         for key in ("algos", "envs", "seeds"):
             if key not in d:
                 raise ValueError(f"{source}: {key} is required")
-        algos = cls._named(d["algos"], "algos", ALGO_CONFIGS, source)
+        algos = cls._named(d["algos"], "algos", {n: a.config_cls for n, a in ALGORITHMS.items()}, source)
         envs = cls._named(d["envs"], "envs", None, source)
         seeds = d["seeds"]
         if not isinstance(seeds, list) or not seeds:

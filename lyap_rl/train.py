@@ -26,11 +26,11 @@ from typing import Any, ClassVar, Sequence
 import numpy as np
 import torch
 
-from .algos import ALGORITHMS, NonFiniteLossError
+from .algos import NonFiniteLossError
 from .algos.sac_core import LOSS_NAMES
 from .algos.agent import Agent, TrainedActor
 from .checkpoint import BEST, CHECKPOINT, CheckpointError, CheckpointManager, load, save_atomic
-from .config import ALGO_CONFIGS, ENV_PRESETS, RunConfig, SACConfig, TrainConfig, check_algo, default_algo_config
+from .config import ENV_PRESETS, RunConfig, SACConfig, TrainConfig, algorithm, check_algo, default_algo_config
 from .env_worker import EnvWorker
 from .environments import env_durations, env_source, make_env
 from .provenance import provenance_entry
@@ -148,19 +148,19 @@ class _Episode:
 
 def build_agent(algo: str, env, config: SACConfig, seed: int) -> Agent:
     """Instantiate algorithm ``algo`` for ``env`` (sizes and duration bounds from the env)."""
-    check_algo(algo)
+    cls = algorithm(algo).agent_cls
     durations = env_durations(env)
     obs_dim = int(np.prod(env.observation_space.shape))
     act_dim = int(np.prod(env.action_space.shape))
     if durations.fixed_duration is None:
-        return ALGORITHMS[algo](obs_dim, act_dim - 1, (durations.d_min, durations.d_max), config, seed)
-    return ALGORITHMS[algo](obs_dim, act_dim, None, config, seed, fixed_duration=durations.fixed_duration)
+        return cls(obs_dim, act_dim - 1, (durations.d_min, durations.d_max), config, seed)
+    return cls(obs_dim, act_dim, None, config, seed, fixed_duration=durations.fixed_duration)
 
 
 def make_algo_env(algo: str, env_name: Any, config: SACConfig, env_kwargs: dict | None = None):
     """The environment ``algo`` trains on (at its fixed rate, with its options, or plain elastic); ``env_name``
     is any name of :mod:`lyap_rl.environments`, a callable or an :class:`~lyap_rl.environments.EnvSource`."""
-    return make_env(env_name, **ALGORITHMS[algo].env_options(config), **(env_kwargs or {}))
+    return make_env(env_name, **algorithm(algo).agent_cls.env_options(config), **(env_kwargs or {}))
 
 
 class PresetReplacedWarning(UserWarning):
@@ -313,8 +313,8 @@ class Trainer:
         self.env_name = self.env_source.name  # as the run folder records it
         if algo_config is None or isinstance(algo_config, dict):  # overrides, field by field, on the preset
             algo_config = default_algo_config(algo, self.env_source, **(algo_config or {}))
-        elif not isinstance(algo_config, ALGO_CONFIGS[algo]):
-            raise ValueError(f"algo_config must be a {ALGO_CONFIGS[algo].__name__} for {algo!r} or a dict of its "
+        elif not isinstance(algo_config, algorithm(algo).config_cls):
+            raise ValueError(f"algo_config must be a {algorithm(algo).config_cls.__name__} for {algo!r} or a dict of its "
                              f"settings, got {type(algo_config).__name__}")
         else:
             _warn_preset_replaced(algo, self.env_source, algo_config)

@@ -135,3 +135,26 @@ def test_one_check_of_the_algorithm_name(algo):
                  lambda: Trainer(algo, "point_mass", "unused")):
         with pytest.raises(ValueError, match=r"algo must be one of \['ctco', 'moseac', 'sac', 'seac'\]"):
             call()
+
+
+def test_one_algorithm_registry():
+    """Each name's configuration class and agent class agree, and every place that lists the algorithms reads
+    the registry (the CLI's choices, the sweep's algos, the docs' tables)."""
+    from lyap_rl.algos import Agent
+    from lyap_rl.config import ALGORITHMS, algorithm
+    from lyap_rl.defaults import blocks
+
+    assert list(ALGORITHMS) == ["moseac", "seac", "ctco", "sac"]
+    for name, entry in ALGORITHMS.items():
+        assert entry.name == name and issubclass(entry.agent_cls, Agent)
+        assert entry.agent_cls.config_cls is entry.config_cls
+        assert algorithm(name) is entry
+    assert {k[1] for k in blocks()} >= {f"defaults-{a}" for a in ALGORITHMS}
+    assert cli_algos() == sorted(ALGORITHMS)
+
+
+def cli_algos() -> list[str]:
+    from lyap_rl.cli import build_parser
+
+    train = next(a for a in build_parser()._actions if a.dest == "command").choices["train"]
+    return list(next(a for a in train._actions if a.dest == "algo").choices)

@@ -12,7 +12,7 @@ from scipy import integrate
 
 from lyap_rl import CTCO, CTCOConfig
 from lyap_rl.environments import make_env
-from lyap_rl.nets import rbf_features
+from lyap_rl.options import rbf_features
 from lyap_rl.options import OptionSpec
 from lyap_rl.rewards import ctco_option_reward
 

@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 
 from lyap_rl import MOSEACConfig, Trainer, TrainConfig
 from lyap_rl.cli import main
-from lyap_rl.config import ALGO_CONFIGS, RunConfig, SECTIONS, TrainConfig as TC
+from lyap_rl.config import ALGORITHMS, RunConfig, SECTIONS, TrainConfig as TC
 from lyap_rl.environments import ENVS, make_env, resolve
 from lyap_rl.files import atomic_write_text, dumps_json, remove_stale_temporaries
 
@@ -152,10 +152,10 @@ def _keys(cls):
 
 @st.composite
 def _config_sections(draw):
-    algo = draw(st.sampled_from(sorted(ALGO_CONFIGS)))
+    algo = draw(st.sampled_from(sorted(ALGORITHMS)))
     env = draw(st.sampled_from(["point_mass", "racing", "cartpole_swingup"]))
     env_keys = _keys(resolve(ENVS[env].config)) + ["fixed_rate_hz"]
-    keys = {"algo": _keys(ALGO_CONFIGS[algo]) + ["psy"], "train": _keys(TC) + ["stepz"], "env": env_keys + ["x"]}
+    keys = {"algo": _keys(ALGORITHMS[algo].config_cls) + ["psy"], "train": _keys(TC) + ["stepz"], "env": env_keys + ["x"]}
     sections = {}
     for name in draw(st.lists(st.sampled_from(SECTIONS + ("extra",)), unique=True, max_size=4)):
         if draw(st.integers(0, 9)) == 0:

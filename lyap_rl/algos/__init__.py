@@ -1,4 +1,6 @@
-"""Algorithms: MOSEAC, SEAC and SAC on one shared soft actor-critic update; CTCO with options."""
+"""Algorithms: MOSEAC, SEAC and SAC on one shared soft actor-critic update; CTCO with options.
+
+The registry of their names is :data:`lyap_rl.config.ALGORITHMS`."""
 
 from .agent import Agent
 from .ctco import CTCO
@@ -7,6 +9,4 @@ from .sac import SAC
 from .sac_core import NonFiniteLossError, SoftActorCritic
 from .seac import SEAC
 
-ALGORITHMS = {"moseac": MOSEAC, "seac": SEAC, "ctco": CTCO, "sac": SAC}
-
-__all__ = ["ALGORITHMS", "CTCO", "MOSEAC", "SAC", "SEAC", "Agent", "NonFiniteLossError", "SoftActorCritic"]
+__all__ = ["CTCO", "MOSEAC", "SAC", "SEAC", "Agent", "NonFiniteLossError", "SoftActorCritic"]

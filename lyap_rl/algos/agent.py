@@ -44,7 +44,6 @@ class Agent:
         Duration (s) of each decision in fixed-rate mode (for the per-second discount).
     """
 
-    name = "agent"
     config_cls: type[SACConfig] = SACConfig
     elastic_only: bool | None = None  # True: needs duration bounds; False: fixed rate only; None: either
 

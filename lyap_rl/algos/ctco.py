@@ -187,7 +187,6 @@ class CTCO(Agent):
     :meth:`env_options`, so its action is ``z`` followed by ``D``).
     """
 
-    name = "ctco"
     config_cls = CTCOConfig
     elastic_only = True
 

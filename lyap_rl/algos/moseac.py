@@ -19,7 +19,6 @@ class MOSEAC(Agent):
     collection time (the paper's behaviour).
     """
 
-    name = "moseac"
     config_cls = MOSEACConfig
     elastic_only = True
 

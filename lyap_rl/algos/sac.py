@@ -12,7 +12,6 @@ class SAC(Agent):
     Reward is the task reward; the discount modes apply with ``D = 1 / rate_hz``.
     """
 
-    name = "sac"
     config_cls = FixedSACConfig
     elastic_only = False
 

@@ -10,7 +10,6 @@ from .agent import Agent
 class SEAC(Agent):
     """Elastic SAC with reward ``w_task R_t - w_energy - w_time D``."""
 
-    name = "seac"
     config_cls = SEACConfig
     elastic_only = True
 
