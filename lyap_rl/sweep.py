@@ -37,7 +37,6 @@ the method's overrides, then its environment's; an environment without an entry 
 from __future__ import annotations
 
 import dataclasses
-import re
 import sys
 import time
 import tomllib
@@ -51,10 +50,10 @@ from .environments import env_slug, env_source
 from .runfolder import CHECKPOINT, CONFIG, CURVES, OUTPUT_ONLY, SWEEP_EVAL, run_name, snapshot_path, without
 from .files import read_json, remove_stale_temporaries, write_json
 from .locks import folder_lock
+from .methods import ACTOR, Method
 from .trust import require_trust
 
 BACKENDS = ("ray", "serial")
-_LABEL = re.compile(r"[A-Za-z0-9_.=+-]+")
 EVAL_FILE = SWEEP_EVAL
 MAX_RUNS = 1000  # a plan with more runs is refused unless forced (a typo in seeds can ask for 700k runs)
 MAX_DECISIONS = 10**9  # likewise for the total number of decisions to train
@@ -88,11 +87,6 @@ class EvalPlan(ConfigBase):
         check_range("evaluation.final_episodes", self.final_episodes, ge=1)
         check_range("evaluation.best_episodes", self.best_episodes, ge=2)
         check_range("evaluation.seed", self.seed, ge=0, le=MAX_SEED)
-
-
-def method_algo(method: str) -> str:
-    """The algorithm of a method name: ``"moseac@lr1e-4"`` -> ``"moseac"``."""
-    return method.split("@", 1)[0]
 
 
 @dataclass(frozen=True)
@@ -209,12 +203,15 @@ class SweepConfig:
         if not isinstance(value, dict) or not value:
             raise ValueError(f"{source}: {key} must be a non-empty list of names or an object name -> settings")
         for name, settings in value.items():
-            if key == "algos" and "@" in str(name):
-                label = name.split("@", 1)[1]
-                if not _LABEL.fullmatch(label):
-                    raise ValueError(f"{source}: algos: {name!r}: a variant label (after @) must be letters, digits "
-                                     "or _.=+-")
-                name = method_algo(name)
+            if key == "algos":
+                try:
+                    method = Method.parse(name)
+                except ValueError as exc:
+                    raise ValueError(f"{source}: algos: {exc}") from None
+                if method.actor:
+                    raise ValueError(f"{source}: algos: {name!r}: {ACTOR} names a report's record, not a method to "
+                                     "run; give eval_actor: true in train")
+                name = method.algo
             if allowed is None:  # envs: any environment name (a registered one, gym:ID, dmc:DOMAIN-TASK, a factory)
                 try:
                     env_source(str(name))
@@ -255,7 +252,7 @@ class SweepConfig:
             own = self.per_env.get(env, {})
             for seed in self.seeds:
                 for method, algo_cfg in self.algos.items():
-                    algo = method_algo(method)
+                    algo = Method.parse(method).algo
                     settings = {"algo": {**algo_cfg, **own.get("algos", {}).get(method, {})}, "env": env_cfg,
                                 "train": {"progress": False, **self.train, **own.get("train", {}), "seed": seed}}
                     try:

@@ -20,7 +20,8 @@ from ..stats import describe, paired_test
 from .metrics import (BOOTSTRAP_REPS, EPISODE_METRICS, FAILURE_AWARE, LOWER_IS_BETTER, METRICS_REPORTED, REFERENCE,
                       at_resolution)
 from .budget import choose_budget
-from .records import ACTOR, Report, RunRecord, code_versions, gather
+from ..methods import Method
+from .records import Report, RunRecord, code_versions, gather
 
 # -- ---------------------------------------------------------------------------------------------
 
@@ -290,7 +291,8 @@ def build_report(out: str | Path, seed: int = 0, limit: bool = True, reference: 
             m["snapshots"] = {str(n): v for n, v in snapshot_table(done, seed).items()}
             m["collapses"] = [len(collapses(r.evals)) for r in done]
             m["final_failures_at"] = failure_points(rs)
-            if algo + ACTOR in by_algo and (pair := paired_with_actor(rs, by_algo[algo + ACTOR])) is not None:
+            actor = str(Method.parse(algo).trained_actor)
+            if actor in by_algo and (pair := paired_with_actor(rs, by_algo[actor])) is not None:
                 m["paired_with_actor"] = pair
             env_out["methods"][algo] = m
         per_seed = {(which, metric): {a: _per_seed_all(rs, which, metric) for a, rs in by_algo.items()}

@@ -27,7 +27,8 @@ from typing import Any
 
 import numpy as np
 
-from .records import ACTOR, RunRecord
+from ..methods import Method
+from .records import RunRecord
 
 
 def trailing_mean(values: Sequence[float], window: int = 3) -> np.ndarray:
@@ -120,7 +121,7 @@ def choose_budget(runs: Sequence[RunRecord], env: str, grid: int = 10_000, fract
         raise ValueError(f"grid must be an integer >= 1, got {grid!r}")
     by_method: dict[str, list[RunRecord]] = {}
     for r in runs:
-        if r.env == env and r.evals and not r.method.endswith(ACTOR):  # the actor's evaluations repeat its run's
+        if r.env == env and r.evals and not Method.parse(r.method).actor:  # the actor's evaluations repeat its run's
             by_method.setdefault(r.method, []).append(r)
     if not by_method:
         raise ValueError(f"env: no run of {env!r} with evaluations among the {len(runs)} given")

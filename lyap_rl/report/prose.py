@@ -18,6 +18,7 @@ from typing import Any
 
 from scipy.stats import false_discovery_control
 
+from ..methods import Method
 from .metrics import LOWER_IS_BETTER, has_goal
 
 # the pairwise figures the reading states, in this order, with the unit each difference is in
@@ -52,7 +53,7 @@ def smallest_exact_p(n_x: int, n_y: int) -> float:
 
 
 def _fixed_rate(methods: list[str]) -> str | None:
-    fixed = [m for m in methods if m.split("@")[0].split("~")[0] == "sac"]
+    fixed = [m for m in methods if Method.parse(m).algo == "sac"]
     return fixed[0] if len(fixed) == 1 else None
 
 

@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from ..files import read_json
+from ..methods import ACTOR, Method
 from ..provenance import code_label, machine_label
 from ..runfolder import CONFIG, PROVENANCE, RECORD_FILES, SWEEP_EVAL, run_name
 from ..runlog import EVALS, EVALS_ACTOR, METRICS, read_rows
@@ -60,7 +61,6 @@ class Report:
 
 # -- loading ------------------------------------------------------------------------------------------
 
-ACTOR = "~actor"  # method suffix of the trained actor of a TrainConfig.eval_actor run (no best checkpoint)
 
 
 def _planned(out: Path) -> dict[str, str] | None:
@@ -104,7 +104,7 @@ def _load_run(d: Path, name: str, method: str | None) -> tuple[list[RunRecord], 
                          ev["best"] if ev else None,
                          {int(k): v for k, v in ev.get("snapshots", {}).items()} if ev else {}, d, limit, code, machine)]
     if ev and "final_actor" in ev:  # an eval_actor run: its trained actor, paired with the average above
-        records.append(RunRecord(name + ACTOR, method + ACTOR, algo, env, seed, metrics, actor_evals,
+        records.append(RunRecord(name + ACTOR, str(Method.parse(method).trained_actor), algo, env, seed, metrics, actor_evals,
                                  ev["final_actor"], None,
                                  {int(k): v for k, v in ev.get("snapshots_actor", {}).items()}, d, limit, code, machine))
     missing = None if ev is not None else "trained in part or not evaluated yet (no sweep_eval.json)"
