@@ -180,6 +180,11 @@ class SelfTriggeredDriver(ReferenceDriver):
         ``lambda = decay_fraction lambda_0`` of :class:`~lyap_rl.triggering.SelfTriggeredLQR`, in (0, 1).
     speed_grid
         Speeds (m/s) at which the controllers are built, increasing and > 0 (default 1, 1.5, ..., 12).
+    periodic
+        Hold for the speed-scheduled *periodic* bound instead (the longest constant hold certified for every
+        error state at that speed, :meth:`~lyap_rl.triggering.SelfTriggeredLQR.periodic_bound`, scaled like the
+        state-dependent hold): the same guarantee with no dependence on the error state, the baseline that shows
+        what state-dependent triggering buys.
     params, line, speed_scale, speed_lead
         As for :class:`ReferenceDriver`.
 
@@ -191,7 +196,8 @@ class SelfTriggeredDriver(ReferenceDriver):
     """
 
     def __init__(self, env: RacingEnvironment, params: DriverParams = DriverParams(), decay_fraction: float = 0.5,
-                 speed_grid=None, line=None, speed_scale: float = 1.0, speed_lead: float | None = None) -> None:
+                 speed_grid=None, line=None, speed_scale: float = 1.0, speed_lead: float | None = None,
+                 periodic: bool = False) -> None:
         from lyap_rl.triggering import SelfTriggeredLQR
 
         spec = env.durations
@@ -209,9 +215,19 @@ class SelfTriggeredDriver(ReferenceDriver):
                                           d_max=spec.d_max, dt=spec.physics_dt) for v in grid]
         self.gains = np.array([t.K.reshape(-1) for t in self.triggers])  # equal at every speed (above)
         self.uncertified_holds = 0
+        self.periodic = bool(periodic)
+        # tau_per(v) = tau_per(1) / v: one bound, at the grid's first speed, scaled to each grid speed
+        self.periodic_bounds = (self.triggers[0].periodic_bound() * grid[0] / grid) if self.periodic else None
 
     def _duration(self, e: np.ndarray, v: float, window: np.ndarray) -> float:
         j = int(np.searchsorted(self.speed_grid, v, side="left"))
+        if self.periodic:
+            t = self.triggers[min(j, len(self.triggers) - 1)]
+            bound = self.periodic_bounds[j] if j < len(self.triggers) else self.periodic_bounds[-1] * \
+                self.speed_grid[-1] / v
+            end = t.quantise(bound)
+            self.uncertified_holds += end < t.d_min - 1e-12
+            return float(min(max(end, t.d_min), t.d_max))
         if j < len(self.triggers):
             cert = self.triggers[j].certify(e)
             self.uncertified_holds += not cert.certified

@@ -6,7 +6,10 @@ convention), on the double integrator of the elastic point mass (LQR gain, holds
 lightly damped oscillator (natural frequency 4 rad/s, damping ratio 0.02, LQR gain, holds in [0.01, 4] s: the
 plant on which a norm-based curvature bound certified no direction), by
 :func:`lyap_rl.verify.triggering.check_sampled_data_decay`: an independent simulation of the loop, decided
-by the controller's certified curvature bound.
+by the controller's certified curvature bound. Claim 8d checks that the hold is a function of the state's
+direction alone at every scale, tiny and huge norms included (a naive norm underflows below about 1e-154 and
+once took such a state for x = 0, certifying ``d_max``), by
+:func:`lyap_rl.verify.triggering.check_scale_invariance`.
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ import numpy as np
 
 from lyap_rl.triggering import SelfTriggeredLQR
 from lyap_rl.verify import VerificationResult
-from lyap_rl.verify.triggering import check_sampled_data_decay
+from lyap_rl.verify.triggering import check_sampled_data_decay, check_scale_invariance
 
 PAPER = "(not in the paper) a certified self-triggered hold keeps the Lyapunov function under its exponential envelope"
 
@@ -44,4 +47,7 @@ def run(quick: bool = False, seed: int = 0) -> list[VerificationResult]:
         r = check_sampled_data_decay(ctrl, n_states=n, horizon=3.0, seed=seed, name=name)
         r.claim_id = cid
         out.append(r)
+    r = check_scale_invariance(tabuada(), n_states=5 if quick else 40, seed=seed, name="Tabuada's example")
+    r.claim_id = "8d"
+    out.append(r)
     return out

@@ -74,6 +74,7 @@ def _bench(script: str):
 # blocks a benchmark script writes (its PAGES: page, block, part) from its committed results
 SELF_TRIGGERED = _bench("bench_self_triggered")
 BENCH_BLOCKS = {(page, block): part for page, block, part in SELF_TRIGGERED.PAGES}
+BENCH_PROSE = {(page, block): part for page, block, part in SELF_TRIGGERED.PROSE_PAGES}
 PARITY = _bench("parity_sb3")
 PARITY_BLOCKS = set(PARITY.PAGES)
 # the defaults' tables, generated from the configuration classes
@@ -90,7 +91,7 @@ def _blocks(page: Path) -> dict[str, str]:
 def test_every_generated_block_is_bound_to_its_summary():
     found = {(str(p.relative_to(ROOT)), b) for p in [ROOT / "README.md", *(ROOT / "docs").rglob("*.md")]
              for b in _blocks(p)}
-    assert found == set(BLOCKS) | set(BENCH_BLOCKS) | set(DEFAULT_BLOCKS) | PARITY_BLOCKS
+    assert found == set(BLOCKS) | set(BENCH_BLOCKS) | set(BENCH_PROSE) | set(DEFAULT_BLOCKS) | PARITY_BLOCKS
 
 
 @pytest.mark.parametrize("page, block", sorted(DEFAULT_BLOCKS), ids=lambda x: str(x))
@@ -115,6 +116,15 @@ def test_the_defaults_pages_are_refilled_as_committed(tmp_path):
 def test_a_benchmark_block_equals_the_tables_of_its_results(page, block):
     results = json.loads((SELF_TRIGGERED.RESULTS / "results.json").read_text())
     assert _blocks(ROOT / page)[block] == SELF_TRIGGERED.tables(results, BENCH_BLOCKS[(page, block)])
+
+
+@pytest.mark.parametrize("page, block", sorted(BENCH_PROSE), ids=lambda x: str(x))
+def test_the_benchmark_sentences_are_written_from_its_results(page, block):
+    """The figures of docs/triggering.md's reading of the self-triggered benchmark (decisions, lap times, the
+    savings against 20 Hz and against the periodic hold, the share of holds above the envelope, the point
+    mass's periodic bound) are generated, not copied."""
+    results = json.loads((SELF_TRIGGERED.RESULTS / "results.json").read_text())
+    assert _blocks(ROOT / page)[block] == SELF_TRIGGERED.prose(results, BENCH_PROSE[(page, block)])
 
 
 @pytest.mark.parametrize("page, block", sorted(PARITY_BLOCKS), ids=lambda x: str(x))

@@ -164,3 +164,39 @@ def test_every_certified_hold_against_the_exact_crossing(plant):
     assert cert.certified_to >= 0.9 * true
     if cert.certified:
         assert cert.hold <= cert.certified_to + 1e-12
+
+
+def test_claim8d_holds_and_a_rule_that_misreads_tiny_norms_is_refuted():
+    """Claim 8d: the certificate of c x is that of x for c from 1e-300 to 1e300; the pre-fix rule (a naive norm
+    that underflows, read as x = 0 and certified at d_max) is refuted with the multiple that exposes it."""
+    from lyap_rl.proofs import claim8_self_triggered as c8
+    from lyap_rl.triggering import HoldCertificate
+    from lyap_rl.verify.triggering import check_scale_invariance
+
+    d = next(r for r in c8.run(quick=True) if r.claim_id == "8d")
+    assert d.status == "holds" and d.n_checked == 5 * 18
+    ctrl = c8.tabuada()
+
+    def naive(x):
+        return HoldCertificate(ctrl.d_max, ctrl.d_max, True) if np.linalg.norm(x) == 0 else ctrl.certify(x)
+
+    r = check_scale_invariance(ctrl, n_states=3, certify=naive)
+    assert r.status == "refuted" and r.counterexample["multiple"] in (1e-300, 1e-170)
+    assert r.counterexample["hold"] == 2.0 and r.counterexample["hold_of_direction"] < 2.0
+
+
+def test_the_periodic_driver_holds_the_speed_scaled_periodic_bound():
+    """SelfTriggeredDriver(periodic=True): at a grid speed the hold is the controller's own periodic bound there
+    (tau_per(v) = tau_per(1) / v, checked against the bound computed at that speed), whatever the error state."""
+    from lyap_rl.envs import make_racing
+    from lyap_rl.envs.driver import SelfTriggeredDriver
+
+    env = make_racing(seed=0)
+    drv = SelfTriggeredDriver(env, periodic=True, speed_grid=[2.0, 4.0, 8.0])
+    for j, v in enumerate(drv.speed_grid):
+        direct = drv.triggers[j].periodic_bound()
+        assert drv.periodic_bounds[j] == pytest.approx(direct, rel=1e-4) and drv.periodic_bounds[j] <= direct + 1e-4
+        holds = {drv._duration(np.array(e), v, None) for e in ([0.3, 0.0], [0.0, 0.05], [-1.0, 0.2])}
+        assert holds == {drv.triggers[j].quantise(min(drv.periodic_bounds[j], env.durations.d_max))}
+    # above the grid's top speed the bound scales down with the speed
+    assert drv._duration(np.array([0.3, 0.0]), 16.0, None) <= drv._duration(np.array([0.3, 0.0]), 8.0, None)

@@ -3,17 +3,22 @@
 Run: ``python examples/benchmarks/bench_self_triggered.py [--learners runs/point-mass]`` (about 2 minutes).
 
 - **Racing car** (seeds 0-4, the car's start noise): the reference driver at 20 Hz, with the hand rule (0.2 s on
-  straights, 0.05 s in corners) and with the speed-scheduled self-triggered hold
-  (:class:`lyap_rl.envs.driver.SelfTriggeredDriver`, decay fractions 0.5 and 0.8): lap time, decisions per lap,
+  straights, 0.05 s in corners), with the speed-scheduled self-triggered hold
+  (:class:`lyap_rl.envs.driver.SelfTriggeredDriver`, decay fractions 0.5 and 0.8) and with the speed-scheduled
+  periodic hold of the same guarantee (``periodic=True``: the longest hold certified for every error state at
+  the car's speed, the baseline of state-dependent triggering): lap time, decisions per lap,
   the share of holds the Lyapunov condition shortened below ``d_max``, and how often the measured lateral error
   rose above the model's envelope over a hold (the guarantee's assumptions checked on the simulated car).
 - **Point mass** (20 evaluation episodes from seed 12345, by :func:`lyap_rl.evaluate.evaluate`, as a trained
-  policy is evaluated): the LQR with the self-triggered hold, the same LQR at a fixed 20 Hz, and, with
+  policy is evaluated): the LQR with the self-triggered hold, the same LQR at its periodic hold (the same
+  guarantee at a constant period) and at a fixed 20 Hz, and, with
   ``--learners SWEEP_FOLDER`` (``lyap-rl sweep examples/sweeps/point-mass.json``), the four learners' final
   policies, per seed, on the same episodes.
 
 Writes ``examples/results/self-triggered/results.json`` and prints the tables (:func:`tables`); ``--fill`` also
-writes them into the README and docs pages (:data:`PAGES`; a test checks that they are still these tables).
+writes them and the sentences that carry their figures (:func:`prose`) into the README and docs pages
+(:data:`PAGES`; a test checks that they are still these tables). ``--reuse-learners`` keeps the learners' rows of
+the committed results when no sweep folder is given.
 """
 
 from __future__ import annotations
@@ -74,15 +79,17 @@ def racing(seeds=SEEDS, decays=DECAYS) -> dict:
         add("20 Hz", seed, drive_lap(make_racing(RacingConfig(fixed_rate_hz=20.0), seed=seed)))
         env = make_racing(seed=seed)
         add("hand rule", seed, drive_lap(env, ReferenceDriver(env, elastic=True)))
-        for frac in decays:
-            env = make_racing(seed=seed)
-            drv = SelfTriggeredDriver(env, decay_fraction=frac)
-            rec = _Recording(drv)
-            lap = drive_lap(env, drv)
-            holds = np.array([d for _, _, d in rec.rows])
-            add(f"self-triggered ({frac})", seed, lap,
-                {"shortened": float(np.mean(holds < env.durations.d_max - 1e-9)),
-                 "above_envelope": _envelope_exceedances(drv, rec.rows)})
+        for periodic in (False, True):
+            for frac in decays:
+                env = make_racing(seed=seed)
+                drv = SelfTriggeredDriver(env, decay_fraction=frac, periodic=periodic)
+                rec = _Recording(drv)
+                lap = drive_lap(env, drv)
+                holds = np.array([d for _, _, d in rec.rows])
+                add(f"{'periodic' if periodic else 'self-triggered'} ({frac})", seed, lap,
+                    {"shortened": float(np.mean(holds < env.durations.d_max - 1e-9)),
+                     "above_envelope": _envelope_exceedances(drv, rec.rows),
+                     "uncertified": drv.uncertified_holds})
     return out
 
 
@@ -100,11 +107,16 @@ def point_mass(episodes: int = 20, seed: int = 12345) -> dict:
             return ctrl.control(np.asarray(obs)[:2])
 
     out = {}
+    hold = ctrl.periodic_hold()
     for name, agent, e in (("self-triggered LQR (0.5)", ctrl, env),
+                           (f"LQR at its periodic hold ({hold:g} s)", Periodic(),
+                            make_env("point_mass", fixed_rate_hz=1.0 / hold)),
                            ("LQR at 20 Hz", Periodic(), make_env("point_mass", fixed_rate_hz=20.0))):
         s = evaluate(agent, e, episodes, seed).summary()
         out[name] = {k: s[k] for k in ("episodes", "success_rate", "mean_energy", "mean_return", "mean_sim_time")}
+    # the true bound (found past d_max) and the admissible period it gives (cut at d_max), reported apart
     out["periodic_bound"] = ctrl.periodic_bound()
+    out["periodic_hold"] = hold
     return out
 
 
@@ -141,7 +153,7 @@ def tables(res: dict, part: str = "all") -> str:
         racing_lines.append(f"| {name} | {k}/{n} | {_ms(r['lap_time'])} | {_ms(r['decisions'])} | {sh} | {ab} |")
     lines = ["| point mass | n | success | decisions per episode | return | time (s) |", "|---|---|---|---|---|---|"]
     for name, r in res["point_mass"].items():
-        if name == "periodic_bound":
+        if name in ("periodic_bound", "periodic_hold"):
             continue
         lines.append(f"| {name} | 1 ({r['episodes']} episodes) | {r['success_rate']:.2f} | {r['mean_energy']:.2f} "
                      f"| {r['mean_return']:.2f} | {r['mean_sim_time']:.2f} |")
@@ -155,18 +167,65 @@ def tables(res: dict, part: str = "all") -> str:
     return "\n".join(racing_lines + [""] + lines)
 
 
+def _mean(res: dict, name: str, key: str) -> float:
+    return float(np.mean(res["racing"][name][key]))
+
+
+def prose(res: dict, part: str = "racing") -> str:
+    """The sentences that carry the tables' figures (``part``: ``"racing"`` or ``"point_mass"``), written from
+    ``res`` so that no figure is copied by hand."""
+    if part == "racing":
+        st, per, hz = "self-triggered (0.5)", "periodic (0.5)", "20 Hz"
+        d = {k: _mean(res, k, "decisions") for k in (st, per, hz, "hand rule", "self-triggered (0.8)")}
+        lap = {k: _mean(res, k, "lap_time") for k in (st, per, hz)}
+        n = len(res["racing"][st]["seeds"])
+        unc = sum(sum(r.get("uncertified", [0])) for r in res["racing"].values())
+        return (f"On the car (seeds 0-{n - 1}), the certified self-triggered hold needs {d[st]:.1f} decisions per "
+                f"lap against the 20 Hz driver's {d[hz]:.0f} and the hand rule's {d['hand rule']:.1f}, for a lap "
+                f"{lap[st] - lap[hz]:.2f} s slower than at 20 Hz ({lap[st]:.2f} s against {lap[hz]:.2f} s). Against "
+                f"20 Hz the saving ({1 - d[st] / d[hz]:.0%}) is capped by the task's `d_max = 0.2 s` (no driver can "
+                "save more than 75%), so it measures the duration bound more than the triggering. The fair "
+                f"baseline, the speed-scheduled periodic hold with the same guarantee, needs {d[per]:.1f} decisions "
+                f"per lap ({lap[per]:.2f} s): state-dependent triggering saves {1 - d[st] / d[per]:.0%} of the "
+                f"decisions on top of it. The condition shortened {_mean(res, st, 'shortened'):.0%} of the "
+                f"self-triggered holds below `d_max`, at high speed; decay fractions 0.5 and 0.8 give {d[st]:.1f} and "
+                f"{d['self-triggered (0.8)']:.1f} decisions because `d_max` binds most of the time. The linear "
+                f"model's envelope is exceeded on the simulated car after {_mean(res, st, 'above_envelope'):.0%} of "
+                f"the self-triggered holds and {_mean(res, per, 'above_envelope'):.0%} of the periodic ones "
+                f"(uncertified holds over every driver and seed: {unc}).")
+    if part == "point_mass":
+        pm = res["point_mass"]
+        rows = {k: v for k, v in pm.items() if isinstance(v, dict)}
+        st = rows["self-triggered LQR (0.5)"]
+        per = next(v for k, v in rows.items() if k.startswith("LQR at its periodic hold"))
+        hz = rows["LQR at 20 Hz"]
+        return (f"On the point mass the periodic bound is {pm['periodic_bound']:.3f} s (`periodic_bound()`, "
+                f"found past the cap), above `d_max = {pm['periodic_hold']:g} s` (`periodic_hold()`), so the "
+                f"certified hold is `d_max` in every direction and the self-triggered controller "
+                f"({st['mean_energy']:.2f} decisions per episode) and the periodic one with the same guarantee "
+                f"({per['mean_energy']:.2f}) coincide; the same gain at 20 Hz needs {hz['mean_energy']:.2f}, of "
+                f"which the certified hold saves {1 - st['mean_energy'] / hz['mean_energy']:.0%}.")
+    raise ValueError(f"part must be 'racing' or 'point_mass', got {part!r}")
+
+
 ROOT = Path(__file__).resolve().parents[2]
 # where the tables go: (page, block, part)
-PAGES = (("README.md", "self-triggered-table", "all"), ("docs/triggering.md", "self-triggered-table", "all"),
+PAGES = (("README.md", "self-triggered-table", "racing"), ("docs/triggering.md", "self-triggered-table", "all"),
          ("docs/racing.md", "racing-drivers-table", "racing"))
+# where the sentences go: (page, block, part)
+PROSE_PAGES = (("docs/triggering.md", "self-triggered-car", "racing"),
+               ("docs/triggering.md", "self-triggered-point-mass", "point_mass"))
 
 
 def fill_pages(res: dict, root: Path = ROOT) -> None:
-    """Write :func:`tables` of ``res`` into the blocks of :data:`PAGES` (:func:`lyap_rl.report.fill_block`)."""
+    """Write :func:`tables` and :func:`prose` of ``res`` into the blocks of :data:`PAGES` and
+    :data:`PROSE_PAGES` (:func:`lyap_rl.report.fill_block`)."""
     from lyap_rl.report import fill_block
 
     for page, block, part in PAGES:
         fill_block(root / page, block, tables(res, part))
+    for page, block, part in PROSE_PAGES:
+        fill_block(root / page, block, prose(res, part))
 
 
 def main() -> None:
@@ -174,10 +233,14 @@ def main() -> None:
     ap.add_argument("--learners", type=Path, default=None, help="a point-mass sweep folder (its final policies)")
     ap.add_argument("--out", type=Path, default=RESULTS)
     ap.add_argument("--fill", action="store_true", help="write the tables into the README and docs pages")
+    ap.add_argument("--reuse-learners", action="store_true",
+                    help="keep the learners' rows of the committed results.json (no sweep folder needed)")
     args = ap.parse_args()
     res = {"racing": racing(), "point_mass": point_mass()}
     if args.learners is not None:
         res["learners"] = learners(args.learners)
+    elif args.reuse_learners and (args.out / "results.json").is_file():
+        res["learners"] = json.loads((args.out / "results.json").read_text()).get("learners", {})
     from lyap_rl.files import atomic_write_text
 
     args.out.mkdir(parents=True, exist_ok=True)

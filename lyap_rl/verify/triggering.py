@@ -79,3 +79,46 @@ def check_sampled_data_decay(ctrl, *, n_states: int = 50, horizon: float = 5.0, 
     return VerificationResult(f"triggering:{name}", statement, status, worst, method, n_checked, seed, None, runtime,
                               {"uncertified_holds": uncertified, "periodic_bound": bound,
                                "checked_rule": "controller" if hold is None else "given hold rule"})
+
+
+# multiples of a direction whose naive norm underflows (below ~1e-154 its square is 0) or overflows (above ~1e154)
+SCALES = (1e-300, 1e-170, 1e-100, 1e-3, 1.0, 1e3, 1e100, 1e160, 1e300)
+
+
+def check_scale_invariance(ctrl, *, n_states: int = 50, seed: int = 0, scales=SCALES,
+                           certify: Callable[[np.ndarray], object] | None = None,
+                           name: str = "self-triggered LQR") -> VerificationResult:
+    """Check that the hold is a function of the direction of ``x`` alone: ``tau(c x) = tau(x)`` for every
+    ``c != 0``, certificate flag included.
+
+    The decay condition ``x' M(s) x <= 0`` is homogeneous of degree 2 in ``x``, so the certified hold is
+    homogeneous of degree 0. For ``n_states`` random directions ``x`` and every ``c`` in ``scales`` and its
+    negative, the certificate of ``c x`` must equal that of ``x``; the refutation names the direction, the
+    multiple and both certificates. ``certify``: a rule to check instead of ``ctrl.certify`` (e.g. a planted
+    fault); it returns an object with ``hold`` and ``certified``."""
+    t0 = time.perf_counter()
+    rng = np.random.default_rng(seed)
+    rule = ctrl.certify if certify is None else certify
+    n_checked, found, worst = 0, None, 0.0
+    for i in range(n_states):
+        x = rng.normal(size=ctrl.A.shape[0])
+        ref = rule(x)
+        for c in (*scales, *(-c for c in scales)):
+            cert = rule(c * x)
+            n_checked += 1
+            gap = abs(cert.hold - ref.hold)
+            worst = max(worst, gap)
+            if gap > 1e-12 or cert.certified != ref.certified:
+                found = {"initial_state_index": i, "direction": x.tolist(), "multiple": c,
+                         "hold": cert.hold, "certified": bool(cert.certified),
+                         "hold_of_direction": ref.hold, "certified_of_direction": bool(ref.certified)}
+                break
+        if found is not None:
+            break
+    statement = (f"the hold depends on the direction of x only: tau(c x) = tau(x), certified alike, for multiples "
+                 f"c = +-{min(scales):.0e} ... +-{max(scales):.0e} ({name})")
+    method = (f"{n_states} random directions x {2 * len(scales)} multiples each, certificates compared exactly "
+              "(holds within 1e-12 s, the flag equal)")
+    status = "refuted" if found is not None else "holds"
+    return VerificationResult(f"triggering-scale:{name}", statement, status, -worst, method, n_checked, seed, found,
+                              time.perf_counter() - t0)
