@@ -17,6 +17,7 @@ prove the track drivable and give reference lap figures, not to be an agent.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import control
@@ -180,6 +181,16 @@ class SelfTriggeredDriver(ReferenceDriver):
         ``lambda = decay_fraction lambda_0`` of :class:`~lyap_rl.triggering.SelfTriggeredLQR`, in (0, 1).
     speed_grid
         Speeds (m/s) at which the controllers are built, increasing and > 0 (default 1, 1.5, ..., 12).
+    robust
+        Hold for the input-to-state-stable rule (:class:`lyap_rl.robust_hold.RobustHold`) instead: the nominal
+        hold shortened where the curvature mismatch would dominate it. In the heading channel the held
+        feed-forward leaves ``d e_psi / dt = v / L (-K e) + v (kappa_ff - kappa)``: a disturbance
+        ``E w`` with ``E = [0, v]'`` and ``w = kappa_ff - kappa`` (1/m), bounded over any hold by
+        ``disturbance_bound``. The robust envelope it certifies is distance-invariant like the nominal one.
+    disturbance_bound
+        Bound on ``|kappa_ff - kappa|`` over a hold (1/m); default :meth:`curvature_disturbance_bound`.
+    sigma
+        The robust rule's share of each hold's decrease the disturbance may take, in (0, 1).
     periodic
         Hold for the speed-scheduled *periodic* bound instead (the longest constant hold certified for every
         error state at that speed, :meth:`~lyap_rl.triggering.SelfTriggeredLQR.periodic_bound`, scaled like the
@@ -197,7 +208,8 @@ class SelfTriggeredDriver(ReferenceDriver):
 
     def __init__(self, env: RacingEnvironment, params: DriverParams = DriverParams(), decay_fraction: float = 0.5,
                  speed_grid=None, line=None, speed_scale: float = 1.0, speed_lead: float | None = None,
-                 periodic: bool = False) -> None:
+                 periodic: bool = False, robust: bool = False, disturbance_bound: float | None = None,
+                 sigma: float = 0.5) -> None:
         from lyap_rl.triggering import SelfTriggeredLQR
 
         spec = env.durations
@@ -216,11 +228,46 @@ class SelfTriggeredDriver(ReferenceDriver):
         self.gains = np.array([t.K.reshape(-1) for t in self.triggers])  # equal at every speed (above)
         self.uncertified_holds = 0
         self.periodic = bool(periodic)
+        if periodic and robust:
+            raise ValueError("periodic and robust: choose one hold rule")
+        self.disturbance_bound = self.curvature_disturbance_bound() if disturbance_bound is None \
+            else float(disturbance_bound)
+        self.robust = None
+        if robust:
+            from lyap_rl.robust_hold import RobustHold
+
+            self.robust = [RobustHold(t, [[0.0], [v]], self.disturbance_bound, sigma) for t, v in zip(self.triggers, grid)]
         # tau_per(v) = tau_per(1) / v: one bound, at the grid's first speed, scaled to each grid speed
         self.periodic_bounds = (self.triggers[0].periodic_bound() * grid[0] / grid) if self.periodic else None
 
+    def curvature_disturbance_bound(self) -> float:
+        """``max |kappa_ff - kappa|`` (1/m) over the track and every hold this driver can take: the previewed
+        mean curvature held as feed-forward at a decision against the track's curvature over the next
+        ``v d_max`` metres, for every speed of the grid (the preview window grows with the speed)."""
+        tr, k = self.track, np.asarray(self.k_ref, dtype=float)
+        n, worst = len(k), 0.0
+        csum = np.concatenate([[0.0], np.cumsum(np.concatenate([k, k, k]))])
+        for v in self.speed_grid:
+            ahead = int(round(max(v, 2.0) * self.p.preview / tr.spacing))
+            ff = (csum[np.arange(n) + ahead + 1] - csum[np.arange(n)]) / (ahead + 1)  # mean of k[i .. i + ahead]
+            reach = int(math.ceil(v * self.env.durations.d_max / tr.spacing))
+            idx = (np.arange(n)[:, None] + np.arange(reach + 1)[None, :]) % n
+            worst = max(worst, float(np.max(np.abs(ff[:, None] - k[idx]))))
+        return worst
+
     def _duration(self, e: np.ndarray, v: float, window: np.ndarray) -> float:
         j = int(np.searchsorted(self.speed_grid, v, side="left"))
+        if self.robust is not None:
+            if j < len(self.robust):
+                cert = self.robust[j].certify(e)
+                self.uncertified_holds += not cert.certified
+                return cert.hold
+            # above the grid: the top speed's robust hold at the same distance
+            top = self.triggers[-1]
+            cert = self.robust[-1].certify(e)
+            self.uncertified_holds += not cert.certified
+            end = top.quantise(cert.hold * self.speed_grid[-1] / v)
+            return float(min(max(end, top.d_min), top.d_max))
         if self.periodic:
             t = self.triggers[min(j, len(self.triggers) - 1)]
             bound = self.periodic_bounds[j] if j < len(self.triggers) else self.periodic_bounds[-1] * \

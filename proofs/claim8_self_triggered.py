@@ -16,9 +16,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from lyap_rl.robust_hold import RobustHold
 from lyap_rl.triggering import SelfTriggeredLQR
 from lyap_rl.verify import VerificationResult
-from lyap_rl.verify.triggering import check_sampled_data_decay, check_scale_invariance
+from lyap_rl.verify.triggering import check_robust_envelope, check_sampled_data_decay, check_scale_invariance
 
 PAPER = "(not in the paper) a certified self-triggered hold keeps the Lyapunov function under its exponential envelope"
 
@@ -50,4 +51,11 @@ def run(quick: bool = False, seed: int = 0) -> list[VerificationResult]:
     r = check_scale_invariance(tabuada(), n_states=5 if quick else 40, seed=seed, name="Tabuada's example")
     r.claim_id = "8d"
     out.append(r)
+    ctrl = tabuada()
+    robust = RobustHold(ctrl, ctrl.B, 0.1)
+    for cid, kind, scale in (("8e", "worst", 5.0), ("8f", "random", 5.0)):
+        r = check_robust_envelope(robust, n_states=3 if quick else 10, horizon=3.0, seed=seed, disturbance=kind,
+                                  scale=scale, name="Tabuada's example, |w| <= 0.1 on the input")
+        r.claim_id = cid
+        out.append(r)
     return out

@@ -6,9 +6,11 @@ Run: ``python examples/benchmarks/bench_self_triggered.py [--learners runs/point
   straights, 0.05 s in corners), with the speed-scheduled self-triggered hold
   (:class:`lyap_rl.envs.driver.SelfTriggeredDriver`, decay fractions 0.5 and 0.8) and with the speed-scheduled
   periodic hold of the same guarantee (``periodic=True``: the longest hold certified for every error state at
-  the car's speed, the baseline of state-dependent triggering): lap time, decisions per lap,
+  the car's speed, the baseline of state-dependent triggering) and with the input-to-state-stable rule
+  (``robust=True``, the curvature mismatch bounded from the track): lap time, decisions per lap,
   the share of holds the Lyapunov condition shortened below ``d_max``, and how often the measured lateral error
-  rose above the model's envelope over a hold (the guarantee's assumptions checked on the simulated car).
+  rose above the model's envelope over a hold (the guarantee's assumptions checked on the simulated car) and
+  above the robust (ISS) envelope with the track's curvature-mismatch bound.
 - **Point mass** (20 evaluation episodes from seed 12345, by :func:`lyap_rl.evaluate.evaluate`, as a trained
   policy is evaluated): the LQR with the self-triggered hold, the same LQR at its periodic hold (the same
   guarantee at a constant period) and at a fixed 20 Hz, and, with
@@ -60,6 +62,26 @@ def _envelope_exceedances(driver, rows) -> float:
     return float(np.mean(over)) if over else float("nan")
 
 
+def _robust_exceedances(driver, rows, w_bar: float) -> tuple[float, float]:
+    """Share of holds after which ``N_1(e_next) > e^{-lambda_1 l / 2} N_1(e) + w_bar beta_1(l)`` (the robust
+    envelope over the ``l = v D`` metres of the hold, distance-domain quantities as in
+    :func:`_envelope_exceedances`), and the smallest ``w_bar`` with no exceedance over these holds."""
+    from lyap_rl.robust_hold import disturbance_gain
+
+    t, v0 = driver.triggers[0], float(driver.speed_grid[0])
+    P1, lam1 = t.P * v0, t.decay / v0
+    span = max(v * d for _, v, d in rows) * 1.01
+    beta1 = disturbance_gain([[0.0, 1.0], [0.0, 0.0]], P1, [[0.0], [1.0]], span, span / 4000)
+    norm = lambda e: math.sqrt(max(float(e @ P1 @ e), 0.0))  # noqa: E731
+    over, needed = [], 0.0
+    for (e0, v, d), (e1, _, _) in zip(rows[:-1], rows[1:]):
+        ell = v * d
+        gap = norm(e1) - math.exp(-lam1 * ell / 2) * norm(e0)
+        over.append(gap > w_bar * beta1(ell) * (1 + 1e-9))
+        needed = max(needed, gap / beta1(ell))
+    return (float(np.mean(over)) if over else float("nan")), needed
+
+
 def racing(seeds=SEEDS, decays=DECAYS) -> dict:
     from lyap_rl.envs import RacingConfig, make_racing
     from lyap_rl.envs.driver import ReferenceDriver, SelfTriggeredDriver, drive_lap
@@ -79,17 +101,20 @@ def racing(seeds=SEEDS, decays=DECAYS) -> dict:
         add("20 Hz", seed, drive_lap(make_racing(RacingConfig(fixed_rate_hz=20.0), seed=seed)))
         env = make_racing(seed=seed)
         add("hand rule", seed, drive_lap(env, ReferenceDriver(env, elastic=True)))
-        for periodic in (False, True):
+        for rule in ("self-triggered", "periodic", "robust"):
             for frac in decays:
                 env = make_racing(seed=seed)
-                drv = SelfTriggeredDriver(env, decay_fraction=frac, periodic=periodic)
+                drv = SelfTriggeredDriver(env, decay_fraction=frac, periodic=rule == "periodic",
+                                          robust=rule == "robust")
                 rec = _Recording(drv)
                 lap = drive_lap(env, drv)
                 holds = np.array([d for _, _, d in rec.rows])
-                add(f"{'periodic' if periodic else 'self-triggered'} ({frac})", seed, lap,
+                above_robust, needed = _robust_exceedances(drv, rec.rows, drv.disturbance_bound)
+                add(f"{rule} ({frac})", seed, lap,
                     {"shortened": float(np.mean(holds < env.durations.d_max - 1e-9)),
                      "above_envelope": _envelope_exceedances(drv, rec.rows),
-                     "uncertified": drv.uncertified_holds})
+                     "above_robust_envelope": above_robust, "disturbance_needed": needed,
+                     "disturbance_bound": drv.disturbance_bound, "uncertified": drv.uncertified_holds})
     return out
 
 
@@ -144,13 +169,14 @@ def tables(res: dict, part: str = "all") -> str:
     ``part``: ``"racing"``, ``"point_mass"`` or ``"all"``."""
     if part not in ("all", "racing", "point_mass"):
         raise ValueError(f"part must be 'all', 'racing' or 'point_mass', got {part!r}")
-    racing_lines = ["| racing driver | laps | lap time (s) | decisions per lap | holds shortened | above envelope |",
-                    "|---|---|---|---|---|---|"]
+    racing_lines = ["| racing driver | laps | lap time (s) | decisions per lap | holds shortened | above envelope "
+                    "| above robust envelope |", "|---|---|---|---|---|---|---|"]
     for name, r in res["racing"].items():
         n, k = len(r["seeds"]), sum(r["lap_completed"])
-        sh = _ms(r["shortened"]) if "shortened" in r else "-"
-        ab = _ms(r["above_envelope"]) if "above_envelope" in r else "-"
-        racing_lines.append(f"| {name} | {k}/{n} | {_ms(r['lap_time'])} | {_ms(r['decisions'])} | {sh} | {ab} |")
+        sh, ab, rb = (_ms(r[key]) if key in r else "-" for key in ("shortened", "above_envelope",
+                                                                    "above_robust_envelope"))
+        racing_lines.append(f"| {name} | {k}/{n} | {_ms(r['lap_time'])} | {_ms(r['decisions'])} | {sh} | {ab} "
+                            f"| {rb} |")
     lines = ["| point mass | n | success | decisions per episode | return | time (s) |", "|---|---|---|---|---|---|"]
     for name, r in res["point_mass"].items():
         if name in ("periodic_bound", "periodic_hold"):
@@ -169,6 +195,28 @@ def tables(res: dict, part: str = "all") -> str:
 
 def _mean(res: dict, name: str, key: str) -> float:
     return float(np.mean(res["racing"][name][key]))
+
+
+def _robust_prose(res: dict) -> str:
+    st, per, rb = (res["racing"][k] for k in ("self-triggered (0.5)", "periodic (0.5)", "robust (0.5)"))
+    w_bar = float(np.max(st["disturbance_bound"]))
+    needed = max(float(np.max(r["disturbance_needed"])) for r in (st, per))
+    return (f"With the curvature mismatch bounded from the track (`w_bar = {w_bar:.3f}` 1/m: the held preview "
+            "feed-forward against the track's curvature over any hold, "
+            "`SelfTriggeredDriver.curvature_disturbance_bound`), the input-to-state-stable envelope "
+            "`N(e) <= e^{-lambda l/2} N(e_k) + w_bar beta(l)` is exceeded after "
+            f"{float(np.mean(st['above_robust_envelope'])):.0%} of the self-triggered holds and "
+            f"{float(np.mean(per['above_robust_envelope'])):.0%} of the periodic ones. The envelope is the "
+            "linear model's, with the curvature mismatch as its disturbance, and it holds for the certified hold as "
+            "it is; tyre slip, the nonlinear kinematics and the speed changing within a hold stay outside its "
+            "assumptions, and the largest mismatch any observed hold needed to stay inside, "
+            f"{needed:.3f} 1/m, is the slack that absorbed them. "
+            "The robust rule, which shortens a hold until the disturbance takes at most half of its decrease "
+            f"(`robust=True`, sigma = 0.5), shortened {float(np.mean(rb['shortened'])):.0%} of its holds below "
+            f"`d_max` and needs {float(np.mean(rb['decisions'])):.1f} decisions per lap (a mean hold of "
+            f"{float(np.mean(np.array(rb['lap_time']) / np.array(rb['decisions']))):.3f} s, more decisions than at "
+            f"20 Hz; lap {float(np.mean(rb['lap_time'])):.2f} s): the car's lateral error stays inside the rule's "
+            "ball, where no hold contracts and `d_min` is held, so on this car it buys nothing over the nominal rule.")
 
 
 def prose(res: dict, part: str = "racing") -> str:
@@ -192,7 +240,8 @@ def prose(res: dict, part: str = "racing") -> str:
                 f"{d['self-triggered (0.8)']:.1f} decisions because `d_max` binds most of the time. The linear "
                 f"model's envelope is exceeded on the simulated car after {_mean(res, st, 'above_envelope'):.0%} of "
                 f"the self-triggered holds and {_mean(res, per, 'above_envelope'):.0%} of the periodic ones "
-                f"(uncertified holds over every driver and seed: {unc}).")
+                f"(uncertified holds over every driver and seed: {unc}).") + (" " + _robust_prose(res) if
+                                                                             "robust (0.5)" in res["racing"] else "")
     if part == "point_mass":
         pm = res["point_mass"]
         rows = {k: v for k, v in pm.items() if isinstance(v, dict)}

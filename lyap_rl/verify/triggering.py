@@ -122,3 +122,90 @@ def check_scale_invariance(ctrl, *, n_states: int = 50, seed: int = 0, scales=SC
     status = "refuted" if found is not None else "holds"
     return VerificationResult(f"triggering-scale:{name}", statement, status, -worst, method, n_checked, seed, found,
                               time.perf_counter() - t0)
+
+
+def _disturbed_hold(A, B, E, x0, u, s, points, disturbance, max_step):
+    sol = solve_ivp(lambda t, x: A @ x + B @ u + E @ disturbance(t, x), (0.0, s), x0, rtol=1e-10, atol=1e-12,
+                    dense_output=True, max_step=max_step)
+    ts = np.linspace(0.0, s, points + 1)[1:]
+    return ts, sol.sol(ts).T
+
+
+def check_robust_envelope(robust, *, n_states: int = 20, horizon: float = 5.0, seed: int = 0,
+                          disturbance: str = "worst", points_per_hold: int = 40, scale: float = 1.0,
+                          name: str = "robust self-triggered LQR", rtol: float = 1e-7) -> VerificationResult:
+    """Simulate the disturbed loop of ``robust`` (a :class:`~lyap_rl.robust_hold.RobustHold`) and check the
+    robust envelope ``N(x(t_k + tau)) <= e^{-lambda tau / 2} N(x_k) + w_bar beta(tau)`` at ``points_per_hold``
+    instants of every hold, the ISS recursion ``N(x_k) <= r + e^{-lambda t_k / 2} max(N(x_0) - r, 0)`` at every
+    sample (``r`` = :attr:`~lyap_rl.robust_hold.RobustHold.ball_any`), and that once a sample is inside the
+    rule's ball (:attr:`~lyap_rl.robust_hold.RobustHold.ball`) every later sample is too and ``N`` stays within
+    :attr:`~lyap_rl.robust_hold.RobustHold.ultimate_bound`.
+
+    ``disturbance``: ``"worst"``, the greedy worst case ``w = w_bar E' P x / |E' P x|`` (it raises ``V`` as fast
+    as the bound allows), or ``"random"``, piecewise constant in the ball (a new draw every ``dt / 4``).
+    ``scale``: the initial states' size, in units of the ultimate bound (1: starting at its edge; larger
+    starts show the decay into it). The plant is integrated by ``solve_ivp`` with the disturbance as a
+    function of time and state, independently of the bound."""
+    if disturbance not in ("worst", "random"):
+        raise ValueError(f"disturbance must be 'worst' or 'random', got {disturbance!r}")
+    t0 = time.perf_counter()
+    rng = np.random.default_rng(seed)
+    ctrl = robust.ctrl
+    A, B, E, K, P, lam, w_bar = ctrl.A, ctrl.B, robust.E, ctrl.K, ctrl.P, ctrl.decay, robust.w_bar
+    r, ball, q = robust.ball_any, robust.ball, E.shape[1]
+    n_checked, worst, found, contracting, holds = 0, math.inf, None, 0, 0
+
+    for i in range(n_states):
+        x = rng.normal(size=A.shape[0])
+        x *= scale * max(robust.ultimate_bound, 1e-12) / robust.norm(x)
+        n_start, t, inside = robust.norm(x), 0.0, False
+        switch = ctrl.dt / 4
+        draws = rng.normal(size=(int(horizon / switch) + 8, q))  # the random disturbance: a draw every dt / 4
+        draws *= (w_bar * rng.uniform(size=(len(draws), 1)) ** (1 / q)) / np.linalg.norm(draws, axis=1, keepdims=True)
+
+        def worst_case(_tau, y):
+            g = E.T @ (P @ y)
+            ng = float(np.linalg.norm(g))
+            return w_bar * g / ng if ng > 0 else np.zeros(q)
+
+        while t < horizon and found is None:
+            cert = robust.certify(x)
+            s = cert.hold
+            holds += 1
+            contracting += cert.contracting
+
+            def random_case(tau, _y, offset=t):
+                return draws[min(int((offset + tau) / switch), len(draws) - 1)]
+
+            w = worst_case if disturbance == "worst" else random_case
+            u = -K @ x  # the guarantee is for the unsaturated law
+            ts, xs = _disturbed_hold(A, B, E, x, u, s, points_per_hold, w, s / 200)
+            n0 = robust.norm(x)
+            ns = np.sqrt(np.maximum(np.einsum("ki,ij,kj->k", xs, P, xs), 0.0))
+            env = np.array([robust.envelope(n0, tau) for tau in ts])
+            margin = (env - ns) / np.maximum(env, 1e-300)  # relative to the envelope
+            n_checked += len(ts)
+            j = int(np.argmin(margin))
+            worst = min(worst, float(margin[j]))
+            t += s
+            iss = r + math.exp(-lam * t / 2) * max(n_start - r, 0.0)
+            left = inside and (ns[-1] > ball * (1 + rtol) or ns.max() > robust.ultimate_bound * (1 + rtol))
+            if margin[j] < -rtol or ns[-1] > iss * (1 + rtol) + 1e-300 or left:
+                found = {"initial_state_index": i, "state": x.tolist(), "hold": s, "instant": float(ts[j]),
+                         "N": float(ns[j]), "envelope": float(env[j]), "time": t - s,
+                         "N_end": float(ns[-1]), "iss_bound": iss, "left_the_ball": bool(left),
+                         "disturbance": disturbance}
+            inside = inside or ns[-1] <= ball
+            x = xs[-1]
+        if found is not None:
+            break
+    statement = (f"N(x(t_k + tau)) <= exp(-lambda tau/2) N(x_k) + w_bar beta(tau) in every hold and N(x_k) <= r + "
+                 f"exp(-lambda t_k/2) (N(x_0) - r)+ under a {disturbance} disturbance |w| <= {w_bar:g} ({name}, "
+                 f"r = {r:.4g}, ultimate bound {robust.ultimate_bound:.4g})")
+    method = (f"solve_ivp of xdot = A x + B u + E w (independent of the bound), {points_per_hold} instants per hold, "
+              f"{n_states} random initial states at {scale:g} x the ultimate bound, {horizon} s each")
+    status = "refuted" if found is not None else "holds"
+    return VerificationResult(f"robust-triggering:{name}", statement, status, worst, method, n_checked, seed, found,
+                              time.perf_counter() - t0, None if found is not None else
+                              {"holds": holds, "contracting_holds": contracting, "ball": ball, "ball_any": r,
+                               "ultimate_bound": robust.ultimate_bound})
