@@ -113,6 +113,7 @@ class ReferenceDriver:
         self.speed_grid = np.linspace(1.0, params.v_max, 10)
         self.gains = lateral_gains(dt, params.wheelbase, self.speed_grid)
         self.max_steer = float(env.physics.model.actuator_ctrlrange[0, 1])
+        self.saturated_steering = 0  # decisions whose steering command was clipped
 
     def act(self) -> np.ndarray:
         phys = self.env.physics
@@ -126,6 +127,7 @@ class ReferenceDriver:
         kappa = float(np.mean(self.k_ref[(np.arange(i, i + ahead + 1)) % tr.n_points]))
         delta = self.p.wheelbase * kappa - float(k_gain @ np.array([e_y, e_psi]))
         steer = np.clip(delta / self.max_steer, -1.0, 1.0)
+        self.saturated_steering += abs(delta) > self.max_steer  # outside the lateral model's guarantee
         window = (np.arange(i, i + 3 * ahead + 10)) % tr.n_points
         if self.speed_lead is None:
             v_target = float(self.v_ref[window].min())

@@ -114,7 +114,8 @@ def racing(seeds=SEEDS, decays=DECAYS) -> dict:
                     {"shortened": float(np.mean(holds < env.durations.d_max - 1e-9)),
                      "above_envelope": _envelope_exceedances(drv, rec.rows),
                      "above_robust_envelope": above_robust, "disturbance_needed": needed,
-                     "disturbance_bound": drv.disturbance_bound, "uncertified": drv.uncertified_holds})
+                     "disturbance_bound": drv.disturbance_bound, "uncertified": drv.uncertified_holds,
+                     "saturated_steering": drv.saturated_steering})
     return out
 
 
@@ -197,6 +198,12 @@ def _mean(res: dict, name: str, key: str) -> float:
     return float(np.mean(res["racing"][name][key]))
 
 
+def _sat(res: dict) -> str:
+    rows = [r for r in res["racing"].values() if "saturated_steering" in r]
+    sat, dec = sum(sum(r["saturated_steering"]) for r in rows), sum(sum(r["decisions"]) for r in rows)
+    return f"{sat} of {dec:,}"
+
+
 def _robust_prose(res: dict) -> str:
     st, per, rb = (res["racing"][k] for k in ("self-triggered (0.5)", "periodic (0.5)", "robust (0.5)"))
     w_bar = float(np.max(st["disturbance_bound"]))
@@ -240,7 +247,8 @@ def prose(res: dict, part: str = "racing") -> str:
                 f"{d['self-triggered (0.8)']:.1f} decisions because `d_max` binds most of the time. The linear "
                 f"model's envelope is exceeded on the simulated car after {_mean(res, st, 'above_envelope'):.0%} of "
                 f"the self-triggered holds and {_mean(res, per, 'above_envelope'):.0%} of the periodic ones "
-                f"(uncertified holds over every driver and seed: {unc}).") + (" " + _robust_prose(res) if
+                f"(uncertified holds over every driver and seed: {unc}; decisions whose steering saturated, which "
+                f"the guarantee does not cover: {_sat(res)}).") + (" " + _robust_prose(res) if
                                                                              "robust (0.5)" in res["racing"] else "")
     if part == "point_mass":
         pm = res["point_mass"]
