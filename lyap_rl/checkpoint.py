@@ -115,7 +115,7 @@ class CheckpointManager:
     def load(self) -> dict[str, Any]:
         if not self.path.is_file():
             raise CheckpointError(f"no checkpoint in {self.out}: the run stopped before its first checkpoint; "
-                                  "start it again with --overwrite")
+                                  "start it again (run(overwrite=True), lyap-rl train --overwrite)")
         state = load(self.path)
         if not isinstance(state, dict) or not {"agent", "loop", "torch_rng"} <= set(state):
             raise CheckpointError(f"checkpoint {self.path}: not a training checkpoint (missing agent/loop state)")

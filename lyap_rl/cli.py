@@ -9,6 +9,7 @@ and eval.json.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
 from pathlib import Path
@@ -43,7 +44,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     from .train import Trainer
 
     if args.resume:
-        clash = [f"--{k.replace('_', '-')}" for k in ("algo", "env", "config", "seed", "out", "preset")
+        clash = [f"--{k.replace('_', '-')}" for k in ("algo", "env", "config", "seed", "out", "preset", "env_kwarg")
                  if getattr(args, k) is not None]
         if clash or args.overwrite:
             raise ValueError(f"--resume continues the run as configured in its folder; {', '.join(clash or ['--overwrite'])}"
@@ -56,6 +57,13 @@ def cmd_train(args: argparse.Namespace) -> int:
     else:
         algo, env = args.algo or "moseac", args.env or "racing"
         sections = load_config_file(args.config) if args.config else {}
+        if args.env_kwarg:
+            kwargs = _env_kwargs(args.env_kwarg)
+            twice = sorted(set(kwargs) & set(sections.get("env", {})))
+            if twice:
+                raise ValueError(f"--env-kwarg {', '.join(twice)}: also set in {args.config}'s env section; give "
+                                 "each setting once")
+            sections = {**sections, "env": {**sections.get("env", {}), **kwargs}}
         train = {"steps": DEFAULT_STEPS, **sections.get("train", {})}
         # resolved once (its env built once to check it); the file is validated as written, so a flag
         # overriding a field must not hide a bad value there
@@ -78,6 +86,23 @@ def cmd_train(args: argparse.Namespace) -> int:
         # a new run's environment is the one typed on this command line: the user's own
         return _evaluate(result.run_dir, args.eval_episodes, trust_code=args.trust_code or not args.resume)
     return 0
+
+
+def _env_kwargs(items: list[str]) -> dict:
+    """``["d_max=0.2", "frame_skip=1"]`` -> ``{"d_max": 0.2, "frame_skip": 1}``: each value read as JSON where it
+    parses (a number, true/false, a list), else kept as a string."""
+    out: dict = {}
+    for item in items:
+        key, sep, raw = item.partition("=")
+        if not sep or not key.strip():
+            raise ValueError(f"--env-kwarg must be KEY=VALUE (e.g. d_max=0.2), got {item!r}")
+        if key in out:
+            raise ValueError(f"--env-kwarg {key}: given twice")
+        try:
+            out[key.strip()] = json.loads(raw)
+        except json.JSONDecodeError:
+            out[key.strip()] = raw
+    return out
 
 
 def _evaluate(run_dir: str | Path, episodes: int, best: bool = False, trust_code: bool = False) -> int:
@@ -289,6 +314,9 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--seed", type=_int_at_least(0), default=None)
     t.add_argument("--out", default=None, help="run folder (default runs/ALGO-ENV-sSEED)")
     t.add_argument("--config", default=None, help='JSON file {"algo": {...}, "train": {...}, "env": {...}}')
+    t.add_argument("--env-kwarg", action="append", default=None, metavar="KEY=VALUE",
+                   help="an env setting (repeatable), e.g. --env-kwarg d_max=0.2: the wrapper's d_min, d_max, dt, "
+                        "a registered task's settings or a Gymnasium env's keyword arguments")
     t.add_argument("--preset", choices=sorted(NAMED_PRESETS), default=None,
                    help="named settings under --config: 'paper' = the reference code's hyper-parameters")
     t.add_argument("--resume", default=None, metavar="DIR", help="continue the run in DIR from its checkpoint")
@@ -400,7 +428,7 @@ def _main(argv: list[str] | None) -> int:
         return 2
 
 
-def error_line(message: str, limit: int = 500) -> str:
+def error_line(message: str, limit: int = 1500) -> str:
     """``message`` on one line of at most about ``limit`` characters (a bad value can be megabytes long)."""
     message = " ".join(message.split("\n"))
     if len(message) <= limit:

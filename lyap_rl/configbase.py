@@ -18,6 +18,17 @@ from typing import Any
 MAX_SEED = 2**32 - 1  # numpy's and torch's seeding take 64-bit ints; 32 bits is the portable range
 
 
+def did_you_mean(unknown, known) -> str:
+    """`` (did you mean 'eps_coef'?)`` for the unknown names that are a near spelling (difflib's ratio >= 0.6)
+    of a known one, else ``""``."""
+    import difflib
+
+    pairs = [(str(u), m[0]) for u in sorted(map(str, unknown))
+             if (m := difflib.get_close_matches(str(u), sorted(map(str, known)), n=1, cutoff=0.6))]
+    return "" if not pairs else " (did you mean " + ", ".join(f"{m!r} for {u!r}" if len(pairs) > 1 else repr(m)
+                                                             for u, m in pairs) + "?)"
+
+
 def check_range(name: str, value: float, *, gt: float | None = None, ge: float | None = None,
                 lt: float | None = None, le: float | None = None, bound_of: str | None = None) -> None:
     """Raise ValueError naming ``name`` and the allowed range unless ``value`` is a finite number in it.
@@ -109,6 +120,6 @@ class ConfigBase:
         names = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
         unknown = set(d) - names
         if unknown:
-            raise ValueError(f"{label}: unknown {cls.__name__} parameters {sorted(map(str, unknown))}; "
-                             f"allowed: {sorted(names)}")
+            raise ValueError(f"{label}: unknown {cls.__name__} parameters {sorted(map(str, unknown))}"
+                             f"{did_you_mean(unknown, names)}; allowed: {sorted(names)}")
         return cls(**d)

@@ -115,14 +115,15 @@ class EnvSource:
             except gym.error.Error as exc:  # unknown id, namespace or version, a bad keyword
                 raise ValueError(f"env {self.name}: {type(exc).__name__}: {str(exc).splitlines()[0]}") from None
             except TypeError as exc:
-                raise ValueError(f"env {self.name}: gymnasium.make({self.target!r}, ...): {exc}") from None
+                raise ValueError(f"env {self.name}: gymnasium.make({self.target!r}, ...): {exc}"
+                                 f"{_keyword_hint(exc)}") from None
         else:
             fn = self.target if self.kind == "callable" else _import_factory(self.name)
             try:
                 base = fn(**kwargs)
             except TypeError as exc:
                 raise ValueError(f"env {self.name}: the factory refused its keyword arguments {sorted(kwargs)}: "
-                                 f"{exc}") from None
+                                 f"{exc}{_keyword_hint(exc)}") from None
             if not isinstance(base, gym.Env):
                 raise ValueError(f"env {self.name}: the factory must return a gymnasium.Env, got "
                                  f"{type(base).__name__}")
@@ -170,11 +171,14 @@ class EnvSource:
         extra = {} if option is None else {"option": option}
         if self.kind == "registered":
             entry = ENVS[self.target]
+            resolve(entry.config).from_dict(config, "env")  # an unknown or misspelt setting: one line, a hint
             return resolve(entry.factory)(duration_action=duration_action, fixed_rate_hz=fixed_rate_hz, **extra,
                                           **entry.kwargs, **config)
         if self.kind == "dmc":
+            from .envs.elastic import SuiteConfig
             from .envs.gym_adapter import make_suite_gym
 
+            SuiteConfig.from_dict(config, "env")
             return make_suite_gym(*self.target, duration_action=duration_action, fixed_rate_hz=fixed_rate_hz,
                                   **extra, **config)
         from .envs.wrapper import ElasticTimeStep
@@ -202,6 +206,20 @@ class EnvSource:
         except ValueError:
             return math.nan
         return math.nan if limit is None else float(limit)
+
+
+def _keyword_hint(exc: BaseException) -> str:
+    """For a base env that refused a keyword: the wrapper's settings it may have meant (``dmax`` -> ``d_max``),
+    or, where none is near, where those settings go."""
+    from .configbase import did_you_mean
+    from .envs.wrapper import WRAPPER_KEYS
+
+    m = re.search(r"unexpected keyword argument '([^']+)'", str(exc))
+    if m is None:
+        return ""
+    hint = did_you_mean([m.group(1)], WRAPPER_KEYS)
+    return hint or (f" (the elastic wrapper's own settings are {', '.join(sorted(WRAPPER_KEYS))}; any other goes to "
+                    "the base env)")
 
 
 def _import_factory(path: str) -> Callable[..., gym.Env]:

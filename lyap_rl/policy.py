@@ -261,13 +261,24 @@ def load_policy(run_dir: str | Path, best: bool = False, trust_code: bool = Fals
     A run that kept a policy average deploys the average, as its evaluations did. Nothing the folder holds
     is executed: checkpoints load as weights only, and an environment that would import code (a factory
     ``package.module:function``) is refused unless ``trust_code`` is True or the name is on the user's
-    allowlist (:mod:`lyap_rl.trust`). Errors are one line: no such folder, not a run folder, a missing or
+    allowlist (:mod:`lyap_rl.trust`). ``run_dir`` may also name the run's ``checkpoint.pt`` (its final policy) or
+    ``best_checkpoint.pt`` (its best). Errors are one line: no such folder, not a run folder, a missing or
     truncated checkpoint, untrusted code, a run whose environment cannot be rebuilt (a Python callable of an
     earlier process).
     """
     from .export import is_policy_folder, load_exported
+    from .runfolder import BEST, CHECKPOINT
     from .train import load_agent
 
+    path = Path(run_dir)
+    if path.is_file() and path.name in (CHECKPOINT, BEST):  # a checkpoint file of a run folder: that folder
+        if best and path.name == CHECKPOINT:
+            raise ValueError(f"best: {path} is the final checkpoint; give its folder with best=True, or "
+                             f"{path.parent / BEST}")
+        run_dir, best = path.parent, path.name == BEST
+    elif path.is_file():
+        raise ValueError(f"run_dir: {path} is a file; give its run folder (the folder holding {CHECKPOINT}) or an "
+                         "exported policy's folder")
     if is_policy_folder(run_dir):
         if best:
             raise ValueError(f"best: {run_dir} holds one exported policy; export the best checkpoint with "

@@ -382,8 +382,9 @@ class Trainer:
         else:
             present = [n for n in RUN_FILES if (self.out / n).exists()]
             if present and not overwrite:
-                raise RunDirError(f"{self.out} already holds a run ({', '.join(present)}); resume it with --resume "
-                                  "or replace it with --overwrite")
+                raise RunDirError(f"{self.out} already holds a run ({', '.join(present)}); resume it "
+                                  "(run(resume=True), lyap-rl train --resume) or replace it (run(overwrite=True), "
+                                  "--overwrite)")
             for n in present:
                 p = self.out / n
                 shutil.rmtree(p) if p.is_dir() else p.unlink()

@@ -292,7 +292,7 @@ def test_a_megabyte_bad_value_gives_a_short_error_line(tmp_path, capsys):
     bad = {**ONE, "algos": {"sac": {**NET, "hidden": "x" * 5_000_000}}}
     assert main(["sweep", str(_write(tmp_path, bad)), "--out", str(tmp_path / "o"), "--backend", "serial"]) == 2
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and len(err) < 600 and "hidden" in err and "characters left out" in err
+    assert len(err.splitlines()) == 1 and len(err) < 1600 and "hidden" in err and "characters left out" in err
     assert error_line("short") == "short" and error_line("a\nb") == "a b"
 
 

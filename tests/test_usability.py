@@ -180,3 +180,60 @@ def test_evaluate_leads_with_the_return_and_states_success_only_where_there_is_o
     rets = [e["ret"] for e in json.loads((tmp_path / "p" / "eval.json").read_text())["episodes"]]
     assert last.startswith(f"return {np.mean(rets):.3f} (sd {np.std(rets, ddof=1):.3f} over 2 episodes)")
     assert "(no episode succeeded)" in last and "energy/success" not in last
+
+
+def test_a_misspelt_setting_gets_its_near_name_and_the_whole_allowed_list(tmp_path):
+    from lyap_rl import MOSEACConfig
+    from lyap_rl.environments import make_env
+
+    with pytest.raises(ValueError, match=r"\['eps_coeff'\] \(did you mean 'eps_coef'\?\); allowed: \[.*'window'\]"):
+        MOSEACConfig.from_dict({"eps_coeff": 0.1}, "algo")
+    with pytest.raises(ValueError, match=r"unknown PointMassConfig parameters \['dmax'\] \(did you mean 'd_max'\?\)"):
+        make_env("point_mass", dmax=0.2)
+    with pytest.raises(ValueError, match=r"unexpected keyword argument 'dmax'.*\(did you mean 'd_max'\?\)"):
+        make_env("gym:Pendulum-v1", dmax=0.2)
+    with pytest.raises(ValueError, match=r"unknown SuiteConfig parameters \['dmax'\] \(did you mean 'd_max'\?\)"):
+        make_env("dmc:cartpole-balance", dmax=0.2)
+    # the CLI's one line keeps the whole allowed list
+    cfg = tmp_path / "c.json"
+    cfg.write_text(json.dumps({"algo": {"eps_coeff": 0.1}}))
+    r = subprocess.run([sys.executable, "-m", "lyap_rl.cli", "train", "--env", "point_mass", "--config", str(cfg)],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "left out" not in r.stderr
+    assert "did you mean 'eps_coef'" in r.stderr and "'window'" in r.stderr
+
+
+def test_env_settings_on_the_command_line(tmp_path):
+    out = tmp_path / "r"
+    args = [sys.executable, "-m", "lyap_rl.cli", "train", "--algo", "sac", "--env", "gym:Pendulum-v1", "--steps",
+            "20", "--eval-episodes", "0", "--no-progress", "--out", str(out)]
+    r = subprocess.run([*args, "--env-kwarg", "d_max=0.25", "--env-kwarg", "g=9.0"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert json.loads((out / "config.json").read_text())["env"] == {"d_max": 0.25, "g": 9.0}
+    cfg = tmp_path / "c.json"
+    cfg.write_text(json.dumps({"env": {"d_max": 0.25}}))
+    for extra, message in ((["--env-kwarg", "dmax"], "--env-kwarg must be KEY=VALUE"),
+                           (["--env-kwarg", "d_max=0.2", "--config", str(cfg)], "also set in"),
+                           (["--env-kwarg", "dmax=0.2", "--overwrite"], "did you mean 'd_max'")):
+        r = subprocess.run([*args, *extra], capture_output=True, text=True)
+        assert r.returncode == 2 and message in r.stderr and r.stderr.count("\n") == 1, r.stderr
+    r = subprocess.run([sys.executable, "-m", "lyap_rl.cli", "train", "--resume", str(out), "--env-kwarg", "g=1"],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "--env-kwarg" in r.stderr
+
+
+def test_a_checkpoint_file_names_its_run_and_python_callers_get_python_advice(tmp_path):
+    run = tmp_path / "r"
+    Trainer("seac", "point_mass", run, SEACConfig(k_init=10, **SMALL),
+            TrainConfig(steps=40, eval_every=20, eval_episodes=1, progress=False)).run()
+    obs = np.zeros(load_policy(run).env.observation_space.shape, dtype=np.float32)
+    final, best = load_policy(run), load_policy(run, best=True)
+    for path, ref in ((run / "checkpoint.pt", final), (run / "best_checkpoint.pt", best)):
+        with load_policy(path) as p:
+            assert np.array_equal(p.predict(obs)[0], ref.predict(obs)[0]) and p.predict(obs)[1] == ref.predict(obs)[1]
+    (run / "notes.txt").write_text("x")
+    with pytest.raises(ValueError, match="is a file; give its run folder"):
+        load_policy(run / "notes.txt")
+    with pytest.raises(ValueError, match=r"run\(resume=True\), lyap-rl train --resume"):
+        Trainer("seac", "point_mass", run, SEACConfig(k_init=10, **SMALL),
+                TrainConfig(steps=40, eval_every=0, eval_episodes=1, progress=False)).run()
