@@ -22,7 +22,8 @@ _LAZY = {
     "CTCOConfig": "config", "FixedSACConfig": "config", "MOSEACConfig": "config", "SACConfig": "config",
     "SEACConfig": "config", "TrainConfig": "config",
     "Policy": "policy", "evaluate_policy": "policy", "load_policy": "policy",
-    "AlphaMSchedule": "schedules", "Trainer": "train", "TrainResult": "train",
+    "AlphaMSchedule": "schedules", "Trainer": "train", "TrainResult": "train", "Callback": "train",
+    "EpisodeSummary": "train",
 }
 _SUBMODULES = ("rewards", "schedules")
 
@@ -50,4 +51,4 @@ if TYPE_CHECKING:  # what the names are, for type checkers and editors
     from .config import CTCOConfig, FixedSACConfig, MOSEACConfig, SACConfig, SEACConfig, TrainConfig
     from .policy import Policy, evaluate_policy, load_policy
     from .schedules import AlphaMSchedule
-    from .train import Trainer, TrainResult
+    from .train import Callback, EpisodeSummary, Trainer, TrainResult

@@ -205,10 +205,11 @@ def cmd_export(args: argparse.Namespace) -> int:
     from .export import export_policy
 
     which = "best" if args.best else "final"
-    if args.format == "onnx":
-        from .export import export_onnx
+    if args.format in ("onnx", "torchscript"):
+        from .export import export_onnx, export_torchscript
 
-        path = export_onnx(args.run_dir, args.out, best=args.best, trust_code=args.trust_code)
+        write = export_onnx if args.format == "onnx" else export_torchscript
+        path = write(args.run_dir, args.out, best=args.best, trust_code=args.trust_code)
         print(f"{which} policy of {args.run_dir} -> {path} (inputs obs (n, obs_dim); outputs control, duration in s)")
         return 0
     card = export_policy(args.run_dir, args.out, best=args.best, trust_code=args.trust_code)
@@ -347,8 +348,9 @@ def build_parser() -> argparse.ArgumentParser:
     x.add_argument("run_dir")
     x.add_argument("--out", required=True, help="folder for policy.safetensors and policy.json")
     x.add_argument("--best", action="store_true", help="export best_checkpoint.pt's policy")
-    x.add_argument("--format", choices=["safetensors", "onnx"], default="safetensors",
-                   help="safetensors + JSON (lyap_rl.load_policy reads it) or ONNX (any ONNX runtime)")
+    x.add_argument("--format", choices=["safetensors", "onnx", "torchscript"], default="safetensors",
+                   help="safetensors + JSON (lyap_rl.load_policy reads it), ONNX (any ONNX runtime) or TorchScript "
+                        "(torch.jit.load, no lyap_rl)")
     x.add_argument("--trust-code", action="store_true", help=TRUST_HELP)
     x.set_defaults(func=cmd_export)
 

@@ -22,8 +22,10 @@ policy from observation to what :meth:`lyap_rl.policy.Policy.predict` answers, i
     {\Delta t},\ n_{min},\ n_{max}\Bigr)
 
 (a fixed-rate run's ``D`` is its period), with inputs ``obs`` ``(n, obs_dim)`` and outputs ``control`` ``(n, m)`` and
-``duration`` ``(n,)``: any runtime with ONNX (onnxruntime, TensorRT) deploys it. CTCO's decision is a control
-that varies within its hold (an option), which this graph does not express: its export is refused.
+``duration`` ``(n,)``: any runtime with ONNX (onnxruntime, TensorRT) deploys it. ``--format torchscript`` (or
+:func:`export_torchscript`) writes the same computation as ``policy.torchscript.pt``, which ``torch.jit.load``
+runs without lyap_rl (C++ included, through libtorch). CTCO's decision is a control that varies within its hold
+(an option), which neither graph expresses: its export is refused.
 """
 
 from __future__ import annotations
@@ -175,14 +177,56 @@ def export_onnx(run_dir: str | Path, out: str | Path, best: bool = False, trust_
     return path
 
 
+POLICY_TORCHSCRIPT = "policy.torchscript.pt"
+
+
+def export_torchscript(run_dir: str | Path, out: str | Path, best: bool = False, trust_code: bool = False) -> Path:
+    """Write the deployed policy of run folder ``run_dir`` as ``out/policy.torchscript.pt``: the computation
+    :func:`export_onnx` writes (module docstring), traced by ``torch.jit.trace``; ``torch.jit.load(path)(obs)``
+    returns ``(control, duration)`` for a batch ``obs`` ``(n, obs_dim)`` of float32.
+
+    Parameters
+    ----------
+    run_dir, out, best, trust_code
+        As for :func:`export_policy`.
+
+    Returns
+    -------
+    pathlib.Path
+        The TorchScript file written.
+    """
+    import io
+    import warnings
+
+    import torch
+
+    from .policy import load_policy
+
+    policy = load_policy(run_dir, best, trust_code=trust_code)
+    try:
+        module = _deployed_module(policy).eval()
+        example = torch.zeros(2, policy._obs_dim)
+        with warnings.catch_warnings():  # torch.jit is in maintenance upstream; the traced graph is what runs
+            warnings.simplefilter("ignore")
+            traced = torch.jit.trace(module, (example,), check_trace=True)
+        buf = io.BytesIO()
+        torch.jit.save(traced, buf)
+    finally:
+        policy.close()
+    Path(out).mkdir(parents=True, exist_ok=True)
+    path = Path(out) / POLICY_TORCHSCRIPT
+    atomic_write(path, lambda f: f.write(buf.getvalue()))
+    return path
+
+
 def _deployed_module(policy: Any):
     """A torch module computing what ``policy.predict`` answers, in operations ONNX has."""
     import numpy as np
     import torch
 
     if policy.algo == "ctco":
-        raise ValueError("format: onnx exports a constant control per hold; CTCO's option varies within its hold "
-                         "(export it as safetensors instead)")
+        raise ValueError("format: onnx and torchscript export a constant control per hold; CTCO's option varies "
+                         "within its hold (export it as safetensors instead)")
     env = policy.env.unwrapped
     d = policy.durations
     space = policy.env.action_space

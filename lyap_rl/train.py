@@ -64,6 +64,8 @@ class TrainResult:
         Seconds of training (a resumed run adds its earlier part).
     final_eval : EvalResult
         The final policy's evaluation at the end of training (``TrainConfig.eval_episodes`` episodes).
+    stopped : bool
+        A callback stopped the run before ``TrainConfig.steps`` (its checkpoint is written: resume it to go on).
     decisions_per_s : float
         ``decisions / wall_time``.
     """
@@ -74,6 +76,7 @@ class TrainResult:
     updates: int
     wall_time: float
     final_eval: EvalResult | None
+    stopped: bool = False
 
     @property
     def decisions_per_s(self) -> float:
@@ -261,16 +264,57 @@ def load_agent(run_dir: str | Path, best: bool = False, snapshot: int | None = N
     return agent, env, trainer
 
 
+@dataclass(frozen=True)
+class EpisodeSummary:
+    """One finished training episode, as :meth:`Callback.on_episode` receives it.
+
+    Attributes
+    ----------
+    episode, decision
+        The episode's index and the decisions taken so far in the run.
+    episode_return
+        The sum of the task's rewards over the episode (before any method's shaping).
+    length
+        Its decisions.
+    sim_time
+        Its simulated seconds (NaN where the env does not say).
+    success
+        Whether it reached the task's goal (False on a task without one).
+    """
+
+    episode: int
+    decision: int
+    episode_return: float
+    length: int
+    sim_time: float
+    success: bool
+
+
 class Callback:
-    """Hooks of :meth:`Trainer.run` (override what you need): after each gradient update (``updates``
-    done so far, at decision ``decision``) and after each episode end (after the agent's own
-    end-of-episode hook, so MOSEAC's alpha_m is already updated)."""
+    """Hooks of :meth:`Trainer.run` (override what you need). Each may return ``False`` to stop the run
+    cleanly: the loop ends after that decision, the final evaluation runs and the checkpoint is written, so
+    ``Trainer.from_run_dir(out).run(resume=True)`` goes on from there (:attr:`TrainResult.stopped` is True).
+    Any other return value (None) continues. Hooks observe: they must not draw randomness.
 
-    def on_update(self, agent: Agent, updates: int, decision: int) -> None:
-        pass
+    * :meth:`on_update`: after each gradient update (``updates`` done so far, at decision ``decision``);
+    * :meth:`on_episode_end` and :meth:`on_episode`: after each episode end (after the agent's own
+      end-of-episode hook, so MOSEAC's alpha_m is already updated); :meth:`on_episode` receives the
+      episode's return, length, simulated time and success;
+    * :meth:`on_evaluation`: after each periodic evaluation of the deterministic policy (and the final one,
+      whose return value is ignored), with its :class:`~lyap_rl.evaluate.EvalResult`.
+    """
 
-    def on_episode_end(self, agent: Agent, episode: int, decision: int) -> None:
-        pass
+    def on_update(self, agent: Agent, updates: int, decision: int) -> bool | None:
+        return None
+
+    def on_episode_end(self, agent: Agent, episode: int, decision: int) -> bool | None:
+        return None
+
+    def on_episode(self, agent: Agent, summary: EpisodeSummary) -> bool | None:
+        return None
+
+    def on_evaluation(self, agent: Agent, result: EvalResult, decision: int) -> bool | None:
+        return None
 
 
 class Trainer:
@@ -436,8 +480,9 @@ class Trainer:
         overwrite
             Replace a run already in ``out_dir`` (without it, that is an error).
         callbacks
-            :class:`Callback` objects called after every gradient update and every episode end
-            (e.g. :class:`lyap_rl.verify.LyapunovMonitor`); they observe and must not draw randomness.
+            :class:`Callback` objects called after every gradient update, every episode end and every
+            evaluation (e.g. :class:`lyap_rl.verify.LyapunovMonitor`); they observe, must not draw randomness,
+            and stop the run cleanly by returning ``False``.
         """
         if self.out.exists() and not self.out.is_dir():
             raise RunDirError(f"run folder {self.out} is a file, not a folder")
@@ -453,6 +498,7 @@ class Trainer:
 
     def _run(self, resume: bool, overwrite: bool, callbacks: "Sequence[Callback]") -> TrainResult:
         self._callbacks = tuple(callbacks)
+        self._stop = False
         tc = self.train_config
         torch.set_num_threads(tc.torch_threads)
         self._prepare_folder(resume, overwrite)
@@ -479,7 +525,8 @@ class Trainer:
             eval_env.close()
         self.agent = agent
         plot_curves(self.out)
-        return TrainResult(self.out, s.decision, s.episode, s.updates, time.perf_counter() - wall0, final_eval)
+        return TrainResult(self.out, s.decision, s.episode, s.updates, time.perf_counter() - wall0, final_eval,
+                           stopped=self._stop and s.decision < self.train_config.steps)
 
     def _loop(self, agent: Agent, env, eval_env, s: LoopState, log: RunLog, ckpts: CheckpointManager,
               wall0: float) -> EvalResult:
@@ -488,7 +535,7 @@ class Trainer:
         obs, _ = env.reset(seed=episode_seed(tc.seed, "train", s.episode))
         ep = _Episode(time.perf_counter(), s.decision)
         pending: float | None = None  # async_env: duration of the decision whose updates are still owed
-        while s.decision < tc.steps:
+        while s.decision < tc.steps and not self._stop:
             # collect one decision (async_env: the worker simulates while the previous decision's updates run)
             y = agent.random_action() if s.decision < ac.k_init else agent.sac.act(obs)
             if tc.async_env:
@@ -550,7 +597,7 @@ class Trainer:
             s.updates += 1
             s.utd_acc -= 1.0
             for cb in self._callbacks:
-                cb.on_update(agent, s.updates, s.decision)
+                self._stop |= cb.on_update(agent, s.updates, s.decision) is False
             if not bool(torch.isfinite(losses).all()):
                 named = ", ".join(f"{n} = {v:.4g}" for n, v in zip(LOSS_NAMES, losses.tolist()))
                 raise NonFiniteLossError(f"non-finite loss at decision {s.decision} ({named}); the last good "
@@ -560,8 +607,11 @@ class Trainer:
     def _end_episode(self, agent: Agent, s: LoopState, ep: _Episode, info: dict, losses: torch.Tensor, log: RunLog,
                      wall0: float) -> None:
         sched = agent.on_episode_end(np.array(ep.rewards if ep.rewards else [0.0]))
+        summary = EpisodeSummary(s.episode, s.decision, float(ep.task), int(ep.decisions),
+                                 float(info.get("sim_time", math.nan)), bool(episode_outcome(info)))
         for cb in self._callbacks:
-            cb.on_episode_end(agent, s.episode, s.decision)
+            self._stop |= cb.on_episode_end(agent, s.episode, s.decision) is False
+            self._stop |= cb.on_episode(agent, summary) is False
         now = time.perf_counter()
         loss = dict(zip(LOSS_NAMES, losses.tolist()))  # by name: the update's tensor follows LOSS_NAMES
         log.episode({
@@ -592,6 +642,8 @@ class Trainer:
                                     self.train_config.seed), s.decision, s.episode, actor=True)
         log.evaluation(res, s.decision, s.episode)
         s.eval_rows = log.eval_rows
+        for cb in self._callbacks:
+            self._stop |= cb.on_evaluation(agent, res, s.decision) is False
         if is_better(res.mean_return, res.mean_sim_time, s.best_return, s.best_time):
             s.best_return, s.best_time = res.mean_return, res.mean_sim_time
             save_atomic({"agent_policy": agent.sac.policy.state_dict(), "decision": s.decision, "eval": res.to_dict(),

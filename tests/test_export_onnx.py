@@ -7,7 +7,7 @@ import pytest
 from lyap_rl import TrainConfig, Trainer, load_policy
 from lyap_rl.cli import main
 from lyap_rl.config import default_algo_config
-from lyap_rl.export import export_onnx
+from lyap_rl.export import export_onnx, export_torchscript
 
 ort = pytest.importorskip("onnxruntime")
 
@@ -33,6 +33,14 @@ def test_onnxruntime_reproduces_predict(tmp_path, algo, env, env_kwargs, algo_kw
     np.testing.assert_allclose(control, np.stack([c for c, _ in want]), atol=1e-5, rtol=0)
     np.testing.assert_allclose(duration, np.array([d for _, d in want]), atol=1e-9, rtol=0)
     assert len(set(np.round(duration, 9))) > 1 or algo == "sac"  # the elastic holds vary over the observations
+    # TorchScript: the same computation, loaded by torch alone
+    import torch
+
+    scripted = torch.jit.load(str(export_torchscript(run, tmp_path / "ts")))
+    with torch.no_grad():
+        c_ts, d_ts = scripted(torch.as_tensor(obs))
+    np.testing.assert_allclose(c_ts.numpy(), np.stack([c for c, _ in want]), atol=1e-5, rtol=0)
+    np.testing.assert_allclose(d_ts.numpy(), np.array([d for _, d in want]), atol=1e-9, rtol=0)
 
 
 def test_ctco_is_refused_in_one_line_and_the_cli_writes_the_file(tmp_path, capsys):

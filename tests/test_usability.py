@@ -237,3 +237,30 @@ def test_a_checkpoint_file_names_its_run_and_python_callers_get_python_advice(tm
     with pytest.raises(ValueError, match=r"run\(resume=True\), lyap-rl train --resume"):
         Trainer("seac", "point_mass", run, SEACConfig(k_init=10, **SMALL),
                 TrainConfig(steps=40, eval_every=0, eval_episodes=1, progress=False)).run()
+
+
+def test_a_callback_sees_each_episode_and_stops_the_run_which_then_resumes(tmp_path):
+    from lyap_rl import Callback
+
+    class StopAfter(Callback):
+        def __init__(self, episodes):
+            self.episodes, self.seen, self.evals = episodes, [], []
+
+        def on_episode(self, agent, summary):
+            self.seen.append(summary)
+            return False if len(self.seen) >= self.episodes else None
+
+        def on_evaluation(self, agent, result, decision):
+            self.evals.append(decision)
+
+    run = tmp_path / "r"
+    cb = StopAfter(2)
+    tc = TrainConfig(steps=400, eval_every=20, eval_episodes=1, progress=False)
+    result = Trainer("seac", "point_mass", run, SEACConfig(k_init=10, **SMALL), tc).run(callbacks=[cb])
+    assert result.stopped and result.decisions == cb.seen[-1].decision < 400 and len(cb.seen) == 2
+    rows = [r for r in __import__("csv").DictReader(open(run / "metrics.csv"))]
+    assert [float(r["return"]) for r in rows] == pytest.approx([s.episode_return for s in cb.seen])
+    assert [int(r["energy"]) for r in rows] == [s.length for s in cb.seen]
+    assert cb.evals and all(d % 20 == 0 for d in cb.evals[:-1]) and cb.evals[-1] == result.decisions
+    resumed = Trainer.from_run_dir(run).run(resume=True)
+    assert resumed.decisions == 400 and not resumed.stopped
