@@ -385,6 +385,19 @@ def elastic_suite(
         (``cut_at_limit``), so an elastic episode is as long as a fixed-rate one.
     seed
         Seeds the initial-state noise.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from lyap_rl.envs import elastic_suite
+    >>> env = elastic_suite("cartpole", "balance", d_max=0.1, seed=0)
+    >>> env.durations
+    DurationSpec(d_min=0.01, d_max=0.1, physics_dt=0.01, fixed_duration=None)
+    >>> sorted(env.reset().observation)
+    ['position', 'velocity']
+    >>> env.action_spec().shape  # the cart's force, then the hold in seconds
+    (2,)
+    >>> ts = env.step(np.array([0.0, 0.1]))
     """
     from dm_control import suite
 

@@ -125,6 +125,19 @@ class ElasticTimeStep(gym.Env):
     ----------
     durations : DurationSpec
         The admissible holds (``physics_dt`` is the base period).
+
+    Examples
+    --------
+    >>> import gymnasium as gym
+    >>> import numpy as np
+    >>> from lyap_rl.envs import ElasticTimeStep
+    >>> env = ElasticTimeStep(gym.make("Pendulum-v1"), d_max=0.25)  # holds of 1 to 5 periods of 0.05 s
+    >>> env.action_space
+    Box(-1.0, 1.0, (2,), float32)
+    >>> obs, info = env.reset(seed=0)
+    >>> obs, reward, terminated, truncated, info = env.step(np.array([0.5, 1.0]))  # torque 1.0, hold d_max
+    >>> info["duration"]
+    0.25
     """
 
     def __init__(self, env: gym.Env, *, d_min: float | None = None, d_max: float | None = None,

@@ -172,7 +172,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from .report.records import time_limit_of
     from .train import load_agent
 
-    out_path = Path(args.out)
+    out_path = Path(args.out) if args.out is not None else Path(args.run_dirs[0]) / "compare.json"
     if out_path.is_dir():
         raise ValueError(f"--out {out_path} is a folder; give a file name such as compare.json")
     loaded = {run: load_agent(run, args.best, trust_code=args.trust_code) for run in args.run_dirs}  # a bad folder fails before any evaluation
@@ -195,9 +195,14 @@ def cmd_compare(args: argparse.Namespace) -> int:
     print(comparison.table())
     finish = (f"time to finish, a failure at the {limit:g} s limit" if limit is not None
               else "no time to finish: the task's settings state no time limit")
-    print(f"p: paired t-test / Wilcoxon signed-rank against {args.run_dirs[0]}, over every episode ({finish}) and "
-          f"over the episodes both succeeded in (energy); these {args.episodes} episodes compare these policies, "
-          f"not their methods -> {out_path}")
+    if comparison.has_goal:
+        print(f"p: paired t-test / Wilcoxon signed-rank against {args.run_dirs[0]}, over every episode (return, "
+              f"decisions, {finish}) and over the episodes both succeeded in (energy); these {args.episodes} episodes "
+              f"compare these policies, not their methods -> {out_path}")
+    else:
+        print(f"p: paired t-test / Wilcoxon signed-rank against {args.run_dirs[0]}, over every episode (no episode "
+              f"succeeded, so the task is compared by its return); these {args.episodes} episodes compare these "
+              f"policies, not their methods -> {out_path}")
     return 0
 
 
@@ -340,7 +345,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--episodes", type=_int_at_least(1), default=30)
     c.add_argument("--seed", type=_int_at_least(0), default=12345)
     c.add_argument("--best", action="store_true", help="use each run's best_checkpoint.pt")
-    c.add_argument("--out", default="compare.json")
+    c.add_argument("--out", default=None, help="the comparison's JSON file (default RUN_DIR/compare.json of the first run)")
     c.add_argument("--trust-code", action="store_true", help=TRUST_HELP)
     c.set_defaults(func=cmd_compare)
 

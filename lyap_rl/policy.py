@@ -123,8 +123,19 @@ class Policy:
 
         Examples
         --------
-        >>> policy = load_policy("runs/moseac-gym_Pendulum-v1-s0")  # doctest: +SKIP
-        >>> control, duration = policy.predict(obs)                  # doctest: +SKIP
+        >>> import numpy as np
+        >>> from lyap_rl import TrainConfig, Trainer, load_policy
+        >>> tc = TrainConfig(steps=200, eval_every=0, eval_episodes=1, progress=False)
+        >>> _ = Trainer("seac", "point_mass", "runs/doc-predict", {"k_init": 100}, tc).run(overwrite=True)
+        >>> policy = load_policy("runs/doc-predict")
+        >>> obs, _ = policy.env.reset(seed=0)
+        >>> control, duration = policy.predict(obs)
+        >>> control.shape, 0.05 <= duration <= 0.25
+        ((1,), True)
+        >>> controls, durations = policy.predict(np.stack([obs, obs]))  # a batch
+        >>> controls.shape, durations.shape
+        ((2, 1), (2,))
+        >>> policy.close()
         """
         if self._is_batch(obs):
             pairs = [self.predict(o, deterministic) for o in obs]
@@ -265,6 +276,17 @@ def load_policy(run_dir: str | Path, best: bool = False, trust_code: bool = Fals
     ``best_checkpoint.pt`` (its best). Errors are one line: no such folder, not a run folder, a missing or
     truncated checkpoint, untrusted code, a run whose environment cannot be rebuilt (a Python callable of an
     earlier process).
+
+    Examples
+    --------
+    >>> from lyap_rl import TrainConfig, Trainer, load_policy
+    >>> tc = TrainConfig(steps=200, eval_every=0, eval_episodes=1, progress=False)
+    >>> _ = Trainer("sac", "point_mass", "runs/doc-sac", {"k_init": 100}, tc).run(overwrite=True)
+    >>> with load_policy("runs/doc-sac") as policy:
+    ...     print(policy)
+    ...     print(policy.predict(policy.env.reset(seed=0)[0])[1])  # SAC's hold: its fixed period
+    Policy(algo='sac', env='point_mass', obs_dim=3, fixed 0.05 s, base period 0.05 s)
+    0.05
     """
     from .export import is_policy_folder, load_exported
     from .runfolder import BEST, CHECKPOINT

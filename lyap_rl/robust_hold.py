@@ -132,6 +132,19 @@ class RobustHold:
         Share of each hold's nominal decrease the disturbance may take, in (0, 1).
     substeps
         Grid points of :func:`disturbance_gain` per ``dt``.
+
+    Examples
+    --------
+    >>> from lyap_rl.robust_hold import RobustHold
+    >>> from lyap_rl.triggering import SelfTriggeredLQR
+    >>> tab = SelfTriggeredLQR([[0, 1], [-2, 3]], [[0], [1]], K=[[-1, 4]], d_min=0.01, d_max=2.0, dt=0.01)
+    >>> robust = RobustHold(tab, E=tab.B, w_bar=0.1)  # |w| <= 0.1 on the input channel
+    >>> round(robust.ball, 3)
+    1.475
+    >>> robust.certify([50.0, 0.0])  # far from the ball: the nominal hold, and it contracts
+    RobustCertificate(hold=0.51, certified=True, contracting=True)
+    >>> robust.certify([0.1, 0.0])  # inside the ball: d_min
+    RobustCertificate(hold=0.01, certified=True, contracting=False)
     """
 
     def __init__(self, ctrl: SelfTriggeredLQR, E, w_bar: float, sigma: float = 0.5, substeps: int = 64) -> None:
@@ -154,7 +167,7 @@ class RobustHold:
         self.ball_any = self.w_bar * float(np.max(self._beta_s / self._shrink))
         # r_sigma = w_bar beta(d_min) / (sigma (1 - e^{-lambda d_min / 2})): outside it d_min already contracts,
         # so this rule's holds contract there, and inside it N(x_{k+1}) < r_sigma either way
-        self.ball = min(self.ball_any, self.w_bar * float(self._beta_s[0]) / (self.sigma * self._shrink[0]))
+        self.ball = float(min(self.ball_any, self.w_bar * float(self._beta_s[0]) / (self.sigma * self._shrink[0])))
         t, b = self.beta.taus, self.beta.betas
         between = np.exp(-lam * t[:-1] / 2) * self.ball + self.w_bar * b[1:]  # each interval's upper bound
         self.ultimate_bound = float(max(self.ball, between.max()))

@@ -130,8 +130,14 @@ class RunLog:
                 if isinstance(row[k], (int, float)) and math.isfinite(row[k]):
                     self.tb.add_scalar(f"train/{k}", row[k], row["decision"])
         if self.bar is not None:
-            self.bar.set_postfix(ret=f"{row['return']:.2f}", alpha_m=f"{row['alpha_m']:.3f}", success=row["success"],
-                                 refresh=False)
+            # the return always; alpha_m only for MOSEAC (NaN for the others); success once an episode reached one
+            self._any_success = getattr(self, "_any_success", False) or bool(row["success"])
+            post = {"ret": f"{row['return']:.2f}"}
+            if isinstance(row["alpha_m"], (int, float)) and math.isfinite(row["alpha_m"]):
+                post["alpha_m"] = f"{row['alpha_m']:.3f}"
+            if self._any_success:
+                post["success"] = row["success"]
+            self.bar.set_postfix(**post, refresh=False)
 
     def evaluation(self, res: EvalResult, decision: int, episode: int, actor: bool = False) -> None:
         """One evaluation of the deployed policy, or (``actor``) of the trained actor beside it."""

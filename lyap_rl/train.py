@@ -344,7 +344,16 @@ class Trainer:
 
     Examples
     --------
-    >>> from lyap_rl import Trainer, TrainConfig
+    A short run on the point mass (a setting given as a dict goes on top of the task's preset):
+
+    >>> from lyap_rl import TrainConfig, Trainer
+    >>> tc = TrainConfig(steps=200, eval_every=0, eval_episodes=1, progress=False)
+    >>> result = Trainer("seac", "point_mass", "runs/doc-seac", {"k_init": 100, "batch_size": 32}, tc).run()
+    >>> result.decisions, result.updates, result.run_dir.name
+    (200, 100, 'doc-seac')
+
+    A Gymnasium task made elastic, holds of up to 0.25 s:
+
     >>> result = Trainer("seac", "gym:Pendulum-v1", "runs/pendulum", train_config=TrainConfig(steps=20_000),
     ...                  env_kwargs={"d_max": 0.25}).run()  # doctest: +SKIP
     >>> result.final_eval.summary()["mean_return"]  # doctest: +SKIP

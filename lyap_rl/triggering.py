@@ -205,6 +205,21 @@ class SelfTriggeredLQR:
         where it does not saturate).
     substeps
         Certification grid points per ``dt``.
+
+    Examples
+    --------
+    Tabuada's example (an unstable plant, a given gain) and the point mass (an LQR gain):
+
+    >>> from lyap_rl.triggering import SelfTriggeredLQR
+    >>> tab = SelfTriggeredLQR([[0, 1], [-2, 3]], [[0], [1]], K=[[-1, 4]], d_min=0.01, d_max=2.0, dt=0.01)
+    >>> tab.hold([1.0, 0.0])
+    0.51
+    >>> tab.certify([1e-200, 0.0]) == tab.certify([1.0, 0.0])  # a function of the direction only
+    True
+    >>> pm = SelfTriggeredLQR([[0, 1], [0, 0]], [[0], [1]], Q=[[1, 0], [0, 1]], R=[[0.1]], d_min=0.05, d_max=0.25,
+    ...                       dt=0.05)
+    >>> pm.hold([1.0, 0.0]), round(pm.periodic_bound(), 3)
+    (0.25, 0.475)
     """
 
     def __init__(self, A, B, *, Q=None, R=None, K=None, decay_fraction: float = 0.5, d_min: float, d_max: float,

@@ -84,3 +84,52 @@ def test_without_a_time_limit_the_time_to_finish_is_left_out():
     assert "time_to_finish" not in o and "time_to_finish_vs_reference" not in o
     assert o["decisions_vs_reference"]["n"] == 4 and c.to_dict()["time_limit"] is None
     assert "3/4" in c.table()
+
+
+def test_a_task_without_a_goal_is_compared_by_its_return():
+    """No episode succeeds (Pendulum): the table leads with the return and its paired test (scipy's ttest_rel
+    and wilcoxon, computed here) and prints no success columns; with a success they follow the return."""
+    def free(ret, energy):
+        return EpisodeStats(ret=ret, energy=energy, sim_time=10.0, success=False, progress=NAN)
+
+    a = EvalResult([free(r, 200) for r in (-900.0, -850.0, -1200.0, -700.0, -1000.0)])
+    b = EvalResult([free(r, 200) for r in (-300.0, -420.0, -380.0, -150.0, -600.0)])
+    c = compare_policies({"a": a, "b": b}, "a", time_limit=None)
+    t = c.runs["b"]["return_vs_reference"]
+    ra, rb = np.array([e.ret for e in a.episodes]), np.array([e.ret for e in b.episodes])
+    assert t["p_value"] == pytest.approx(stats.ttest_rel(rb, ra).pvalue, rel=1e-12)
+    assert t["wilcoxon_p"] == pytest.approx(stats.wilcoxon(rb - ra).pvalue, rel=1e-12)
+    assert c.runs["b"]["return"]["mean"] == pytest.approx(rb.mean()) and not c.has_goal
+    header = c.table().splitlines()[0].split()
+    assert header[:3] == ["run", "return", "p"] and "success" not in header
+    with_goal = compare_policies({"ref": REF, "other": OTHER}, "ref", time_limit=10.0)
+    assert with_goal.has_goal and with_goal.table().splitlines()[0].split()[:2] == ["run", "return"]
+    assert "success" in with_goal.table().splitlines()[0]
+
+
+def test_the_progress_bar_shows_alpha_m_and_success_only_where_they_mean_something():
+    from lyap_rl.runlog import RunLog
+
+    class Bar:
+        def __init__(self):
+            self.posts = []
+
+        def set_postfix(self, refresh=False, **kw):
+            self.posts.append(kw)
+
+    row = {"return": -5.0, "alpha_m": NAN, "success": 0}
+    import tempfile
+    from pathlib import Path
+
+    with tempfile.TemporaryDirectory() as tmp, RunLog(Path(tmp), 10, 0, False, 0, 0) as log:
+        log.bar = Bar()
+        from lyap_rl.runlog import METRIC_FIELDS
+
+        full = {k: 0 for k in METRIC_FIELDS}
+        log.episode({**full, **row})
+        log.episode({**full, **row, "alpha_m": 1.25, "success": 1})
+        log.episode({**full, **row, "alpha_m": 1.25})
+        posts = log.bar.posts
+        log.bar = None
+    assert posts == [{"ret": "-5.00"}, {"ret": "-5.00", "alpha_m": "1.250", "success": 1},
+                     {"ret": "-5.00", "alpha_m": "1.250", "success": 0}]

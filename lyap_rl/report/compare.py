@@ -5,7 +5,9 @@ episodes pair, and the question is how *these policies* differ. It is not a comp
 one training run, and another seed gives another policy; the sweep's report (:func:`build_report`) makes that
 inference over training seeds.
 
-Per policy: the success rate as a count with its 95% Wilson interval; decisions and time per success over the
+Per policy: the mean return over every episode with the paired test against the reference (the figure every
+task has, and the one a task without a goal is compared by); the success rate as a count with its 95% Wilson
+interval; decisions and time per success over the
 successful episodes (their n stated); and two figures that a failure does not remove, the time to finish (a
 failed episode counted at the time limit) and the decisions per episode. Against the reference policy, paired
 over every episode for the failure-aware figures and over the episodes both succeeded in for the per-success
@@ -61,9 +63,15 @@ class PolicyComparison:
         return {"episodes": self.episodes, "seed": self.seed, "reference": self.reference,
                 "time_limit": self.time_limit, "runs": self.runs}
 
+    @property
+    def has_goal(self) -> bool:
+        """Whether any episode of any policy succeeded (else the success columns say nothing)."""
+        return any(r["successes"] for r in self.runs.values())
+
     def table(self) -> str:
-        """Plain text: one line per policy (success k/n, means with their n, p-values against the reference:
-        t-test / Wilcoxon)."""
+        """Plain text: one line per policy, led by the mean return and its paired p against the reference
+        (t-test / Wilcoxon, n pairs), then decisions per episode; where an episode succeeded, success k/n and
+        the per-success and time-to-finish figures follow."""
         def num(v: Any, d: int = 3) -> str:
             return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.{d}f}"
 
@@ -73,15 +81,21 @@ class PolicyComparison:
             p = [f"{v:.2g}" if v is not None and math.isfinite(v) else "-" for v in (t["p_value"], t["wilcoxon_p"])]
             return f"{p[0]} / {p[1]} (n={t['n']})"
 
-        rows = [("run", "success", "energy per success", "time per success", "time to finish",
-                 "p time to finish", "p energy (both succeeded)")]
+        rows = [("run", "return", "p return", "decisions per episode", "p decisions")]
+        if self.has_goal:
+            rows[0] += ("success", "energy per success", "time per success", "time to finish", "p time to finish",
+                        "p energy (both succeeded)")
         for name, r in self.runs.items():
-            e, t = r.get("energy"), r.get("time")
-            rows.append((name, f"{r['successes']}/{r['episodes']}",
-                         "-" if e is None else f"{num(e['mean'])} (n={e['n']})",
-                         "-" if t is None else f"{num(t['mean'])} (n={t['n']})",
-                         num(r.get("time_to_finish")), ps(r.get("time_to_finish_vs_reference")),
-                         ps(r.get("energy_vs_reference"))))
+            row = (name, f"{num(r['return']['mean'])} (n={r['return']['n']})", ps(r.get("return_vs_reference")),
+                   num(r["decisions_per_episode"], 1), ps(r.get("decisions_vs_reference")))
+            if self.has_goal:
+                e, t = r.get("energy"), r.get("time")
+                row += (f"{r['successes']}/{r['episodes']}",
+                        "-" if e is None else f"{num(e['mean'])} (n={e['n']})",
+                        "-" if t is None else f"{num(t['mean'])} (n={t['n']})",
+                        num(r.get("time_to_finish")), ps(r.get("time_to_finish_vs_reference")),
+                        ps(r.get("energy_vs_reference")))
+            rows.append(row)
         widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
         lines = ["  ".join(c.rjust(w) for c, w in zip(row, widths)) for row in rows]
         lines.insert(1, "  ".join("-" * w for w in widths))
@@ -107,12 +121,28 @@ def compare_policies(results: Mapping[str, EvalResult], reference: str, *, time_
     Returns
     -------
     PolicyComparison
-        Per policy: ``success_rate``, ``successes``, ``episodes``, ``success_wilson``; ``energy`` and ``time``
+        Per policy: ``return`` (:func:`~lyap_rl.stats.describe` of the return over every episode),
+        ``success_rate``, ``successes``, ``episodes``, ``success_wilson``; ``energy`` and ``time``
         (:func:`~lyap_rl.stats.describe` of decisions and time over successful episodes, absent below 2);
         ``time_to_finish`` and ``decisions_per_episode`` (means over every episode); and, against the
-        reference, ``time_to_finish_vs_reference`` and ``decisions_vs_reference`` paired over every episode,
+        reference, ``return_vs_reference``, ``time_to_finish_vs_reference`` and ``decisions_vs_reference`` paired
+        over every episode,
         ``energy_vs_reference`` and ``time_vs_reference`` paired over the episodes both succeeded in: each a
         :class:`~lyap_rl.stats.PairedTest` dict with ``wilcoxon_p``, absent below 2 pairs.
+
+    Examples
+    --------
+    Two policies on the same four episodes of a task without a goal, compared by their return:
+
+    >>> from lyap_rl.evaluate import EpisodeStats, EvalResult
+    >>> from lyap_rl.report import compare_policies
+    >>> def episode(ret, decisions):
+    ...     return EpisodeStats(ret=ret, energy=decisions, sim_time=10.0, success=False, progress=float("nan"))
+    >>> a = EvalResult([episode(r, n) for r, n in ((-900.0, 200), (-850.0, 190), (-1200.0, 210), (-700.0, 180))])
+    >>> b = EvalResult([episode(r, n) for r, n in ((-300.0, 40), (-420.0, 55), (-380.0, 38), (-150.0, 61))])
+    >>> c = compare_policies({"a": a, "b": b}, "a", time_limit=None)
+    >>> c.runs["b"]["return"]["mean"], round(c.runs["b"]["return_vs_reference"]["p_value"], 4), c.has_goal
+    (-312.5, 0.0052, False)
     """
     if reference not in results:
         raise ValueError(f"reference must be one of {sorted(results)}, got {reference!r}")
@@ -128,7 +158,8 @@ def compare_policies(results: Mapping[str, EvalResult], reference: str, *, time_
     for name, res in results.items():
         eps, ok = res.episodes, res.successes()
         k = len(ok)
-        entry: dict[str, Any] = {"success_rate": k / len(eps), "successes": k, "episodes": len(eps),
+        entry: dict[str, Any] = {"return": describe(np.array([e.ret for e in eps], dtype=np.float64)).__dict__,
+                                 "success_rate": k / len(eps), "successes": k, "episodes": len(eps),
                                  "success_wilson": wilson_interval(k, len(eps))}
         for metric, get in PER_SUCCESS.items():
             if k >= 2:
@@ -137,7 +168,8 @@ def compare_policies(results: Mapping[str, EvalResult], reference: str, *, time_
             entry["time_to_finish"] = time_to_finish([asdict(e) for e in eps], time_limit)
         entry["decisions_per_episode"] = float(np.mean([e.energy for e in eps]))
         if name != reference:
-            every: dict[str, Callable[[EpisodeStats], float]] = {"decisions": lambda e: e.energy}
+            every: dict[str, Callable[[EpisodeStats], float]] = {"return": lambda e: e.ret,
+                                                                 "decisions": lambda e: e.energy}
             if time_limit is not None:
                 every["time_to_finish"] = lambda e: finish_time(asdict(e), time_limit)
             for metric, get in every.items():

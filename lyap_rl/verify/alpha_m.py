@@ -106,6 +106,28 @@ def check_alpha_m_schedule(make_schedule: Callable[[], AlphaMLike], *, alpha_m0:
         Relative tolerance of the size of an increase (``psi`` up to floating-point noise; also
         ``rtol * max(1, alpha_max)`` absolute, the noise of ``alpha_m0 + k psi``); the bounds,
         monotonicity and the trend's sign are checked exactly.
+
+    Examples
+    --------
+    The library's schedule survives the search (a search that finds nothing is inconclusive); one that raises
+    alpha_m whenever one episode is worse than the last, not when the window's trend falls, is refuted:
+
+    >>> from lyap_rl.schedules import AlphaMSchedule
+    >>> from lyap_rl.verify import check_alpha_m_schedule
+    >>> check_alpha_m_schedule(lambda: AlphaMSchedule(1.0, 0.01, 10.0, 20), alpha_m0=1.0, psi=0.01,
+    ...                        alpha_max=10.0, window=20, max_examples=20).status
+    'inconclusive'
+    >>> class LastEpisode:
+    ...     def __init__(self):
+    ...         self.alpha_m, self.last = 1.0, None
+    ...     def observe_episode(self, r):
+    ...         if self.last is not None and r < self.last:
+    ...             self.alpha_m += 0.01
+    ...         self.last = r
+    ...         return self.alpha_m
+    >>> check_alpha_m_schedule(LastEpisode, alpha_m0=1.0, psi=0.01, alpha_max=10.0, window=20,
+    ...                        max_examples=50).status
+    'refuted'
     """
     from hypothesis import HealthCheck, Phase, find, settings
     from hypothesis.errors import NoSuchExample

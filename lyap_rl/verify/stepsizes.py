@@ -177,6 +177,16 @@ def check_robbins_monro(schedule: StepSize | Callable[[int], float], *, name: st
         Label in the result.
     k_max
         Largest index examined in the tail analysis of a black box.
+
+    Examples
+    --------
+    >>> from lyap_rl.schedules import Constant, PowerDecay
+    >>> from lyap_rl.verify import check_robbins_monro
+    >>> check_robbins_monro(PowerDecay(3e-4, 0.6, k0=1000)).status, check_robbins_monro(Constant(3e-4)).status
+    ('holds', 'refuted')
+    >>> r = check_robbins_monro(lambda k: 5 / (k + 100) ** 0.7, name="c/(k+b)^p")  # a black box
+    >>> r.status, r.evidence["evidence_leans"], round(r.evidence["fitted_exponent"], 3)
+    ('inconclusive', 'holds', 0.7)
     """
     t0 = time.perf_counter()
     if family_of(schedule) is not None:
@@ -231,6 +241,13 @@ def check_two_timescale(actor: StepSize, critic: StepSize, *, name: str = "actor
     Exact for Constant and PowerDecay pairs: ``b_k/a_k ~ (c_b/c_a) k^(p_a - p_b)`` tends to 0
     iff ``p_b > p_a``. Margin: ``p_b - p_a`` when it holds, minus the ratio's limit (``c_b/c_a`` or inf)
     when it does not.
+
+    Examples
+    --------
+    >>> from lyap_rl.schedules import PowerDecay
+    >>> from lyap_rl.verify import check_two_timescale
+    >>> check_two_timescale(PowerDecay(3e-4, 1.0, k0=1000), PowerDecay(3e-4, 0.6, k0=1000)).status
+    'holds'
     """
     t0 = time.perf_counter()
 

@@ -50,6 +50,17 @@ def finite_smdps(draw, max_states: int = 4, max_actions: int = 3, max_durations:
     noise level chosen per SMDP from {0, 1e-3, 0.1, 1}: level 0 gives deterministic kernels, and since
     hypothesis favours small indices, funnels (many rows into one state) are common. These are the
     SMDPs on which the sum of squared Q errors grows along exact value iteration (claim 3b).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from hypothesis import given, settings
+    >>> from lyap_rl.verify.strategies import finite_smdps
+    >>> @settings(max_examples=20, deadline=None)
+    ... @given(finite_smdps())
+    ... def kernels_are_stochastic(mdp):
+    ...     assert np.allclose(mdp.P.sum(axis=-1), 1.0) and np.all(mdp.durations > 0)
+    >>> kernels_are_stochastic()
     """
     n_s = draw(st.integers(1, max_states))
     n_a = draw(st.integers(1, max_actions))
@@ -107,7 +118,23 @@ def step_size_schedules() -> st.SearchStrategy:
 
 @st.composite
 def alpha_m_params(draw, max_window: int = 30) -> tuple[float, float, float, int]:
-    """``(alpha_m0, psi, alpha_max, window)`` valid for :class:`~lyap_rl.schedules.AlphaMSchedule`."""
+    """``(alpha_m0, psi, alpha_max, window)`` valid for :class:`~lyap_rl.schedules.AlphaMSchedule`.
+
+    Examples
+    --------
+    The library's schedule against adversarial reward streams (:func:`reward_streams`):
+
+    >>> from hypothesis import given, settings, strategies as st
+    >>> from lyap_rl.schedules import AlphaMSchedule
+    >>> from lyap_rl.verify.strategies import alpha_m_params, reward_streams
+    >>> @settings(max_examples=20, deadline=None)
+    ... @given(alpha_m_params(max_window=5), st.data())
+    ... def stays_capped(params, data):
+    ...     a0, psi, a_max, w = params
+    ...     s = AlphaMSchedule(a0, psi, a_max, w)
+    ...     assert all(a0 <= s.observe_episode(r) <= a_max for r in data.draw(reward_streams(window=w)))
+    >>> stays_capped()
+    """
     a0 = draw(st.floats(1e-3, 100.0))
     psi = draw(st.floats(1e-6, 10.0))
     a_max = a0 + draw(st.floats(0.0, 1000.0))

@@ -35,7 +35,19 @@ def check_sampled_data_decay(ctrl, *, n_states: int = 50, horizon: float = 5.0, 
     initial states for ``horizon`` seconds and check the decay at ``points_per_hold`` instants of every hold.
 
     ``hold``: a hold rule to check instead of ``ctrl.hold`` (e.g. a planted fault); ``rtol``: relative slack
-    for the integration error."""
+    for the integration error.
+
+    Examples
+    --------
+    >>> from lyap_rl.triggering import SelfTriggeredLQR
+    >>> from lyap_rl.verify.triggering import check_sampled_data_decay
+    >>> tab = SelfTriggeredLQR([[0, 1], [-2, 3]], [[0], [1]], K=[[-1, 4]], d_min=0.01, d_max=2.0, dt=0.01)
+    >>> check_sampled_data_decay(tab, n_states=5, horizon=2.0).status
+    'holds'
+    >>> longer = lambda x: min(tab.hold(x) + tab.dt, tab.d_max)  # a planted fault: one grid step too long
+    >>> check_sampled_data_decay(tab, n_states=5, horizon=2.0, hold=longer).status
+    'refuted'
+    """
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
     A, B, K, P, lam = ctrl.A, ctrl.B, ctrl.K, ctrl.P, ctrl.decay
@@ -95,7 +107,17 @@ def check_scale_invariance(ctrl, *, n_states: int = 50, seed: int = 0, scales=SC
     homogeneous of degree 0. For ``n_states`` random directions ``x`` and every ``c`` in ``scales`` and its
     negative, the certificate of ``c x`` must equal that of ``x``; the refutation names the direction, the
     multiple and both certificates. ``certify``: a rule to check instead of ``ctrl.certify`` (e.g. a planted
-    fault); it returns an object with ``hold`` and ``certified``."""
+    fault); it returns an object with ``hold`` and ``certified``.
+
+    Examples
+    --------
+    >>> from lyap_rl.triggering import SelfTriggeredLQR
+    >>> from lyap_rl.verify.triggering import check_scale_invariance
+    >>> tab = SelfTriggeredLQR([[0, 1], [-2, 3]], [[0], [1]], K=[[-1, 4]], d_min=0.01, d_max=2.0, dt=0.01)
+    >>> r = check_scale_invariance(tab, n_states=3)
+    >>> r.status, r.n_checked
+    ('holds', 54)
+    """
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
     rule = ctrl.certify if certify is None else certify
@@ -145,7 +167,17 @@ def check_robust_envelope(robust, *, n_states: int = 20, horizon: float = 5.0, s
     as the bound allows), or ``"random"``, piecewise constant in the ball (a new draw every ``dt / 4``).
     ``scale``: the initial states' size, in units of the ultimate bound (1: starting at its edge; larger
     starts show the decay into it). The plant is integrated by ``solve_ivp`` with the disturbance as a
-    function of time and state, independently of the bound."""
+    function of time and state, independently of the bound.
+
+    Examples
+    --------
+    >>> from lyap_rl.robust_hold import RobustHold
+    >>> from lyap_rl.triggering import SelfTriggeredLQR
+    >>> from lyap_rl.verify.triggering import check_robust_envelope
+    >>> tab = SelfTriggeredLQR([[0, 1], [-2, 3]], [[0], [1]], K=[[-1, 4]], d_min=0.01, d_max=2.0, dt=0.01)
+    >>> check_robust_envelope(RobustHold(tab, tab.B, 0.1), n_states=2, horizon=1.0, disturbance="random").status
+    'holds'
+    """
     if disturbance not in ("worst", "random"):
         raise ValueError(f"disturbance must be 'worst' or 'random', got {disturbance!r}")
     t0 = time.perf_counter()
