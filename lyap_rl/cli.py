@@ -154,11 +154,13 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             if trainer.env_name != "racing":
                 raise ValueError(f"--video renders the racing task; this run trained on {trainer.env_name!r}")
             from .envs.render import render_policy
+            from .seeding import episode_seed
 
-            res = render_policy(agent, env, args.video, seed=trainer.train_config.seed + 1)
+            # the start of the evaluation's episode 0 above, so the video shows that episode
+            res = render_policy(agent, env, args.video, seed=episode_seed(trainer.train_config.seed + 1, "eval", 0))
         finally:
             env.close()
-        print(f"video: {res['decisions']} decisions, {res['sim_time']:.2f} s simulated, "
+        print(f"video of episode 0: {res['decisions']} decisions, {res['sim_time']:.2f} s simulated, "
               f"{'lap' if res['success'] else 'no lap'} -> {res['path']}")
     return rc
 

@@ -173,8 +173,10 @@ def test_evaluate_video_of_a_policy(tmp_path, capsys):
     assert main(["evaluate", str(out), "--episodes", "1", "--video", str(gif)]) == 0
     frames = imageio.mimread(gif)
     printed = capsys.readouterr().out
-    n = int(printed.split("video: ")[1].split(" decisions")[0])
+    n = int(printed.split("video of episode 0: ")[1].split(" decisions")[0])
     assert len(frames) == n and frames[0].shape[:2] == (240, 320)
+    # the video drives the evaluation's episode 0: the same start, so the same decisions
+    assert n == json.loads((out / "eval.json").read_text())["episodes"][0]["energy"]
     assert np.abs(frames[0][2:14, 2:60].astype(int) - 0).max() > 100  # the caption (yellow on black) is drawn
 
 

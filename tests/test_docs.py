@@ -58,3 +58,16 @@ def test_the_site_builds_strictly(tmp_path):
     for page in (site / "api").rglob("index.html"):
         assert not re.search(r":(func|class|meth|mod|data|attr):", page.read_text()), page
     assert 'href="#lyap_rl.config.default_algo_config"' in (site / "api/configuration/index.html").read_text()
+    # every public name of lyap_rl, lyap_rl.envs and lyap_rl.verify has its entry (an anchor) on an API page
+    import importlib
+
+    anchors = set(re.findall(r'id="([A-Za-z0-9_.]+)"', " ".join(p.read_text() for p in (site / "api").rglob("*.html"))))
+    missing = []
+    for package in ("lyap_rl", "lyap_rl.envs", "lyap_rl.verify"):
+        for name in importlib.import_module(package).__all__:
+            obj = getattr(importlib.import_module(package), name)
+            module = obj.__name__ if isinstance(obj, type(re)) else getattr(obj, "__module__", package)
+            module = module.replace("lyap_rl.envs", "envs")  # envs/ is documented as the folder it is
+            if not {f"{package}.{name}", f"{module}.{name}", module} & anchors:
+                missing.append(f"{package}.{name}")
+    assert not missing, f"public names without an API entry: {missing}"
