@@ -17,6 +17,9 @@ Run: ``python examples/benchmarks/bench_self_triggered.py [--learners runs/point
   ``--learners SWEEP_FOLDER`` (``lyap-rl sweep examples/sweeps/point-mass.json``), the four learners' final
   policies, per seed, on the same episodes.
 
+- **Tabuada's example** (:func:`tabuada`): the certified holds over 720 directions against each direction's
+  exact crossing, computed apart from the controller, and the tangency direction.
+
 Writes ``examples/results/self-triggered/results.json`` and prints the tables (:func:`tables`); ``--fill`` also
 writes them and the sentences that carry their figures (:func:`prose`) into the README and docs pages
 (:data:`PAGES`; a test checks that they are still these tables). ``--reuse-learners`` keeps the learners' rows of
@@ -146,6 +149,69 @@ def point_mass(episodes: int = 20, seed: int = 12345) -> dict:
     return out
 
 
+def _exact_crossing(ctrl, x: np.ndarray, horizon: float, step: float = 1e-3):
+    """First ``s`` in (0, horizon] where ``V`` leaves its envelope (``horizon`` when it does not), computed apart
+    from the controller: ``P`` from scipy's Lyapunov solver, the state from ``expm([[A, -BK], [0, 0]] s)``, a
+    scan of step ``step`` and ``brentq``. Also where on the scan before it ``x' M(s) x / V(x)`` is largest (a
+    touch of 0 is there)."""
+    from scipy import linalg
+    from scipy.optimize import brentq
+
+    A, B, K = ctrl.A, ctrl.B, ctrl.K
+    n = len(A)
+    P = linalg.solve_continuous_lyapunov((A - B @ K).T, -ctrl.Q_V)
+    lam = (ctrl.decay / ctrl.lambda_0) * min(linalg.eigvals(ctrl.Q_V, P).real)
+    big = np.zeros((2 * n, 2 * n))
+    big[:n, :n], big[:n, n:] = A, -B @ K
+    z0, v0 = np.concatenate([x, x]), float(x @ P @ x)
+
+    def f(t: float) -> float:
+        xs = (linalg.expm(big * t) @ z0)[:n]
+        return float(xs @ P @ xs) / v0 - math.exp(-lam * t)
+
+    grid = np.arange(1, int(round(horizon / step)) + 1) * step
+    values = np.array([f(t) for t in grid])
+    pos = np.flatnonzero(values > 0)
+    if not len(pos):
+        return horizon, float(grid[int(np.argmax(values))])
+    i = int(pos[0])
+    before = float(grid[int(np.argmax(values[:i]))]) if i else 0.0
+    return float(brentq(f, grid[i - 1] if i else 1e-9, grid[i], xtol=1e-12)), before
+
+
+def tabuada(directions: int = 720) -> dict:
+    """Tabuada's example (``A = [[0, 1], [-2, 3]]``, gain ``[1, -4]`` in his convention, decay fraction 0.5, holds in
+    [0.01, 2] s): the certified holds over ``directions`` angles against the exact crossing of each, and the
+    tangency direction where ``f`` touches 0 before it crosses (found by bisection on the exact crossing)."""
+    from lyap_rl.triggering import SelfTriggeredLQR
+
+    ctrl = SelfTriggeredLQR([[0.0, 1.0], [-2.0, 3.0]], [[0.0], [1.0]], K=[[-1.0, 4.0]], decay_fraction=0.5,
+                            d_min=0.01, d_max=2.0, dt=0.01)
+    unit = lambda deg: np.array([math.cos(math.radians(deg)), math.sin(math.radians(deg))])  # noqa: E731
+    holds, gaps = [], []
+    for deg in np.linspace(0.0, 180.0, directions, endpoint=False):
+        cert = ctrl.certify(unit(deg))
+        exact, _ = _exact_crossing(ctrl, unit(deg), ctrl.d_max)
+        holds.append(cert.hold)
+        gaps.append(min(exact, ctrl.d_max) - min(cert.certified_to, ctrl.d_max))
+    # the tangency: the exact crossing jumps from the late crossing to the touch between these two angles
+    lo, hi = 150.79, 150.80
+    late, _ = _exact_crossing(ctrl, unit(lo), ctrl.d_max)
+    for _ in range(40):
+        mid = (lo + hi) / 2
+        if abs(_exact_crossing(ctrl, unit(mid), ctrl.d_max, step=2e-4)[0] - late) < 0.1:
+            lo = mid
+        else:
+            hi = mid
+    cross, touch = _exact_crossing(ctrl, unit(lo), ctrl.d_max, step=2e-4)
+    near = {f"{k:g}": {"certificate": ctrl.certify(unit(lo - k)).certified_to,
+                       "exact": _exact_crossing(ctrl, unit(lo - k), ctrl.d_max, step=2e-4)[0]} for k in (1e-4, 1e-6)}
+    return {"directions": directions, "hold_min": float(min(holds)), "hold_max": float(max(holds)),
+            "max_gap_s": float(max(gaps)), "past_exact": int(sum(g < -1e-9 for g in gaps)),
+            "periodic_bound": ctrl.periodic_bound(), "tangency_deg": lo, "cross_s": cross, "touch_s": touch,
+            "near_tangency": near}
+
+
 def learners(folder: Path) -> dict:
     """The final policies' evaluation summaries per method and seed, from a point-mass sweep folder."""
     from lyap_rl.report import inventory
@@ -262,7 +328,21 @@ def prose(res: dict, part: str = "racing") -> str:
                 f"({st['mean_energy']:.2f} decisions per episode) and the periodic one with the same guarantee "
                 f"({per['mean_energy']:.2f}) coincide; the same gain at 20 Hz needs {hz['mean_energy']:.2f}, of "
                 f"which the certified hold saves {1 - st['mean_energy'] / hz['mean_energy']:.0%}.")
-    raise ValueError(f"part must be 'racing' or 'point_mass', got {part!r}")
+    if part == "tabuada":
+        t = res["tabuada"]
+        return (f"Over {t['directions']} directions the certified holds range from {t['hold_min']:.2f} to "
+                f"{t['hold_max']:.2f} s, and each certificate ends within {t['max_gap_s'] * 1e6:.2g} microseconds of "
+                "the exact crossing of `x' M(s) x = 0` (computed apart from the controller by the benchmark's "
+                f"`_exact_crossing`: scipy's Lyapunov solver, `expm` and `brentq`), never past it "
+                f"({t['past_exact']} of {t['directions']} past); the periodic bound is {t['periodic_bound']:.3f} s. "
+                f"Where `f` touches 0 before it crosses (about {t['tangency_deg']:.3f} degrees, touching at "
+                f"{t['touch_s']:.2f} s and crossing at {t['cross_s']:.2f} s), the certificate 1e-4 degrees from the "
+                f"touching direction ends at {t['near_tangency']['0.0001']['certificate']:.4f} s (its exact crossing "
+                f"{t['near_tangency']['0.0001']['exact']:.4f} s) and 1e-6 degrees from it at "
+                f"{t['near_tangency']['1e-06']['certificate']:.4f} s (exact "
+                f"{t['near_tangency']['1e-06']['exact']:.4f} s): where the touch's margin falls below the rounding "
+                "tolerance the certificate stops at the touch, short of the crossing, never past it.")
+    raise ValueError(f"part must be 'racing', 'point_mass' or 'tabuada', got {part!r}")
 
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -271,7 +351,8 @@ PAGES = (("README.md", "self-triggered-table", "racing"), ("docs/triggering.md",
          ("docs/racing.md", "racing-drivers-table", "racing"))
 # where the sentences go: (page, block, part)
 PROSE_PAGES = (("docs/triggering.md", "self-triggered-car", "racing"),
-               ("docs/triggering.md", "self-triggered-point-mass", "point_mass"))
+               ("docs/triggering.md", "self-triggered-point-mass", "point_mass"),
+               ("docs/triggering.md", "self-triggered-tabuada", "tabuada"))
 
 
 def fill_pages(res: dict, root: Path = ROOT) -> None:
@@ -293,7 +374,7 @@ def main() -> None:
     ap.add_argument("--reuse-learners", action="store_true",
                     help="keep the learners' rows of the committed results.json (no sweep folder needed)")
     args = ap.parse_args()
-    res = {"racing": racing(), "point_mass": point_mass()}
+    res = {"racing": racing(), "point_mass": point_mass(), "tabuada": tabuada()}
     if args.learners is not None:
         res["learners"] = learners(args.learners)
     elif args.reuse_learners and (args.out / "results.json").is_file():
