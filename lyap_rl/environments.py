@@ -31,6 +31,7 @@ tasks declare themselves (:mod:`lyap_rl.envs.registry`, re-exported here).
 
 from __future__ import annotations
 
+import copy
 import importlib
 import itertools
 import json
@@ -249,10 +250,44 @@ def _recorded_path(fn: Callable) -> str | None:
     return f"{module}:{qual}" if obj is fn else None
 
 
-def env_source(env: "str | Callable[..., gym.Env] | EnvSource") -> EnvSource:
-    """Parse an environment's name (or a callable) into its :class:`EnvSource`; one-line errors."""
+def _object_source(env: gym.Env) -> EnvSource:
+    """An env object the caller built: each env the library needs (to train on, to evaluate on) is a deep copy of
+    it, wrapped as a callable's would be, so it trains in this process and a run folder cannot record it."""
+    for name, fn in _CALLABLES.items():
+        if getattr(fn, "template", None) is env:
+            return EnvSource(name, "callable", fn)
+    kind = type(env.unwrapped).__name__
+    if hasattr(env.unwrapped, "durations"):
+        raise ValueError(f"env: this {kind} object is already elastic (it declares its durations); pass its name "
+                         "(e.g. 'point_mass'), or a function that builds it")
+    try:
+        copy.deepcopy(env)
+    except Exception as exc:  # noqa: BLE001  (whatever the object's own copy refuses)
+        raise ValueError(f"env: a {kind} object cannot be copied for the trainer's training and evaluation envs "
+                         f"({type(exc).__name__}); pass a function that builds it instead, e.g. "
+                         f"Trainer(algo, lambda: {kind}(...), out)") from None
+
+    def copies(**kwargs: Any) -> gym.Env:
+        if kwargs:
+            raise ValueError(f"env: an env object takes no settings of its own, got {sorted(kwargs)}; build it "
+                             "with them (or pass a function that takes them)")
+        return copy.deepcopy(env)
+
+    copies.template = env  # type: ignore[attr-defined]
+    name = f"{CALLABLE}{kind}-object#{next(_CALLABLE_IDS)}"
+    _CALLABLES[name] = copies
+    return EnvSource(name, "callable", copies)
+
+
+def env_source(env: "str | Callable[..., gym.Env] | gym.Env | EnvSource") -> EnvSource:
+    """Parse an environment's name (a callable, or an env object) into its :class:`EnvSource`; one-line errors.
+
+    An env object (a ``gymnasium.Env`` instance) is deep-copied for each env the library builds from it; like a
+    lambda, it trains in this process only (a later process cannot rebuild it)."""
     if isinstance(env, EnvSource):
         return env
+    if isinstance(env, gym.Env):
+        return _object_source(env)
     if callable(env):
         path = _recorded_path(env)
         if path is not None:

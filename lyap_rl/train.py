@@ -324,10 +324,11 @@ class Trainer:
     ----------
     algo : str
         ``"moseac"``, ``"seac"``, ``"ctco"`` or ``"sac"`` (SAC at a fixed rate).
-    env_name : str or callable
+    env_name : str, callable or gymnasium.Env
         The environment: a registered name (:data:`lyap_rl.environments.ENVS`), ``"gym:ID"``,
-        ``"dmc:DOMAIN-TASK"``, ``"package.module:function"`` or a callable returning a fixed-step
-        Gymnasium env (see :mod:`lyap_rl.environments`).
+        ``"dmc:DOMAIN-TASK"``, ``"package.module:function"``, a callable returning a fixed-step
+        Gymnasium env, or such an env object (deep-copied for each env the trainer builds; like a lambda, a
+        later process cannot rebuild it). See :mod:`lyap_rl.environments`.
     out_dir : str or pathlib.Path
         Run folder: config.json, metrics.csv, eval_metrics.csv, checkpoint.pt,
         best_checkpoint.pt, curves.png, TensorBoard events under tb/.

@@ -264,3 +264,24 @@ def test_a_callback_sees_each_episode_and_stops_the_run_which_then_resumes(tmp_p
     assert cb.evals and all(d % 20 == 0 for d in cb.evals[:-1]) and cb.evals[-1] == result.decisions
     resumed = Trainer.from_run_dir(run).run(resume=True)
     assert resumed.decisions == 400 and not resumed.stopped
+
+
+def test_an_env_object_trains_in_this_process_and_its_run_says_why_it_cannot_resume(tmp_path):
+    import gymnasium as gym
+
+    env = gym.make("Pendulum-v1")
+    cfg = SEACConfig(k_init=20, **SMALL)
+    tc = TrainConfig(steps=60, eval_every=0, eval_episodes=1, progress=False)
+    result = Trainer("seac", env, tmp_path / "r", cfg, tc, env_kwargs={"d_max": 0.25}).run()
+    assert result.decisions == 60 and result.final_eval.episodes[0].energy > 0
+    assert not hasattr(env.unwrapped, "state")  # the object itself was never reset: each env is a copy of it
+    assert Trainer.from_run_dir(tmp_path / "r", steps=80).run(resume=True).decisions == 80  # this process: it can
+    probe = f"from lyap_rl import Trainer; Trainer.from_run_dir({str(tmp_path / 'r')!r}, steps=100).run(resume=True)"
+    r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
+    assert r.returncode != 0 and "callable:PendulumEnv-object" in r.stderr.splitlines()[-1], r.stderr[-500:]
+    with pytest.raises(ValueError, match=r"an env object takes no settings of its own, got \['g'\]"):
+        Trainer("seac", env, tmp_path / "q", cfg, tc, env_kwargs={"g": 9.0})
+    from lyap_rl.environments import make_env
+
+    with pytest.raises(ValueError, match="already elastic"):
+        Trainer("seac", make_env("point_mass"), tmp_path / "p", cfg, tc)
