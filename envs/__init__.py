@@ -26,6 +26,7 @@ _LAZY = {
     "Track": "track",
     "GymElasticEnv": "gym_adapter", "make_racing_gym": "gym_adapter", "make_suite_gym": "gym_adapter",
     "PointMassConfig": "point_mass", "PointMassEnv": "point_mass",
+    "ContinuousTimeEnv": "continuous", "NewtonianTarget": "continuous", "make_newtonian": "continuous",
 }
 
 __all__ = ["DurationSpec", "register_gym_ids", *_LAZY]

@@ -106,6 +106,36 @@ class EnvSource:
         return ({k: v for k, v in config.items() if k in WRAPPER_KEYS},
                 {k: v for k, v in config.items() if k not in WRAPPER_KEYS})
 
+    def _elastic_factory(self) -> Callable[..., gym.Env] | None:
+        """The factory of a factory or callable kind that speaks the elastic protocol itself (it takes
+        ``duration_action`` and ``fixed_rate_hz``: :mod:`lyap_rl.envs.continuous`), else None."""
+        if self.kind not in ("factory", "callable"):
+            return None
+        from .envs.continuous import is_elastic_factory
+
+        fn = self.target if self.kind == "callable" else _import_factory(self.name)
+        return fn if is_elastic_factory(fn) else None
+
+    def _make_elastic(self, fn: Callable[..., gym.Env], duration_action: str, fixed_rate_hz: float | None,
+                      option: Any, config: dict[str, Any]) -> gym.Env:
+        import inspect
+
+        extra = {}
+        if option is not None:
+            if "option" not in inspect.signature(fn).parameters:
+                raise ValueError(f"env {self.name}: this elastic env takes no option (a CTCO decision); train MOSEAC, "
+                                 "SEAC or SAC on it")
+            extra["option"] = option
+        try:
+            env = fn(duration_action=duration_action, fixed_rate_hz=fixed_rate_hz, **extra, **config)
+        except TypeError as exc:
+            raise ValueError(f"env {self.name}: the factory refused its keyword arguments {sorted(config)}: {exc}") \
+                from None
+        if not isinstance(env, gym.Env) or not isinstance(getattr(env.unwrapped, "durations", None), DurationSpec):
+            raise ValueError(f"env {self.name}: an elastic factory (one taking duration_action and fixed_rate_hz) "
+                             "must return a gymnasium.Env whose unwrapped.durations is a DurationSpec")
+        return env
+
     def _base(self, kwargs: dict[str, Any]) -> gym.Env:
         """The fixed-step base env of a wrapped kind (gym, factory, callable)."""
         if self.kind == "gym":
@@ -155,6 +185,16 @@ class EnvSource:
             return {k: cfg[k] for k in config}
         from .envs.wrapper import ElasticTimeStepConfig
 
+        elastic = self._elastic_factory()
+        if elastic is not None:  # its settings are its own keywords: built once to check them
+            for k, v in config.items():
+                try:
+                    json.dumps(v, allow_nan=False)
+                except (TypeError, ValueError):
+                    raise ValueError(f"env.{k}: a run folder records its settings as JSON, got {v!r}") from None
+            if build:
+                self._make_elastic(elastic, "seconds", fixed_rate_hz, None, config).close()
+            return dict(config)
         wrapper, kwargs = self._split(config)
         for k, v in kwargs.items():
             try:
@@ -184,6 +224,9 @@ class EnvSource:
                                   **extra, **config)
         from .envs.wrapper import ElasticTimeStep
 
+        elastic = self._elastic_factory()
+        if elastic is not None:
+            return self._make_elastic(elastic, duration_action, fixed_rate_hz, option, config)
         wrapper, kwargs = self._split(config)
         base = self._base(kwargs)
         try:

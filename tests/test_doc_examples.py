@@ -12,6 +12,7 @@ import pytest
 ENTRY_POINTS = [
     "lyap_rl.train:Trainer", "lyap_rl.policy:load_policy", "lyap_rl.policy:Policy.predict",
     "lyap_rl.envs.wrapper:ElasticTimeStep", "lyap_rl.envs.elastic:elastic_suite",
+    "lyap_rl.envs.continuous:NewtonianTarget",
     "lyap_rl.triggering:SelfTriggeredLQR", "lyap_rl.robust_hold:RobustHold",
     "lyap_rl.verify.stepsizes:check_robbins_monro", "lyap_rl.verify.stepsizes:check_two_timescale",
     "lyap_rl.verify.alpha_m:check_alpha_m_schedule", "lyap_rl.verify.triggering:check_sampled_data_decay",
