@@ -301,8 +301,14 @@ class Callback:
       end-of-episode hook, so MOSEAC's alpha_m is already updated); :meth:`on_episode` receives the
       episode's return, length, simulated time and success;
     * :meth:`on_evaluation`: after each periodic evaluation of the deterministic policy (and the final one,
-      whose return value is ignored), with its :class:`~lyap_rl.evaluate.EvalResult`.
+      whose return value is ignored), with its :class:`~lyap_rl.evaluate.EvalResult`;
+    * :meth:`evaluation_due`: asked after every decision; ``True`` adds an evaluation there to
+      ``TrainConfig.eval_every``'s schedule (which ``eval_every = 0`` turns off, leaving the schedule to callbacks).
     """
+
+    def evaluation_due(self, decision: int) -> bool:
+        return False
+
 
     def on_update(self, agent: Agent, updates: int, decision: int) -> bool | None:
         return None
@@ -567,7 +573,8 @@ class Trainer:
             # learn
             if s.decision > ac.k_init and agent.buffer.size >= ac.batch_size:
                 pending = float(info["duration"])
-            eval_due = bool(tc.eval_every) and s.decision % tc.eval_every == 0 and s.decision < tc.steps
+            eval_due = s.decision < tc.steps and ((bool(tc.eval_every) and s.decision % tc.eval_every == 0)
+                                                  or any(cb.evaluation_due(s.decision) for cb in self._callbacks))
             if pending is not None and (not tc.async_env or eval_due or term or trunc or s.decision in tc.snapshots
                                         or s.decision >= tc.steps):
                 losses, pending = self._update(agent, s, losses, pending), None

@@ -285,3 +285,24 @@ def test_an_env_object_trains_in_this_process_and_its_run_says_why_it_cannot_res
 
     with pytest.raises(ValueError, match="already elastic"):
         Trainer("seac", make_env("point_mass"), tmp_path / "p", cfg, tc)
+
+
+def test_a_callback_sets_the_evaluation_schedule(tmp_path):
+    from lyap_rl import Callback
+
+    class AtSquares(Callback):
+        def __init__(self):
+            self.at = []
+
+        def evaluation_due(self, decision):
+            return decision in (16, 49, 81)
+
+        def on_evaluation(self, agent, result, decision):
+            self.at.append(decision)
+
+    cb = AtSquares()
+    Trainer("seac", "point_mass", tmp_path / "r", SEACConfig(k_init=10, **SMALL),
+            TrainConfig(steps=100, eval_every=0, eval_episodes=1, progress=False)).run(callbacks=[cb])
+    assert cb.at == [16, 49, 81, 100]  # the callback's, then the final evaluation
+    rows = list(__import__("csv").DictReader(open(tmp_path / "r" / "eval_metrics.csv")))
+    assert [int(r["decision"]) for r in rows] == [16, 49, 81, 100]
