@@ -116,7 +116,7 @@ def test_serial_sweep_resumes_an_interrupted_run_and_reports_a_failing_one(tmp_p
         assert a == b
 
     # a run that raises: reported with its log, the others go on, the report marks it missing
-    import lyap_rl.sweep as sw
+    import lyap_rl.sweep.worker as sw
 
     real = sw._run_one
 

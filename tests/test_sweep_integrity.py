@@ -308,7 +308,7 @@ def test_an_uppercase_toml_suffix_is_read_as_toml(tmp_path):
 
 
 def test_the_trainers_overwrite_advice_is_reworded_for_the_sweep(tmp_path, monkeypatch):
-    import lyap_rl.sweep as sw
+    import lyap_rl.sweep.worker as sw
 
     def stale(run_dir, rc, plan):
         raise ValueError("log lost (start it again with --overwrite)")
