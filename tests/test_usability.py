@@ -306,3 +306,20 @@ def test_a_callback_sets_the_evaluation_schedule(tmp_path):
     assert cb.at == [16, 49, 81, 100]  # the callback's, then the final evaluation
     rows = list(__import__("csv").DictReader(open(tmp_path / "r" / "eval_metrics.csv")))
     assert [int(r["decision"]) for r in rows] == [16, 49, 81, 100]
+
+
+def test_a_sweep_plan_builds_each_task_once_to_check_it_not_once_per_run(monkeypatch):
+    """Three methods x four seeds on a Gymnasium task: one build for the elastic methods' settings and one for
+    SAC's fixed rate, not twelve."""
+    import gymnasium
+
+    from lyap_rl.sweep import SweepConfig
+
+    made = []
+    real = gymnasium.make
+    monkeypatch.setattr(gymnasium, "make", lambda *a, **k: made.append(a[0]) or real(*a, **k))
+    cfg = SweepConfig.from_dict({"algos": {"moseac": {}, "seac": {}, "sac": {"fixed_rate_hz": 20.0}},
+                                 "envs": {"gym:Pendulum-v1": {"d_max": 0.25}}, "seeds": [0, 1, 2, 3],
+                                 "train": {"steps": 100}})
+    made.clear()  # from_dict may check the plan: count what the runs need
+    assert len(cfg.runs()) == 12 and made == ["Pendulum-v1"] * 2

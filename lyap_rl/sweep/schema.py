@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -203,6 +204,7 @@ class SweepConfig:
 
     def runs(self) -> list[RunSpec]:
         out = []
+        built: set[tuple] = set()  # (env, its settings, fixed rate) already built to check: once, not per run
         # seed-major: a sweep cut short holds every method on its first seeds, a balanced comparison
         for env, env_cfg in self.envs.items():
             own = self.per_env.get(env, {})
@@ -212,7 +214,12 @@ class SweepConfig:
                     settings = {"algo": {**algo_cfg, **own.get("algos", {}).get(method, {})}, "env": env_cfg,
                                 "train": {"progress": False, **self.train, **own.get("train", {}), "seed": seed}}
                     try:
-                        rc = RunConfig.build(algo, env, settings, preset=self.preset)
+                        rc = RunConfig.build(algo, env, settings, preset=self.preset, build_env=False)
+                        rate = getattr(rc.algo, "fixed_rate_hz", None)
+                        key = (env, json.dumps(rc.env, sort_keys=True), rate)
+                        if key not in built:
+                            env_source(env).validate(rc.env, fixed_rate_hz=rate)
+                            built.add(key)
                     except ValueError as exc:
                         where = f" (with per_env.{env})" if own else ""
                         raise ValueError(f"algos.{method} on envs.{env}{where}: {exc}") from None
