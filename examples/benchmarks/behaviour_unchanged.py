@@ -29,10 +29,11 @@ sys.path.insert(0, sys.argv[1])
 import lyap_rl.train
 assert lyap_rl.train.__file__.startswith(sys.argv[1]), lyap_rl.train.__file__
 from lyap_rl import TrainConfig, Trainer
+from lyap_rl.config import default_algo_config  # in every version: the task's preset plus these settings
 for algo in {algos!r}:
     tc = TrainConfig(steps=600, eval_every=300, eval_episodes=2, progress=False, seed=3)
-    Trainer(algo, "point_mass", f"{{sys.argv[2]}}/{{algo}}", {{"k_init": 100, "batch_size": 32, "hidden": [32, 32]}},
-            tc).run(overwrite=True)
+    cfg = default_algo_config(algo, "point_mass", k_init=100, batch_size=32, hidden=(32, 32))
+    Trainer(algo, "point_mass", f"{{sys.argv[2]}}/{{algo}}", cfg, tc).run(overwrite=True)
 """
 
 
