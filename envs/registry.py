@@ -37,6 +37,11 @@ class EnvEntry:
         Extra Gymnasium ids at a fixed control rate: ``{id: rate_hz}``.
     mujoco
         Whether building it needs MuJoCo.
+    success_noun
+        What one success is called in reports (``"lap"`` on the racing task).
+    laps
+        A success is a lap of a track: the report adds the lap-time limit, the duration maps over the track,
+        and ``lyap-rl evaluate --video`` renders it.
     """
 
     name: str
@@ -47,6 +52,8 @@ class EnvEntry:
     gym_kwargs: dict[str, Any] = field(default_factory=dict)
     fixed_rate_ids: dict[str, float] = field(default_factory=dict)
     mujoco: bool = True
+    success_noun: str = "success"
+    laps: bool = False
 
 
 _GYM = "lyap_rl.envs.gym_adapter"
@@ -65,7 +72,7 @@ def _suite_gym_id(name: str) -> str:
 ENVS: dict[str, EnvEntry] = {
     e.name: e for e in [
         EnvEntry("racing", "lyap_rl/Racing-v0", f"{_GYM}:make_racing_gym", "lyap_rl.envs.racing:RacingConfig",
-                 fixed_rate_ids={"lyap_rl/RacingFixed20Hz-v0": 20.0}),
+                 fixed_rate_ids={"lyap_rl/RacingFixed20Hz-v0": 20.0}, success_noun="lap", laps=True),
         EnvEntry("point_mass", "lyap_rl/ElasticPointMass-v0", "lyap_rl.envs.point_mass:PointMassEnv",
                  "lyap_rl.envs.point_mass:PointMassConfig", gym_kwargs={"duration_action": "normalised"},
                  mujoco=False),
@@ -94,3 +101,21 @@ def register_gym_ids() -> None:
     for env_id, (entry_point, kwargs) in gym_ids().items():
         if env_id not in gym.registry:
             gym.register(env_id, entry_point=entry_point, kwargs=kwargs, disable_env_checker=True)
+
+
+def task_traits(name: str) -> EnvEntry | None:
+    """The registered entry of a task name (what the task declares of itself: :attr:`EnvEntry.success_noun`,
+    :attr:`EnvEntry.laps`), or None for a task named otherwise (``gym:``, ``dmc:``, a factory)."""
+    return ENVS.get(name) if isinstance(name, str) else None
+
+
+def success_noun(name: str) -> str:
+    """What one success of task ``name`` is called (``"success"`` unless its entry says otherwise)."""
+    entry = task_traits(name)
+    return entry.success_noun if entry is not None else "success"
+
+
+def has_laps(name: str) -> bool:
+    """Whether a success of task ``name`` is a lap of a track (:attr:`EnvEntry.laps`)."""
+    entry = task_traits(name)
+    return bool(entry is not None and entry.laps)

@@ -151,8 +151,11 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
         agent, env, trainer = load_agent(args.run_dir, args.best, trust_code=args.trust_code)
         try:
-            if trainer.env_name != "racing":
-                raise ValueError(f"--video renders the racing task; this run trained on {trainer.env_name!r}")
+            from .envs.registry import has_laps
+
+            if not has_laps(trainer.env_name):
+                raise ValueError(f"--video renders a task whose success is a lap of a track (racing); this run "
+                                 f"trained on {trainer.env_name!r}")
             from .envs.render import render_policy
             from .seeding import episode_seed
 

@@ -70,3 +70,14 @@ def test_time_limit_from_the_settings():
     assert env_source("racing").time_limit({"time_limit": 12.5}) == 12.5
     assert env_source("dmc:cartpole-swingup").time_limit({"time_limit": 7.0}) == 7.0
     assert math.isnan(env_source("gym:Pendulum-v1").time_limit({}))  # a wrapped env's limit is in base steps
+
+
+def test_racing_behaviour_is_declared_by_the_task_not_tested_by_name():
+    """What is special about racing (a success is a lap: its noun, the lap-time limit, the track's duration
+    maps, the video) is its registry entry's; any other task reads as a task with successes."""
+    from lyap_rl.envs.registry import ENVS, has_laps, success_noun
+
+    assert (success_noun("racing"), has_laps("racing")) == ("lap", True)
+    for name in ("point_mass", "cartpole_swingup", "gym:Hopper-v5", "dmc:walker-stand", "mypkg.envs:make"):
+        assert (success_noun(name), has_laps(name)) == ("success", False)
+    assert [e.name for e in ENVS.values() if e.laps] == ["racing"]

@@ -15,6 +15,7 @@ import numpy as np
 
 from .. import inference
 from ..diagnostics import collapses, value_ratio
+from ..envs.registry import has_laps
 from ..evaluate import success_time
 from ..stats import describe, paired_test
 from .metrics import (BOOTSTRAP_REPS, EPISODE_METRICS, FAILURE_AWARE, LOWER_IS_BETTER, METRICS_REPORTED, REFERENCE,
@@ -344,7 +345,7 @@ def build_report(out: str | Path, seed: int = 0, limit: bool = True, reference: 
             env_out["budget"] = choose_budget(runs, env).to_dict()
         except ValueError:  # no curves to read (records without periodic evaluations)
             pass
-        if env == "racing" and limit:
+        if has_laps(env) and limit:  # a lap's time limit: the task declares its laps (EnvEntry.laps)
             env_out["lap_time_limit"] = _lap_time_limit(env_out)
         summary["envs"][env] = env_out
     return Report(out, runs, missing, summary, inv)

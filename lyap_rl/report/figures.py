@@ -170,8 +170,9 @@ def plot_pareto(report: Report, env: str, path: Path) -> Path | None:
     return path
 
 
-def plot_duration_maps(report: Report, path: Path) -> Path | None:
-    """Racing: each method's best policy, one evaluation lap, the driven line coloured by D."""
+def plot_duration_maps(report: Report, path: Path, env: str = "racing") -> Path | None:
+    """A task whose success is a lap (racing): each method's best policy, one evaluation lap, the driven line
+    coloured by D."""
     # a Figure of its own, not pyplot: the caller's backend (a notebook's inline one) is left alone
     from matplotlib.figure import Figure
 
@@ -179,7 +180,7 @@ def plot_duration_maps(report: Report, path: Path) -> Path | None:
     from ..train import load_agent
 
     # runs whose checkpoints were not kept (a committed record of config, logs and evaluations) are left out
-    rs = [r for r in report.runs if r.env == "racing" and r.best is not None
+    rs = [r for r in report.runs if r.env == env and r.best is not None
           and ((r.folder or report.out / "runs" / r.name) / BEST).is_file()]
     algos = sorted({r.method for r in rs})
     if not algos:

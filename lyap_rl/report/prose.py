@@ -18,6 +18,7 @@ from typing import Any
 
 from scipy.stats import false_discovery_control
 
+from ..envs.registry import success_noun
 from ..methods import Method
 from .metrics import LOWER_IS_BETTER, has_goal
 
@@ -109,7 +110,7 @@ def reading(summary: dict, env: str = "racing") -> str:
     e = summary["envs"].get(env)
     if e is None:
         return f"(no {env} runs)"
-    success = "lap" if env == "racing" else "success"
+    success = success_noun(env)
     ref = summary.get("reference")
     methods = list(e["methods"])
     goal = has_goal(e)  # a task without one is read by its return and decisions only

@@ -12,6 +12,7 @@ import numpy as np
 
 from ..diagnostics import plot_diagnostics
 from ..environments import env_slug
+from ..envs.registry import has_laps
 from ..files import atomic_write_text, remove_stale_temporaries, write_json
 from .budget import budget_table
 from .figures import plot_boxes, plot_duration_maps, plot_learning_curves, plot_pareto
@@ -295,10 +296,10 @@ def write_report(report: Report, out: str | Path | None = None, figures: bool = 
                                      out / f"diagnostics_{slug}_{safe}.png")
                 if p is not None:
                     figs[env].append(p.name)
-        if "racing" in s["envs"]:
-            m = plot_duration_maps(report, out / "duration_map_racing.png")
+        for env in [e for e in s["envs"] if has_laps(e)]:  # the task declares its track (EnvEntry.laps)
+            m = plot_duration_maps(report, out / f"duration_map_{env_slug(env)}.png", env=env)
             if m is not None:
-                figs["racing"].append(m.name)
+                figs[env].append(m.name)
     s["figures"] = figs
     write_json(out / "summary.json", s)
     lines = ["# Sweep report", "",
