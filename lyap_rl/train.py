@@ -349,6 +349,9 @@ class Trainer:
     env_kwargs : dict or None
         The environment's configuration (validated here).
 
+    ``Trainer(run_config, out_dir)`` trains a :class:`~lyap_rl.config.RunConfig` (a run described once, e.g. by
+    ``RunConfig.build``, or read from a run folder's ``config.json`` with ``RunConfig.from_dict``) as it is.
+
     Examples
     --------
     A short run on the point mass (a setting given as a dict goes on top of the task's preset):
@@ -366,8 +369,18 @@ class Trainer:
     >>> result.final_eval.summary()["mean_return"]  # doctest: +SKIP
     """
 
-    def __init__(self, algo: str, env_name: Any, out_dir: str | Path, algo_config: SACConfig | None = None,
-                 train_config: TrainConfig | None = None, env_kwargs: dict[str, Any] | None = None) -> None:
+    def __init__(self, algo: "str | RunConfig", env_name: Any, out_dir: str | Path | None = None,
+                 algo_config: SACConfig | None = None, train_config: TrainConfig | None = None,
+                 env_kwargs: dict[str, Any] | None = None) -> None:
+        if isinstance(algo, RunConfig):  # Trainer(run_config, out_dir): the resolved description, as it is
+            if out_dir is not None or algo_config is not None or train_config is not None or env_kwargs is not None:
+                raise ValueError("Trainer(run_config, out_dir) takes the folder only: the description holds the "
+                                 "algorithm, environment and training settings")
+            other = Trainer.from_config(algo, env_name)
+            self.__dict__.update(other.__dict__)
+            return
+        if out_dir is None:
+            raise ValueError("out_dir: give the run folder, Trainer(algo, env_name, out_dir, ...)")
         self.algo = check_algo(algo)
         self.env_source = env_source(env_name)
         self.env_name = self.env_source.name  # as the run folder records it

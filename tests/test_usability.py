@@ -323,3 +323,17 @@ def test_a_sweep_plan_builds_each_task_once_to_check_it_not_once_per_run(monkeyp
                                  "train": {"steps": 100}})
     made.clear()  # from_dict may check the plan: count what the runs need
     assert len(cfg.runs()) == 12 and made == ["Pendulum-v1"] * 2
+
+
+def test_a_run_description_trains_as_it_is(tmp_path):
+    from lyap_rl.config import RunConfig
+
+    rc = RunConfig.build("seac", "point_mass", {"algo": {"k_init": 10, **{k: list(v) if isinstance(v, tuple) else v
+                                                                        for k, v in SMALL.items()}},
+                                                 "train": {"steps": 40, "eval_every": 0, "eval_episodes": 1,
+                                                           "progress": False}})
+    result = Trainer(rc, tmp_path / "r").run()
+    assert result.decisions == 40
+    assert RunConfig.from_dict(json.loads((tmp_path / "r" / "config.json").read_text())).to_dict() == rc.to_dict()
+    with pytest.raises(ValueError, match="takes the folder only"):
+        Trainer(rc, tmp_path / "q", train_config=TrainConfig(steps=10))
