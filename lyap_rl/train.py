@@ -326,6 +326,9 @@ class Callback:
 class Trainer:
     """Train one algorithm on one environment, writing a run folder.
 
+    ``Trainer(run_config, out_dir)`` trains a :class:`~lyap_rl.config.RunConfig` (a run described once, e.g. by
+    ``RunConfig.build``, or read from a run folder's ``config.json`` with ``RunConfig.from_dict``) as it is.
+
     Parameters
     ----------
     algo : str
@@ -348,9 +351,6 @@ class Trainer:
         The training budget and schedule; None means ``TrainConfig()``.
     env_kwargs : dict or None
         The environment's configuration (validated here).
-
-    ``Trainer(run_config, out_dir)`` trains a :class:`~lyap_rl.config.RunConfig` (a run described once, e.g. by
-    ``RunConfig.build``, or read from a run folder's ``config.json`` with ``RunConfig.from_dict``) as it is.
 
     Examples
     --------
