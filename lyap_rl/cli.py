@@ -94,14 +94,15 @@ def _env_kwargs(items: list[str]) -> dict:
     out: dict = {}
     for item in items:
         key, sep, raw = item.partition("=")
-        if not sep or not key.strip():
+        key = key.strip()
+        if not sep or not key:
             raise ValueError(f"--env-kwarg must be KEY=VALUE (e.g. d_max=0.2), got {item!r}")
         if key in out:
             raise ValueError(f"--env-kwarg {key}: given twice")
         try:
-            out[key.strip()] = json.loads(raw)
+            out[key] = json.loads(raw)
         except json.JSONDecodeError:
-            out[key.strip()] = raw
+            out[key] = raw
     return out
 
 

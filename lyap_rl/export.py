@@ -151,30 +151,15 @@ def export_onnx(run_dir: str | Path, out: str | Path, best: bool = False, trust_
     pathlib.Path
         The ONNX file written.
     """
-    import io
-    import warnings
-
     import torch
 
-    from .policy import load_policy
+    def onnx(module, n_obs: int, buf) -> None:
+        # dynamo=False: the TorchScript-based exporter, which needs no onnxscript (deprecated upstream)
+        torch.onnx.export(module, (torch.zeros(1, n_obs),), buf, input_names=["obs"],
+                          output_names=["control", "duration"],
+                          dynamic_axes={"obs": {0: "n"}, "control": {0: "n"}, "duration": {0: "n"}}, dynamo=False)
 
-    policy = load_policy(run_dir, best, trust_code=trust_code)
-    try:
-        module = _deployed_module(policy)
-        n_obs = policy._obs_dim
-        buf = io.BytesIO()
-        with warnings.catch_warnings():  # the TorchScript exporter: no onnxscript needed, deprecated upstream
-            warnings.simplefilter("ignore")
-            torch.onnx.export(module, (torch.zeros(1, n_obs),), buf, input_names=["obs"],
-                              output_names=["control", "duration"],
-                              dynamic_axes={"obs": {0: "n"}, "control": {0: "n"}, "duration": {0: "n"}},
-                              dynamo=False)
-    finally:
-        policy.close()
-    Path(out).mkdir(parents=True, exist_ok=True)
-    path = Path(out) / POLICY_ONNX
-    atomic_write(path, lambda f: f.write(buf.getvalue()))
-    return path
+    return _write_graph(run_dir, Path(out) / POLICY_ONNX, best, trust_code, onnx)
 
 
 POLICY_TORCHSCRIPT = "policy.torchscript.pt"
@@ -195,26 +180,32 @@ def export_torchscript(run_dir: str | Path, out: str | Path, best: bool = False,
     pathlib.Path
         The TorchScript file written.
     """
+    import torch
+
+    def torchscript(module, n_obs: int, buf) -> None:
+        # torch.jit is in maintenance upstream; the traced graph is what runs
+        torch.jit.save(torch.jit.trace(module, (torch.zeros(2, n_obs),), check_trace=True), buf)
+
+    return _write_graph(run_dir, Path(out) / POLICY_TORCHSCRIPT, best, trust_code, torchscript)
+
+
+def _write_graph(run_dir: str | Path, path: Path, best: bool, trust_code: bool, serialise) -> Path:
+    """Load the deployed policy of ``run_dir``, ``serialise(module, obs_dim, buffer)`` its
+    :func:`_deployed_module` (warnings of the exporters silenced), and write the buffer to ``path`` atomically."""
     import io
     import warnings
-
-    import torch
 
     from .policy import load_policy
 
     policy = load_policy(run_dir, best, trust_code=trust_code)
     try:
-        module = _deployed_module(policy).eval()
-        example = torch.zeros(2, policy._obs_dim)
-        with warnings.catch_warnings():  # torch.jit is in maintenance upstream; the traced graph is what runs
-            warnings.simplefilter("ignore")
-            traced = torch.jit.trace(module, (example,), check_trace=True)
         buf = io.BytesIO()
-        torch.jit.save(traced, buf)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            serialise(_deployed_module(policy).eval(), policy._obs_dim, buf)
     finally:
         policy.close()
-    Path(out).mkdir(parents=True, exist_ok=True)
-    path = Path(out) / POLICY_TORCHSCRIPT
+    path.parent.mkdir(parents=True, exist_ok=True)
     atomic_write(path, lambda f: f.write(buf.getvalue()))
     return path
 

@@ -110,6 +110,7 @@ class RunLog:
         # on resume, TensorBoard drops the events a crashed run wrote after the checkpoint
         self.tb = _tensorboard(out / TENSORBOARD, purge_step=initial if purge_tensorboard else None)
         self.bar = _progress(total, initial) if progress else None
+        self._any_success = False  # the progress bar shows success once an episode reached one
 
     def _open(self, name: str, fields: list[str]) -> csv.DictWriter:
         f = (self.out / name).open("a", newline="")
@@ -131,7 +132,7 @@ class RunLog:
                     self.tb.add_scalar(f"train/{k}", row[k], row["decision"])
         if self.bar is not None:
             # the return always; alpha_m only for MOSEAC (NaN for the others); success once an episode reached one
-            self._any_success = getattr(self, "_any_success", False) or bool(row["success"])
+            self._any_success = self._any_success or bool(row["success"])
             post = {"ret": f"{row['return']:.2f}"}
             if isinstance(row["alpha_m"], (int, float)) and math.isfinite(row["alpha_m"]):
                 post["alpha_m"] = f"{row['alpha_m']:.3f}"

@@ -376,8 +376,7 @@ class Trainer:
             if out_dir is not None or algo_config is not None or train_config is not None or env_kwargs is not None:
                 raise ValueError("Trainer(run_config, out_dir) takes the folder only: the description holds the "
                                  "algorithm, environment and training settings")
-            other = Trainer.from_config(algo, env_name)
-            self.__dict__.update(other.__dict__)
+            self._adopt(algo, env_name)
             return
         if out_dir is None:
             raise ValueError("out_dir: give the run folder, Trainer(algo, env_name, out_dir, ...)")
@@ -401,12 +400,15 @@ class Trainer:
         """The trainer of a resolved run description (:meth:`RunConfig.build` validated it, its env included):
         nothing is resolved or built again, so the CLI, a sweep and a run folder hand one description on."""
         self = cls.__new__(cls)
+        self._adopt(run_config, out_dir)
+        return self
+
+    def _adopt(self, run_config: RunConfig, out_dir: str | Path) -> None:
         self.algo = run_config.algo_name
         self.env_source = env_source(run_config.env_name)
         self.env_name = self.env_source.name
         self.algo_config, self.env_kwargs = run_config.algo, dict(run_config.env)
         self._finish(run_config.train, out_dir)
-        return self
 
     def _finish(self, train_config: TrainConfig, out_dir: str | Path) -> None:
         self.train_config = train_config

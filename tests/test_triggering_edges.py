@@ -1,8 +1,9 @@
 """The certified hold at its edges, each case built from an audit's numbers and checked against an exact first
-crossing computed here independently of the library: ``P`` from ``scipy.linalg.solve_continuous_lyapunov``, the
-decay from scipy's generalised eigenvalues, the held trajectory from ``expm([[A, -BK], [0, 0]] s)`` applied to
-``[x; x]`` (not the library's hold map), the crossing of ``f(s) = x(s)' P x(s) - e^{-lambda s} x' P x`` bracketed
-on a dense grid and refined by ``brentq``."""
+crossing computed independently of the certificate by :func:`lyap_rl.verify.triggering.exact_crossing`: ``P`` from
+``scipy.linalg.solve_continuous_lyapunov``, the decay from scipy's generalised eigenvalues, the held trajectory from
+``expm([[A, -BK], [0, 0]] s)`` applied to ``[x; x]`` (not the controller's hold map), the crossing of
+``f(s) = x(s)' P x(s) - e^{-lambda s} x' P x`` bracketed on a dense grid and refined by ``brentq``; on Tabuada's
+``x = [1, 0]`` it gives the audit's 0.516 s."""
 
 from __future__ import annotations
 
@@ -11,36 +12,13 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from scipy import linalg
-from scipy.optimize import brentq
 
 from lyap_rl.triggering import SelfTriggeredLQR, UncertifiedHoldError
+from lyap_rl.verify.triggering import exact_crossing
 
 A_T, B_T, K_T = [[0.0, 1.0], [-2.0, 3.0]], [[0.0], [1.0]], [[-1.0, 4.0]]  # Tabuada's example (u = -K x)
 W, ZETA = 4.0, 0.02  # the lightly damped oscillator: natural frequency 4 rad/s, damping ratio 0.02
 A_OSC = [[0.0, 1.0], [-W * W, -2 * ZETA * W]]
-
-
-def exact_crossing(ctrl: SelfTriggeredLQR, x: np.ndarray, horizon: float, points: int = 2000) -> float:
-    """First s in (0, horizon] where V leaves the envelope (``horizon`` when it does not), independently."""
-    A, B, K = ctrl.A, ctrl.B, ctrl.K
-    n = len(A)
-    P = linalg.solve_continuous_lyapunov((A - B @ K).T, -ctrl.Q_V)
-    lam = (ctrl.decay / ctrl.lambda_0) * min(linalg.eigvals(ctrl.Q_V, P).real)
-    big = np.zeros((2 * n, 2 * n))
-    big[:n, :n], big[:n, n:] = A, -B @ K
-    z0, v0 = np.concatenate([x, x]), float(x @ P @ x)
-
-    def f(s: float) -> float:
-        xs = (linalg.expm(big * s) @ z0)[:n]
-        return float(xs @ P @ xs) / v0 - np.exp(-lam * s)
-
-    grid = np.linspace(0.0, horizon, points + 1)[1:]
-    values = np.array([f(s) for s in grid])
-    pos = np.flatnonzero(values > 0)
-    if not len(pos):
-        return horizon
-    i = int(pos[0])
-    return float(brentq(f, grid[i - 1] if i else 1e-9, grid[i], xtol=1e-12))
 
 
 def directions(k: int) -> np.ndarray:
@@ -62,7 +40,8 @@ def test_tiny_and_huge_norms_give_the_unit_states_hold(tabuada):
     """norm() underflowed below 1e-162 and the x = 0 branch certified d_max; about 1e160 overflowed."""
     unit = tabuada.certify([1.0, 0.0])
     assert unit.certified and unit.hold == pytest.approx(0.51)
-    assert unit.certified_to <= exact_crossing(tabuada, np.array([1.0, 0.0]), 2.0) == pytest.approx(0.516, abs=1e-3)
+    true = exact_crossing(tabuada, np.array([1.0, 0.0]), 2.0).crossing
+    assert unit.certified_to <= true == pytest.approx(0.516, abs=1e-3)
     for x in ([1e-170, 0.0], [1e160, 0.0], [5e-324, 0.0], [-1e300, 0.0]):
         assert tabuada.certify(x) == unit
     assert tabuada.certify([0.0, 0.0]).hold == tabuada.d_max  # the equilibrium stays at V = 0
@@ -82,7 +61,7 @@ def test_an_uncertified_hold_is_never_silent():
     c = SelfTriggeredLQR(A_T, B_T, K=K_T, decay_fraction=0.5, d_min=0.6, d_max=2.0, dt=0.01)
     cert = c.certify([1.0, 0.0])
     assert not cert.certified and cert.hold == 0.6 and cert.certified_to < 0.6
-    assert cert.certified_to <= exact_crossing(c, np.array([1.0, 0.0]), 2.0) < 0.6
+    assert cert.certified_to <= exact_crossing(c, np.array([1.0, 0.0]), 2.0).crossing < 0.6
     with pytest.raises(UncertifiedHoldError, match=r"^x: no hold in \[0.6, 2\] s is certified"):
         c.hold([1.0, 0.0])
     with pytest.raises(UncertifiedHoldError):
@@ -96,7 +75,7 @@ def test_the_certificate_is_never_longer_and_nearly_exact(plant, k, fraction, re
     """The norm-based curvature bound certified none of 732 oscillator directions (true holds 0.21-3.0 s)."""
     c = request.getfixturevalue(plant)
     for x in directions(k):
-        true = exact_crossing(c, x, c.d_max)
+        true = exact_crossing(c, x, c.d_max).crossing
         end = c.certify(x).certified_to
         assert end <= true + 1e-9
         assert end >= fraction * true, (x, end, true)
@@ -109,13 +88,13 @@ def test_near_the_tangency_and_on_a_coarse_grid(tabuada):
     there. With one grid point per dt (substeps = 1) the old bound certified none of 730 directions."""
     for angle in (150.7962, 150.7960, 150.79):
         x = np.array([np.cos(np.radians(angle)), np.sin(np.radians(angle))])
-        true = exact_crossing(tabuada, x, 2.0, points=20000)
+        true = exact_crossing(tabuada, x, 2.0, points=20000).crossing
         assert true == pytest.approx(1.93, abs=0.01)
         assert 0.95 * true <= tabuada.certify(x).certified_to <= true + 1e-9
     coarse = SelfTriggeredLQR(A_T, B_T, K=K_T, decay_fraction=0.5, d_min=0.01, d_max=2.0, dt=0.01, substeps=1)
     for x in directions(45):
         cert = coarse.certify(x)
-        assert cert.certified and 0.95 * exact_crossing(coarse, x, 2.0) <= cert.certified_to
+        assert cert.certified and 0.95 * exact_crossing(coarse, x, 2.0).crossing <= cert.certified_to
 
 
 def test_the_periodic_bound_is_the_true_one_not_the_cap():
@@ -158,7 +137,7 @@ def test_every_certified_hold_against_the_exact_crossing(plant):
     assume(np.linalg.svd(ctrb, compute_uv=False).min() > 1e-2)  # well controllable: the LQR is well posed
     c = SelfTriggeredLQR(A, B, decay_fraction=0.5, d_min=0.01, d_max=1.0, dt=0.01)
     x = direction / np.linalg.norm(direction)
-    true = exact_crossing(c, x, 1.0)
+    true = exact_crossing(c, x, 1.0).crossing
     cert = c.certify(x)
     assert cert.certified_to <= true + 1e-9
     assert cert.certified_to >= 0.9 * true

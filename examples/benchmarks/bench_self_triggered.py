@@ -149,41 +149,15 @@ def point_mass(episodes: int = 20, seed: int = 12345) -> dict:
     return out
 
 
-def _exact_crossing(ctrl, x: np.ndarray, horizon: float, step: float = 1e-3):
-    """First ``s`` in (0, horizon] where ``V`` leaves its envelope (``horizon`` when it does not), computed apart
-    from the controller: ``P`` from scipy's Lyapunov solver, the state from ``expm([[A, -BK], [0, 0]] s)``, a
-    scan of step ``step`` and ``brentq``. Also where on the scan before it ``x' M(s) x / V(x)`` is largest (a
-    touch of 0 is there)."""
-    from scipy import linalg
-    from scipy.optimize import brentq
-
-    A, B, K = ctrl.A, ctrl.B, ctrl.K
-    n = len(A)
-    P = linalg.solve_continuous_lyapunov((A - B @ K).T, -ctrl.Q_V)
-    lam = (ctrl.decay / ctrl.lambda_0) * min(linalg.eigvals(ctrl.Q_V, P).real)
-    big = np.zeros((2 * n, 2 * n))
-    big[:n, :n], big[:n, n:] = A, -B @ K
-    z0, v0 = np.concatenate([x, x]), float(x @ P @ x)
-
-    def f(t: float) -> float:
-        xs = (linalg.expm(big * t) @ z0)[:n]
-        return float(xs @ P @ xs) / v0 - math.exp(-lam * t)
-
-    grid = np.arange(1, int(round(horizon / step)) + 1) * step
-    values = np.array([f(t) for t in grid])
-    pos = np.flatnonzero(values > 0)
-    if not len(pos):
-        return horizon, float(grid[int(np.argmax(values))])
-    i = int(pos[0])
-    before = float(grid[int(np.argmax(values[:i]))]) if i else 0.0
-    return float(brentq(f, grid[i - 1] if i else 1e-9, grid[i], xtol=1e-12)), before
-
-
 def tabuada(directions: int = 720) -> dict:
     """Tabuada's example (``A = [[0, 1], [-2, 3]]``, gain ``[1, -4]`` in his convention, decay fraction 0.5, holds in
     [0.01, 2] s): the certified holds over ``directions`` angles against the exact crossing of each, and the
     tangency direction where ``f`` touches 0 before it crosses (found by bisection on the exact crossing)."""
     from lyap_rl.triggering import SelfTriggeredLQR
+    from lyap_rl.verify.triggering import exact_crossing
+
+    def _exact_crossing(ctrl, x, horizon, step=1e-3):  # the scan's step, as the benchmark chose it
+        return exact_crossing(ctrl, x, horizon, points=int(round(horizon / step)))
 
     ctrl = SelfTriggeredLQR([[0.0, 1.0], [-2.0, 3.0]], [[0.0], [1.0]], K=[[-1.0, 4.0]], decay_fraction=0.5,
                             d_min=0.01, d_max=2.0, dt=0.01)
@@ -333,7 +307,7 @@ def prose(res: dict, part: str = "racing") -> str:
         return (f"Over {t['directions']} directions the certified holds range from {t['hold_min']:.2f} to "
                 f"{t['hold_max']:.2f} s, and each certificate ends within {t['max_gap_s'] * 1e6:.2g} microseconds of "
                 "the exact crossing of `x' M(s) x = 0` (computed apart from the controller by the benchmark's "
-                f"`_exact_crossing`: scipy's Lyapunov solver, `expm` and `brentq`), never past it "
+                f"`lyap_rl.verify.triggering.exact_crossing`: scipy's Lyapunov solver, `expm` and `brentq`), never past it "
                 f"({t['past_exact']} of {t['directions']} past); the periodic bound is {t['periodic_bound']:.3f} s. "
                 f"Where `f` touches 0 before it crosses (about {t['tangency_deg']:.3f} degrees, touching at "
                 f"{t['touch_s']:.2f} s and crossing at {t['cross_s']:.2f} s), the certificate 1e-4 degrees from the "

@@ -14,12 +14,53 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Callable
+from typing import Callable, NamedTuple
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
 from .result import VerificationResult
+
+
+class ExactCrossing(NamedTuple):
+    """:func:`exact_crossing`'s answer: the first crossing (s), and where on the scan before it ``f`` peaks."""
+
+    crossing: float
+    peak: float
+
+
+def exact_crossing(ctrl, x, horizon: float, points: int = 2000) -> ExactCrossing:
+    """The first ``s`` in ``(0, horizon]`` where ``V`` leaves its envelope along the held loop of ``ctrl`` from
+    ``x`` (``horizon`` when it does not), computed apart from the controller's certificate: ``P`` from
+    ``scipy.linalg.solve_continuous_lyapunov``, the decay from scipy's generalised eigenvalues, the held trajectory
+    from ``expm([[A, -BK], [0, 0]] s)`` applied to ``[x; x]`` (not the controller's hold map), the crossing of
+    ``f(s) = x(s)' P x(s) / x' P x - e^{-lambda s}`` bracketed on ``points`` grid points and refined by ``brentq``.
+    Also the grid point before it where ``f`` is largest (where ``f`` touches 0 without crossing, near a
+    tangency)."""
+    from scipy import linalg
+    from scipy.optimize import brentq
+
+    A, B, K = ctrl.A, ctrl.B, ctrl.K
+    x = np.asarray(x, dtype=np.float64)
+    n = len(A)
+    P = linalg.solve_continuous_lyapunov((A - B @ K).T, -ctrl.Q_V)
+    lam = (ctrl.decay / ctrl.lambda_0) * min(linalg.eigvals(ctrl.Q_V, P).real)
+    big = np.zeros((2 * n, 2 * n))
+    big[:n, :n], big[:n, n:] = A, -B @ K
+    z0, v0 = np.concatenate([x, x]), float(x @ P @ x)
+
+    def f(s: float) -> float:
+        xs = (linalg.expm(big * s) @ z0)[:n]
+        return float(xs @ P @ xs) / v0 - math.exp(-lam * s)
+
+    grid = np.linspace(0.0, horizon, points + 1)[1:]
+    values = np.array([f(s) for s in grid])
+    pos = np.flatnonzero(values > 0)
+    if not len(pos):
+        return ExactCrossing(float(horizon), float(grid[int(np.argmax(values))]))
+    i = int(pos[0])
+    peak = float(grid[int(np.argmax(values[:i]))]) if i else 0.0
+    return ExactCrossing(float(brentq(f, grid[i - 1] if i else 1e-9, grid[i], xtol=1e-12)), peak)
 
 
 def _hold_trajectory(A: np.ndarray, B: np.ndarray, x0: np.ndarray, u: np.ndarray, s: float, points: int):
