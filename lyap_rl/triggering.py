@@ -153,16 +153,17 @@ def _certified_end(grid: _Grid, f: np.ndarray, lo2: np.ndarray, up2: np.ndarray,
         # the error of linear interpolation: f <= max(f(a), f(a + w)) + max(0, -inf f'') w^2 / 8
         return max(fa, fb) + max(0.0, -(c2[0] - w * D[j])) * w * w / 8 <= -tol
 
-    def refine(a: float, w: float, fa: float, fb: float, c2: tuple[float, float], j: int, depth: int) -> float:
-        """The certified end within ``[a, a + w]`` (``a + w`` when all of it is)."""
-        if covered(a, w, fa, fb, c2, j):
-            return a + w
+    def refine(a: float, b: float, fa: float, fb: float, c2: tuple[float, float], j: int, depth: int) -> float:
+        """The certified end within ``[a, b]`` (``b`` itself when all of it is: the endpoints are passed, not
+        recomputed, so a covered interval never ends a rounding error short of its grid point)."""
+        if covered(a, b - a, fa, fb, c2, j):
+            return b
         if depth >= MAX_DEPTH or (a > 0.0 and fa > -tol):
             return a
-        m = a + w / 2
+        m = (a + b) / 2
         fm, lo, up = value(*grid.at(m))
-        left = refine(a, w / 2, fa, fm, c2, j, depth + 1)
-        return left if left < m else refine(m, w / 2, fm, fb, (lo, up), j, depth + 1)
+        left = refine(a, m, fa, fm, c2, j, depth + 1)
+        return left if left < m else refine(m, b, fm, fb, (lo, up), j, depth + 1)
 
     ok = np.empty(len(f) - 1, dtype=bool)
     ok[0] = covered(0.0, h, 0.0, float(f[1]), (float(lo2[0]), float(up2[0])), 0)
@@ -173,9 +174,9 @@ def _certified_end(grid: _Grid, f: np.ndarray, lo2: np.ndarray, up2: np.ndarray,
         if not len(bad):
             return float(grid.s[-1])
         j += int(bad[0])
-        a = float(grid.s[j])
-        end = refine(a, h, float(f[j]), float(f[j + 1]), (float(lo2[j]), float(up2[j])), j, 0)
-        if end < a + h:
+        b = float(grid.s[j + 1])
+        end = refine(float(grid.s[j]), b, float(f[j]), float(f[j + 1]), (float(lo2[j]), float(up2[j])), j, 0)
+        if end < b:
             return end
         j += 1
 

@@ -179,3 +179,14 @@ def test_the_periodic_driver_holds_the_speed_scaled_periodic_bound():
         assert holds == {drv.triggers[j].quantise(min(drv.periodic_bounds[j], env.durations.d_max))}
     # above the grid's top speed the bound scales down with the speed
     assert drv._duration(np.array([0.3, 0.0]), 16.0, None) <= drv._duration(np.array([0.3, 0.0]), 8.0, None)
+
+
+def test_a_covered_interval_is_not_cut_short_by_rounding():
+    """A bisected interval's covered right half used to end at m + w/2, a rounding error short of its grid
+    point, and the certificate stopped there (0.0025 s on this plant, against an exact crossing of 0.733 s)."""
+    c = SelfTriggeredLQR([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, 0.5]], [[0.0], [2.0], [0.5]],
+                         decay_fraction=0.5, d_min=0.01, d_max=1.0, dt=0.01)
+    x = np.array([0.0, 1.0, 0.0])
+    true = exact_crossing(c, x, 1.0).crossing
+    cert = c.certify(x)
+    assert cert.certified and 0.95 * true <= cert.certified_to <= true

@@ -314,8 +314,7 @@ def prose(res: dict, part: str = "racing") -> str:
                 f"touching direction ends at {t['near_tangency']['0.0001']['certificate']:.4f} s (its exact crossing "
                 f"{t['near_tangency']['0.0001']['exact']:.4f} s) and 1e-6 degrees from it at "
                 f"{t['near_tangency']['1e-06']['certificate']:.4f} s (exact "
-                f"{t['near_tangency']['1e-06']['exact']:.4f} s): where the touch's margin falls below the rounding "
-                "tolerance the certificate stops at the touch, short of the crossing, never past it.")
+                f"{t['near_tangency']['1e-06']['exact']:.4f} s), never past it.")
     raise ValueError(f"part must be 'racing', 'point_mass' or 'tabuada', got {part!r}")
 
 
