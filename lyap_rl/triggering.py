@@ -81,7 +81,11 @@ def hold_map(A: np.ndarray, B: np.ndarray, K: np.ndarray, s: float) -> np.ndarra
 
 
 MAX_DEPTH = 12  # bisections of one grid interval before its stretch is given up (h / 4096)
-REL_TOL = 1e-12  # a bound counts as <= 0 only below -REL_TOL |P| (rounding in the matrix exponentials)
+# A bound counts as <= 0 only below -REL_TOL |P| max(1, sup |Lambda|)^2 on its grid interval: the rounding scale
+# of the computed M = Lambda' P Lambda - e^{-lambda s} P (about 45 machine epsilons of it). Scaled by |P| alone it
+# would either miss the rounding where |Lambda| grows or, for directions with x' P x far below |P|, swamp the
+# slope x' (Q_V - lambda P) x near s = 0 and certify nothing.
+REL_TOL = 1e-14
 PERIODIC_HORIZON = 1000.0  # the periodic bound's search stops at this many d_max (reported as a lower bound)
 
 
@@ -121,7 +125,8 @@ class _Grid:
         pairs = [self._derivatives(E, G, s) for (E, G), s in zip(self.exps, self.s)]
         self.M = np.array([p[0] for p in pairs])
         self.M2 = np.array([p[1] for p in pairs])
-        self.D3 = ctrl._third_derivative_bounds(self.s[:-1], self.exps[:-1], h)
+        self.D3, lam = ctrl._third_derivative_bounds(self.s[:-1], self.exps[:-1], h)
+        self.tol = REL_TOL * float(np.linalg.norm(ctrl.P, 2)) * np.maximum(1.0, lam) ** 2
 
     def _derivatives(self, E: np.ndarray, G: np.ndarray, s: float) -> tuple[np.ndarray, np.ndarray]:
         c = self.ctrl
@@ -138,27 +143,27 @@ class _Grid:
         return self._derivatives(E, G, s)
 
 
-def _certified_end(grid: _Grid, f: np.ndarray, lo2: np.ndarray, up2: np.ndarray, slope0: float, value,
-                   tol: float) -> float:
+def _certified_end(grid: _Grid, f: np.ndarray, lo2: np.ndarray, up2: np.ndarray, slope0: float,
+                   value) -> float:
     """End of the certified stretch from 0 of a function with ``f(0) = 0``, ``f'(0) <= -slope0``, values ``f``
     and bounds ``lo2 <= f'' <= up2`` at ``grid``'s points; ``value(M, M2)`` maps the exact matrices at a
     bisection point to ``(f, lo2, up2)`` there (module docstring)."""
-    h, D = grid.h, grid.D3
-    if slope0 <= tol:
+    h, D, tol = grid.h, grid.D3, grid.tol
+    if slope0 <= tol[0]:
         return 0.0
 
     def covered(a: float, w: float, fa: float, fb: float, c2: tuple[float, float], j: int) -> bool:
         if a == 0.0:  # Taylor from f(0) = 0: f(r) <= -slope0 r + max(0, sup f'') r^2 / 2, convex in r
-            return -slope0 * w + max(0.0, c2[1] + w * D[j]) * w * w / 2 <= -tol
+            return -slope0 * w + max(0.0, c2[1] + w * D[j]) * w * w / 2 <= -tol[j]
         # the error of linear interpolation: f <= max(f(a), f(a + w)) + max(0, -inf f'') w^2 / 8
-        return max(fa, fb) + max(0.0, -(c2[0] - w * D[j])) * w * w / 8 <= -tol
+        return max(fa, fb) + max(0.0, -(c2[0] - w * D[j])) * w * w / 8 <= -tol[j]
 
     def refine(a: float, b: float, fa: float, fb: float, c2: tuple[float, float], j: int, depth: int) -> float:
         """The certified end within ``[a, b]`` (``b`` itself when all of it is: the endpoints are passed, not
         recomputed, so a covered interval never ends a rounding error short of its grid point)."""
         if covered(a, b - a, fa, fb, c2, j):
             return b
-        if depth >= MAX_DEPTH or (a > 0.0 and fa > -tol):
+        if depth >= MAX_DEPTH or (a > 0.0 and fa > -tol[j]):
             return a
         m = (a + b) / 2
         fm, lo, up = value(*grid.at(m))
@@ -167,7 +172,7 @@ def _certified_end(grid: _Grid, f: np.ndarray, lo2: np.ndarray, up2: np.ndarray,
 
     ok = np.empty(len(f) - 1, dtype=bool)
     ok[0] = covered(0.0, h, 0.0, float(f[1]), (float(lo2[0]), float(up2[0])), 0)
-    ok[1:] = np.maximum(f[1:-1], f[2:]) + np.maximum(0.0, -(lo2[1:-1] - h * D[1:])) * h * h / 8 <= -tol
+    ok[1:] = np.maximum(f[1:-1], f[2:]) + np.maximum(0.0, -(lo2[1:-1] - h * D[1:])) * h * h / 8 <= -tol[1:]
     j = 0
     while True:
         bad = np.flatnonzero(~ok[j:])
@@ -277,13 +282,12 @@ class SelfTriggeredLQR:
         self.u_max = None if u_max is None else float(u_max)
         self._h = dt / int(substeps)
         self._slope0 = self.Q_V - self.decay * self.P  # -f'(0) = x' (Q_V - lambda P) x > 0
-        self._tol = REL_TOL * float(np.linalg.norm(self.P, 2))
         self._grid = _Grid(self, self._h, self.d_max)
 
     def _third_derivative_bounds(self, starts: np.ndarray, exps: list[tuple[np.ndarray, np.ndarray]],
-                                 h: float) -> np.ndarray:
+                                 h: float) -> tuple[np.ndarray, np.ndarray]:
         """``D_j >= sup |M'''(s)|`` (spectral norm) over ``s in [s_j, s_j + h]``, from the exact blocks
-        ``(e^{A s_j}, Gamma(s_j))``.
+        ``(e^{A s_j}, Gamma(s_j))``, and ``L_j >= sup |Lambda(s)|`` there (the scale of the rounding).
 
         With ``s = s_j + r``, ``Lambda^{(k)}(s) = e^{Ar} A^{k-1} e^{A s_j} A_cl`` for ``k >= 1`` (``A`` commutes with
         ``e^{Ar}``) and ``|e^{Ar}| <= e^{|A| h}``; ``|Lambda(s)| <= |Lambda(s_j)| + h sup |Lambda'|``. Then
@@ -297,8 +301,8 @@ class SelfTriggeredLQR:
             l2 = grow * np.linalg.norm(self.A @ EA, 2)
             l3 = grow * np.linalg.norm(self.A @ self.A @ EA, 2)
             l0 = np.linalg.norm(E - G @ self.K, 2) + h * l1
-            out.append(npn * (2 * l3 * l0 + 6 * l2 * l1) + self.decay**3 * math.exp(-self.decay * sj) * npn)
-        return np.array(out)
+            out.append((npn * (2 * l3 * l0 + 6 * l2 * l1) + self.decay**3 * math.exp(-self.decay * sj) * npn, l0))
+        return np.array([o[0] for o in out]), np.array([o[1] for o in out])
 
     def M(self, s: float) -> np.ndarray:
         """``M(s) = Lambda(s)' P Lambda(s) - e^{-lambda s} P`` (the hold condition is ``x' M(s) x <= 0``)."""
@@ -325,7 +329,7 @@ class SelfTriggeredLQR:
             c = float(u @ M2 @ u)
             return float(u @ M @ u), c, c
 
-        end = _certified_end(g, f, f2, f2, float(u @ self._slope0 @ u), value, self._tol)
+        end = _certified_end(g, f, f2, f2, float(u @ self._slope0 @ u), value)
         q = self.quantise(end)
         if q < self.d_min - 1e-12:
             return HoldCertificate(self.d_min, end, False)
@@ -368,7 +372,7 @@ class SelfTriggeredLQR:
         while True:
             f = np.linalg.eigvalsh(grid.M)[:, -1]
             e2 = np.linalg.eigvalsh(grid.M2)
-            end = _certified_end(grid, f, e2[:, 0], e2[:, -1], slope0, value, self._tol)
+            end = _certified_end(grid, f, e2[:, 0], e2[:, -1], slope0, value)
             if end < horizon or horizon >= PERIODIC_HORIZON * self.d_max:
                 return end
             horizon *= 2

@@ -190,3 +190,18 @@ def test_a_covered_interval_is_not_cut_short_by_rounding():
     true = exact_crossing(c, x, 1.0).crossing
     cert = c.certify(x)
     assert cert.certified and 0.95 * true <= cert.certified_to <= true
+
+
+def test_a_direction_with_small_energy_on_an_ill_conditioned_plant_is_certified():
+    """P spans 0.14 to 4.3e5 here (LQR gain about 2,400): along x = e_3, f'(0) = -0.6 while a rounding tolerance
+    scaled by |P| alone (4.3e-7) asked the first interval to be longer than the bisection reaches, and nothing was
+    certified (0.0 s against an exact crossing of 0.434 s). The tolerance now follows the rounding scale of M,
+    |P| max(1, |Lambda|)^2 at about 45 machine epsilons (found by the random-plant property test)."""
+    A = [[-1.5, 0.984375, 0.0], [0.0, 0.0, 0.0], [2.0, -0.5, 2.5]]
+    c = SelfTriggeredLQR(A, [[0.0], [1.0], [0.0]], decay_fraction=0.5, d_min=0.01, d_max=1.0, dt=0.01)
+    assert np.linalg.cond(c.P) > 1e6
+    x = np.array([0.0, 0.0, 1.0])
+    true = exact_crossing(c, x, 1.0).crossing
+    assert true == pytest.approx(0.4345, abs=1e-3)
+    cert = c.certify(x)
+    assert cert.certified and 0.95 * true <= cert.certified_to <= true
