@@ -264,14 +264,16 @@ def cmd_report(args: argparse.Namespace) -> int:
                              "would rebuild the report (leave out --from-summary)")
         if not (d / "summary.json").is_file():
             raise ValueError(f"--from-summary: no summary.json in {d} (run lyap-rl report {d} first)")
-    if args.from_summary or (not (d / "runs").is_dir() and (d / "summary.json").is_file() and not args.include):
+    from .report.archive import has_records
+
+    if args.from_summary or (not has_records(d) and (d / "summary.json").is_file() and not args.include):
         # a copied report, or one already written: its summary is the source
         summary = read_summary(d / "summary.json", args.env if args.markdown else None)
         message = f"summary {d / 'summary.json'}"
     else:
         report = build_report(d, reference=args.reference or REFERENCE, include=args.include, seeds=args.seeds,
                               methods=args.methods)
-        path = write_report(report, figures=not args.no_figures)
+        path = write_report(report, figures="keep" if args.keep_figures else not args.no_figures)
         inv = report.inventory
         message = (f"{len(inv.to_dict()['used'])} runs used ({len(inv.missing)} missing, {len(inv.broken)} broken, "
                    f"{len(inv.unplanned)} outside the plan, {len(inv.incomplete)} used in part) -> {path}")
@@ -286,6 +288,18 @@ def cmd_report(args: argparse.Namespace) -> int:
     if args.readme:
         update_readme(d / "summary.json", args.readme, env=args.env, block=args.block, table=args.table)
     print(headline_table(summary, args.env) if args.markdown else message)
+    return 0
+
+
+def cmd_pack(args: argparse.Namespace) -> int:
+    from .report.archive import pack, unpack
+
+    if args.unpack:
+        files = unpack(args.dir)
+        print(f"{len(files)} record files -> {Path(args.dir) / 'runs'}")
+    else:
+        path = pack(args.dir)
+        print(f"runs packed -> {path} ({path.stat().st_size / 1e6:.2f} MB)")
     return 0
 
 
@@ -392,7 +406,11 @@ def build_parser() -> argparse.ArgumentParser:
                                                  "verdict", "overview"],
                    default="headline",
                    help="what --readme writes")
-    r.add_argument("--no-figures", action="store_true")
+    figs = r.add_mutually_exclusive_group()
+    figs.add_argument("--no-figures", action="store_true")
+    figs.add_argument("--keep-figures", action="store_true",
+                      help="draw no figures; list those DIR's previous summary.json named that are still there "
+                      "(re-deriving a packed study whose duration maps needed checkpoints)")
     r.add_argument("--from-summary", action="store_true",
                    help="fill --readme / print --markdown from DIR/summary.json as written, without rebuilding the "
                    "report from DIR's runs (several blocks of one report in seconds each)")
@@ -407,6 +425,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="method the others are compared with (paired tests, probability of improvement; "
                    "default moseac)")
     r.set_defaults(func=cmd_report)
+    k = sub.add_parser("pack", help="store a finished sweep folder's run records as one file (DIR/runs.jsonl.gz)")
+    k.add_argument("dir", help="sweep folder whose runs/ holds only records (no checkpoints)")
+    k.add_argument("--unpack", action="store_true", help="give the run folders back (DIR/runs/) from DIR/runs.jsonl.gz")
+    k.set_defaults(func=cmd_pack)
     v = sub.add_parser("verify", help="check the paper's mathematical claims; writes DIR/report.md and report.json")
     v.add_argument("--quick", action="store_true", help="small instances (about a minute)")
     v.add_argument("--out", default="verify_report")

@@ -269,3 +269,27 @@ def test_episodes_of_equal_length_are_not_told_apart_by_float_rounding(tmp_path)
     head, first_task = text.split("## Every task against the fixed rate (sac)")[1], text.index("## dmc:cartpole")
     assert overview_table(report.summary, "all") in head and text.index("## Every task") < first_task
     assert "| seac | 0.10x: saves 90% of decisions, higher return (4 vs 4) |" in head
+
+
+def test_the_reading_and_the_verdict_give_one_test_one_q():
+    """Against the fixed rate the reading's family is the verdict table's (return, decisions and simulated time of
+    every method): each test reads with the same q in both, so the two never disagree on a verdict (the five-task
+    study's cartpole summary, where MOSEAC's return test has p = 0.04)."""
+    import json
+    import re
+    from pathlib import Path
+
+    from lyap_rl.report import reading, verdict_table
+    from lyap_rl.report.prose import VERDICT_METRICS, adjusted_p
+
+    env = "dmc:cartpole-swingup"
+    summary = json.loads((Path(__file__).resolve().parents[1] / "examples/results/beyond/summary.json").read_text())
+    q = adjusted_p(summary["envs"][env]["seed_level"], VERDICT_METRICS)
+    text = reading(summary, env)
+    assert f"over the task's {len(q)} tests (those below and each method's simulated time" in text
+    for line in (x for x in text.splitlines() if x.startswith("- sac vs **")):
+        other = line.split("**")[1]
+        shown = re.search(r"in return, p = [^,]+, q = ([0-9.e-]+)", line).group(1)
+        assert float(shown) == pytest.approx(q[(f"sac-{other}", "mean_return")], rel=0.05)
+        row = next(r for r in verdict_table(summary, env).splitlines() if r.startswith(f"| {other} |"))
+        assert ("higher return" in row) == (f"{other} better" in line.split("in return")[1].split(";")[0])

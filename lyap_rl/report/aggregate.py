@@ -22,6 +22,7 @@ from .metrics import (BOOTSTRAP_REPS, EPISODE_METRICS, FAILURE_AWARE, LOWER_IS_B
                       at_resolution)
 from .budget import choose_budget
 from ..methods import Method
+from .archive import has_records
 from .records import Report, RunRecord, code_versions, gather
 
 # -- ---------------------------------------------------------------------------------------------
@@ -266,7 +267,7 @@ def build_report(out: str | Path, seed: int = 0, limit: bool = True, reference: 
     the report is written to ``out``). ``seeds``, ``methods``: report only these training seeds, these methods.
     """
     out = Path(out)
-    folders = ([out] if (out / "runs").is_dir() or not include else []) + [Path(p) for p in include]
+    folders = ([out] if has_records(out) or not include else []) + [Path(p) for p in include]
     inv = gather(folders, seeds, methods)
     runs, missing = inv.runs, list(inv.missing)
     summary: dict[str, Any] = {"missing": missing, "reference": reference, "envs": {},

@@ -143,10 +143,15 @@ def reading(summary: dict, env: str = "racing") -> str:
     pairs = e.get("seed_level") or {}
     if pairs:
         shown = [m for m in PAIR_METRICS if goal or m != "success_rate"]
-        qs = adjusted_p(pairs, shown)
+        # against a fixed rate the family also holds the verdict table's simulated-time tests, so that a test
+        # read here and there gets one q
+        extra = [m for m in VERDICT_METRICS if m not in shown] if _fixed_rate([ref]) is not None else []
+        qs = adjusted_p(pairs, [*shown, *extra])
+        family = (f"the task's {len(qs)} tests (those below and each method's simulated time per episode, as in "
+                  "the verdict table)") if extra and any(k[1] in extra for k in qs) else f"the {len(qs)} tests below"
         lines += ["", f"Seed level ({ref} minus each method: the difference of the means over seeds, its 95% "
                       f"bootstrap interval over seeds and the permutation test over seeds, its p adjusted by "
-                      f"Benjamini-Hochberg over the {len(qs)} tests below (q); a method is called better where the "
+                      f"Benjamini-Hochberg over {family} (q); a method is called better where the "
                       f"interval excludes 0 and q < {ALPHA:g}, and decisions per episode are read by direction, "
                       f"fewer or more, since an episode that ends early has fewer):", ""]
         for pair, tests in pairs.items():

@@ -4,6 +4,8 @@
 from __future__ import annotations
 
 import csv
+import io
+import json
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -15,6 +17,7 @@ from ..methods import ACTOR, Method
 from ..provenance import code_label, machine_label
 from ..runfolder import CONFIG, PROVENANCE, RECORD_FILES, SWEEP_EVAL, run_name
 from ..runlog import EVALS, EVALS_ACTOR, METRICS, read_rows
+from .archive import ARCHIVE, RUNS, read_archive
 
 @dataclass
 class RunRecord:
@@ -74,32 +77,62 @@ def _planned(out: Path) -> dict[str, str] | None:
         raise ValueError(f"sweep record {out / 'sweep.json'}: not a sweep record ({type(exc).__name__}: {exc})") from None
 
 
-def _load_run(d: Path, name: str, method: str | None) -> tuple[list[RunRecord], str | None, str | None]:
-    """(records, missing reason, incomplete reason) of one run folder; ValueError if a file is unreadable."""
-    cfg = read_json(d / CONFIG, "run config")
+class _RunFiles:
+    """The record files of one run, in a run folder (``folder``) or in a packed study (``packed``: its files'
+    text); the same reads and the same errors either way."""
+
+    def __init__(self, where: str, folder: Path | None = None, packed: dict[str, str] | None = None) -> None:
+        self.where, self.folder, self.packed = where, folder, packed
+
+    def label(self, f: str) -> str:
+        return f"{self.where}/{f}"
+
+    def has(self, f: str) -> bool:
+        return f in self.packed if self.packed is not None else (self.folder / f).is_file()
+
+    def json(self, f: str, what: str) -> Any:
+        if self.packed is None:
+            return read_json(self.folder / f, what)
+        if f not in self.packed:
+            raise ValueError(f"{what} {self.label(f)}: no such file")
+        try:
+            return json.loads(self.packed[f])
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"{what} {self.label(f)}: not valid JSON ({exc})") from None
+
+    def rows(self, f: str) -> list[dict[str, str]]:
+        if self.packed is None:
+            return read_rows(self.folder / f)
+        return list(csv.DictReader(io.StringIO(self.packed[f], newline=""))) if f in self.packed else []
+
+
+def _load_run(src: _RunFiles, name: str, method: str | None) -> tuple[list[RunRecord], str | None, str | None]:
+    """(records, missing reason, incomplete reason) of one run; ValueError if a file is unreadable."""
+    cfg = src.json(CONFIG, "run config")
     try:
         seed, env, algo = int(cfg["train"]["seed"]), str(cfg["env_name"]), str(cfg["algo_name"])
     except (KeyError, TypeError, ValueError) as exc:
-        raise ValueError(f"{d / CONFIG}: not a run configuration (no {exc})") from None
+        raise ValueError(f"{src.label(CONFIG)}: not a run configuration (no {exc})") from None
     ev = None
-    if (d / SWEEP_EVAL).is_file():
-        ev = read_json(d / SWEEP_EVAL, "run evaluation")
+    if src.has(SWEEP_EVAL):
+        ev = src.json(SWEEP_EVAL, "run evaluation")
         if not (isinstance(ev, dict) and all(isinstance(ev.get(k), dict) and isinstance(ev[k].get("episodes"), list)
                                              for k in ("final", "best"))):
-            raise ValueError(f"{d / SWEEP_EVAL}: not a sweep evaluation (no final/best episodes)")
+            raise ValueError(f"{src.label(SWEEP_EVAL)}: not a sweep evaluation (no final/best episodes)")
     if method is None:  # without a plan, the method is read back from the run's name
         suffix = run_name("", env, seed)
         method = name[:-len(suffix)] if name.endswith(suffix) else algo
     try:
-        metrics, evals = read_rows(d / METRICS), read_rows(d / EVALS)
-        actor_evals = read_rows(d / EVALS_ACTOR) if ev and "final_actor" in ev else []
+        metrics, evals = src.rows(METRICS), src.rows(EVALS)
+        actor_evals = src.rows(EVALS_ACTOR) if ev and "final_actor" in ev else []
     except (OSError, UnicodeDecodeError, csv.Error) as exc:
-        raise ValueError(f"{d}: a training log cannot be read ({exc})") from None
-    lost = [f for f in (METRICS, EVALS) if not (d / f).is_file()]
+        raise ValueError(f"{src.where}: a training log cannot be read ({exc})") from None
+    lost = [f for f in (METRICS, EVALS) if not src.has(f)]
     incomplete = (f"{' and '.join(lost)} missing: its training figures (curves, stability, collapses, first "
                   "success) leave this run out") if lost and ev is not None else None
     limit = time_limit_of(env, cfg.get("env", {}))
-    code, machine = _provenance(d)
+    code, machine = _provenance(src)
+    d = src.folder
     records = [RunRecord(name, method, algo, env, seed, metrics, evals, ev["final"] if ev else None,
                          ev["best"] if ev else None,
                          {int(k): v for k, v in ev.get("snapshots", {}).items()} if ev else {}, d, limit, code, machine)]
@@ -111,14 +144,14 @@ def _load_run(d: Path, name: str, method: str | None) -> tuple[list[RunRecord], 
     return records, missing, incomplete
 
 
-def _provenance(d: Path) -> tuple[list[str], list[str]]:
-    """The code and the machines that trained the run in ``d``, one label per distinct one in the order they
-    trained it; [] where the run predates ``provenance.json``."""
-    if not (d / PROVENANCE).is_file():
+def _provenance(src: _RunFiles) -> tuple[list[str], list[str]]:
+    """The code and the machines that trained the run, one label per distinct one in the order they trained
+    it; [] where the run predates ``provenance.json``."""
+    if not src.has(PROVENANCE):
         return [], []
-    history = read_json(d / PROVENANCE, "run provenance")
+    history = src.json(PROVENANCE, "run provenance")
     if not (isinstance(history, list) and all(isinstance(e, dict) for e in history)):
-        raise ValueError(f"{d / PROVENANCE}: not a provenance record (a list of entries)")
+        raise ValueError(f"{src.label(PROVENANCE)}: not a provenance record (a list of entries)")
     return list(dict.fromkeys(code_label(e) for e in history)), list(dict.fromkeys(machine_label(e) for e in history))
 
 
@@ -147,25 +180,27 @@ def inventory(out: str | Path) -> Inventory:
     from the config, an unrelated folder) is *unplanned* and left out. A run that evaluated its trained
     actor beside a policy average (``TrainConfig.eval_actor``) gives two records: the deployed average
     under its method's name, and the actor under the name + ``"~actor"``, with the same training logs,
-    its own evaluations on the same episodes, and no best checkpoint."""
+    its own evaluations on the same episodes, and no best checkpoint.
+
+    A packed study (``out/runs.jsonl.gz``, :func:`lyap_rl.report.archive.pack`) is read the same way, its runs'
+    records from the archive (no checkpoints: ``RunRecord.folder`` is None)."""
     out = Path(out)
-    if not (out / "runs").is_dir():
-        raise ValueError(f"{out}: not a sweep folder (no runs/)")
+    sources = _run_sources(out)
     planned = _planned(out)
-    present = sorted(p.name for p in (out / "runs").iterdir() if p.is_dir())
+    present = sorted(sources)
     inv = Inventory()
     for name in present:
         if planned is not None and name not in planned:
             inv.unplanned[name] = "not in this folder's plan (sweep.json): a seed or method dropped from the config?"
-        elif planned is None and not (out / "runs" / name / CONFIG).is_file():
+        elif planned is None and not sources[name].has(CONFIG):
             inv.unplanned[name] = "not a run folder (no config.json)"
     for name in (list(planned) if planned is not None else [n for n in present if n not in inv.unplanned]):
-        d = out / "runs" / name
-        if not (d / CONFIG).is_file():
-            inv.missing[name] = "not started (no run folder)" if not d.is_dir() else "not started (no config.json)"
+        src = sources.get(name)
+        if src is None or not src.has(CONFIG):
+            inv.missing[name] = "not started (no run folder)" if src is None else "not started (no config.json)"
             continue
         try:
-            records, missing, incomplete = _load_run(d, name, planned[name] if planned is not None else None)
+            records, missing, incomplete = _load_run(src, name, planned[name] if planned is not None else None)
         except ValueError as exc:
             inv.broken[name] = str(exc)
             continue
@@ -179,9 +214,22 @@ def inventory(out: str | Path) -> Inventory:
 
 
 
+def _run_sources(out: Path) -> dict[str, _RunFiles]:
+    """Run name -> its record files, from ``out/runs/`` or a packed ``out/runs.jsonl.gz`` (not both)."""
+    runs_dir, packed = out / RUNS, out / ARCHIVE
+    if runs_dir.is_dir() and packed.is_file():
+        raise ValueError(f"{out}: holds both {RUNS}/ and {ARCHIVE}; a study's runs live in one of them")
+    if runs_dir.is_dir():
+        return {p.name: _RunFiles(str(p), folder=p) for p in runs_dir.iterdir() if p.is_dir()}
+    if packed.is_file():
+        return {name: _RunFiles(f"{packed}:{name}", packed=files) for name, files in read_archive(packed).items()}
+    raise ValueError(f"{out}: not a sweep folder (no {RUNS}/ or {ARCHIVE})")
+
+
 def export_records(out: str | Path, dest: str | Path) -> list[Path]:
     """Copy what a report reads of the sweep folder ``out`` (``sweep.json`` and, per run, ``RECORD_FILES``;
-    no checkpoints or TensorBoard events) to ``dest``, which :func:`build_report` then reads as a sweep folder.
+    no checkpoints or TensorBoard events) to ``dest``, which :func:`build_report` then reads as a sweep folder
+    (a packed study's ``runs.jsonl.gz`` is copied as it is).
 
     A few hundred kilobytes a run instead of tens of megabytes: the form in which a sweep's results can be
     committed and re-derived. Only the racing duration maps need the checkpoints. Returns the files written."""
@@ -194,6 +242,10 @@ def export_records(out: str | Path, dest: str | Path) -> list[Path]:
         dest.mkdir(parents=True, exist_ok=True)
         shutil.copy2(out / "sweep.json", dest / "sweep.json")
         written.append(dest / "sweep.json")
+    if (out / ARCHIVE).is_file():  # a packed study is its records already
+        dest.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(out / ARCHIVE, dest / ARCHIVE)
+        return [*written, dest / ARCHIVE]
     for name in sorted({r.name.removesuffix(ACTOR) for r in inv.runs}):
         (dest / "runs" / name).mkdir(parents=True, exist_ok=True)
         for f in RECORD_FILES:

@@ -13,7 +13,7 @@ import numpy as np
 from ..diagnostics import plot_diagnostics
 from ..environments import env_slug
 from ..envs.registry import has_laps
-from ..files import atomic_write_text, remove_stale_temporaries, write_json
+from ..files import atomic_write_text, read_json, remove_stale_temporaries, write_json
 from .budget import budget_table
 from .figures import plot_boxes, plot_duration_maps, plot_learning_curves, plot_pareto
 from .metrics import FAILURE_AWARE, LABELS, METRICS_REPORTED, REFERENCE, has_goal
@@ -276,14 +276,24 @@ def _success_sections(s: dict, env: str) -> list[str]:
     return lines
 
 
-def write_report(report: Report, out: str | Path | None = None, figures: bool = True) -> Path:
-    """Write report.md, summary.json and the figures; returns the report.md path."""
+def write_report(report: Report, out: str | Path | None = None, figures: bool | str = True) -> Path:
+    """Write report.md, summary.json and the figures; returns the report.md path.
+
+    ``figures``: True draws them, False draws none, ``"keep"`` draws none and lists the figures the folder's
+    previous ``summary.json`` named that are still there (a committed study's summary re-derived from its packed
+    records, whose racing duration maps needed checkpoints that were not kept)."""
+    if figures not in (True, False, "keep"):
+        raise ValueError(f"figures must be True, False or 'keep', got {figures!r}")
     out = Path(out or report.out)
     out.mkdir(parents=True, exist_ok=True)
     remove_stale_temporaries(out)  # a report killed while writing its figures leaves NAME.*.tmp behind
     s = report.summary
     figs: dict[str, list[str]] = {}
-    if figures:
+    if figures == "keep":
+        before = read_json(out / "summary.json", "report summary").get("figures", {}) \
+            if (out / "summary.json").is_file() else {}
+        figs = {env: [f for f in names if (out / f).is_file()] for env, names in before.items() if env in s["envs"]}
+    elif figures:
         for env in s["envs"]:
             slug = env_slug(env)  # gym:ID, a factory path: no ':' or '/' in a file name
             figs[env] = [p.name for p in (plot_learning_curves(report, env, out / f"curves_{slug}.png"),

@@ -44,6 +44,11 @@ def run_sweep(cfg: SweepConfig, out: str | Path, *, backend: str = "ray", addres
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {out} is a file, not a folder")
+    from ..report.archive import ARCHIVE
+
+    if (out / ARCHIVE).is_file():  # its runs would look absent and train again
+        raise ValueError(f"--out {out} is a packed study ({ARCHIVE}): run `lyap-rl pack {out} --unpack` first to "
+                         "continue it, or choose another --out")
     with folder_lock(out, "lyap-rl sweep"):
         return _run_sweep(cfg, out, backend, address, cpus, poll_seconds, echo or (lambda s: None))
 
