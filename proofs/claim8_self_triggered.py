@@ -5,11 +5,11 @@ Checked on Tabuada's example (``A = [[0, 1], [-2, 3]]``, ``B = [[0], [1]]``, gai
 convention), on the double integrator of the elastic point mass (LQR gain, holds in [0.05, 0.25] s) and on a
 lightly damped oscillator (natural frequency 4 rad/s, damping ratio 0.02, LQR gain, holds in [0.01, 4] s: the
 plant on which a norm-based curvature bound certified no direction), by
-:func:`lyap_rl.verify.triggering.check_sampled_data_decay`: an independent simulation of the loop, decided
+:func:`lyap_rl.verify.holds.check_sampled_data_decay`: an independent simulation of the loop, decided
 by the controller's certified curvature bound. Claim 8d checks that the hold is a function of the state's
 direction alone at every scale, tiny and huge norms included (a naive norm underflows below about 1e-154 and
 once took such a state for x = 0, certifying ``d_max``), by
-:func:`lyap_rl.verify.triggering.check_scale_invariance`.
+:func:`lyap_rl.verify.holds.check_scale_invariance`.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ import numpy as np
 from lyap_rl.robust_hold import RobustHold
 from lyap_rl.triggering import SelfTriggeredLQR
 from lyap_rl.verify import VerificationResult
-from lyap_rl.verify.triggering import check_robust_envelope, check_sampled_data_decay, check_scale_invariance
+from lyap_rl.verify.holds import check_robust_envelope, check_sampled_data_decay, check_scale_invariance
 
 PAPER = "(not in the paper) a certified self-triggered hold keeps the Lyapunov function under its exponential envelope"
 

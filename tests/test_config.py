@@ -101,7 +101,7 @@ def test_a_bound_set_by_another_parameter_names_both(kwargs, names):
 
 
 def test_defaults_table_reads_each_layer():
-    from lyap_rl.defaults import defaults_table
+    from lyap_rl.default_tables import defaults_table
 
     def cells(algo):
         lines = defaults_table(algo).splitlines()
@@ -142,7 +142,7 @@ def test_one_algorithm_registry():
     the registry (the CLI's choices, the sweep's algos, the docs' tables)."""
     from lyap_rl.algos import Agent
     from lyap_rl.config import ALGORITHMS, algorithm
-    from lyap_rl.defaults import blocks
+    from lyap_rl.default_tables import blocks
 
     assert list(ALGORITHMS) == ["moseac", "seac", "ctco", "sac"]
     for name, entry in ALGORITHMS.items():

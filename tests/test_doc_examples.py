@@ -15,8 +15,8 @@ ENTRY_POINTS = [
     "lyap_rl.envs.continuous:NewtonianTarget",
     "lyap_rl.triggering:SelfTriggeredLQR", "lyap_rl.robust_hold:RobustHold",
     "lyap_rl.verify.stepsizes:check_robbins_monro", "lyap_rl.verify.stepsizes:check_two_timescale",
-    "lyap_rl.verify.alpha_m:check_alpha_m_schedule", "lyap_rl.verify.triggering:check_sampled_data_decay",
-    "lyap_rl.verify.triggering:check_scale_invariance", "lyap_rl.verify.triggering:check_robust_envelope",
+    "lyap_rl.verify.alpha_m:check_alpha_m_schedule", "lyap_rl.verify.holds:check_sampled_data_decay",
+    "lyap_rl.verify.holds:check_scale_invariance", "lyap_rl.verify.holds:check_robust_envelope",
     "lyap_rl.verify.strategies:finite_smdps", "lyap_rl.verify.strategies:alpha_m_params",
     "lyap_rl.report.compare:compare_policies", "lyap_rl.trust:imported_module",
 ]

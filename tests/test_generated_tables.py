@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from lyap_rl.defaults import blocks as default_blocks
+from lyap_rl.default_tables import blocks as default_blocks
 from lyap_rl.report import TABLES, read_summary
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -96,13 +96,13 @@ def test_every_generated_block_is_bound_to_its_summary():
 
 @pytest.mark.parametrize("page, block", sorted(DEFAULT_BLOCKS), ids=lambda x: str(x))
 def test_the_defaults_the_docs_print_are_the_codes(page, block):
-    assert _blocks(ROOT / page)[block] == DEFAULT_BLOCKS[(page, block)], "run python -m lyap_rl.defaults"
+    assert _blocks(ROOT / page)[block] == DEFAULT_BLOCKS[(page, block)], "run python -m lyap_rl.default_tables"
 
 
 def test_the_defaults_pages_are_refilled_as_committed(tmp_path):
     import shutil
 
-    from lyap_rl.defaults import fill_pages
+    from lyap_rl.default_tables import fill_pages
 
     shutil.copytree(ROOT / "docs" / "algorithms", tmp_path / "docs" / "algorithms")
     page = tmp_path / "docs" / "algorithms" / "moseac.md"

@@ -11,7 +11,7 @@ from scipy import integrate, linalg
 
 from lyap_rl.robust_hold import RobustHold, disturbance_gain
 from lyap_rl.triggering import SelfTriggeredLQR
-from lyap_rl.verify.triggering import check_robust_envelope
+from lyap_rl.verify.holds import check_robust_envelope
 
 
 def tabuada() -> SelfTriggeredLQR:

@@ -13,7 +13,7 @@ from scipy import integrate, linalg
 from scipy.optimize import brentq
 
 from lyap_rl.triggering import SelfTriggeredLQR, hold_map
-from lyap_rl.verify.triggering import check_sampled_data_decay
+from lyap_rl.verify.holds import check_sampled_data_decay
 
 # Tabuada's example (gain [1, -4] in his convention u = K x, so K = [-1, 4] in u = -K x)
 A_T, B_T, K_T = np.array([[0.0, 1.0], [-2.0, 3.0]]), np.array([[0.0], [1.0]]), np.array([[-1.0, 4.0]])

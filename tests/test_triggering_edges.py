@@ -1,5 +1,5 @@
 """The certified hold at its edges, each case built from an audit's numbers and checked against an exact first
-crossing computed independently of the certificate by :func:`lyap_rl.verify.triggering.exact_crossing`: ``P`` from
+crossing computed independently of the certificate by :func:`lyap_rl.verify.holds.exact_crossing`: ``P`` from
 ``scipy.linalg.solve_continuous_lyapunov``, the decay from scipy's generalised eigenvalues, the held trajectory from
 ``expm([[A, -BK], [0, 0]] s)`` applied to ``[x; x]`` (not the controller's hold map), the crossing of
 ``f(s) = x(s)' P x(s) - e^{-lambda s} x' P x`` bracketed on a dense grid and refined by ``brentq``; on Tabuada's
@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from scipy import linalg
 
 from lyap_rl.triggering import SelfTriggeredLQR, UncertifiedHoldError
-from lyap_rl.verify.triggering import exact_crossing
+from lyap_rl.verify.holds import exact_crossing
 
 A_T, B_T, K_T = [[0.0, 1.0], [-2.0, 3.0]], [[0.0], [1.0]], [[-1.0, 4.0]]  # Tabuada's example (u = -K x)
 W, ZETA = 4.0, 0.02  # the lightly damped oscillator: natural frequency 4 rad/s, damping ratio 0.02
@@ -150,7 +150,7 @@ def test_claim8d_holds_and_a_rule_that_misreads_tiny_norms_is_refuted():
     that underflows, read as x = 0 and certified at d_max) is refuted with the multiple that exposes it."""
     from lyap_rl.proofs import claim8_self_triggered as c8
     from lyap_rl.triggering import HoldCertificate
-    from lyap_rl.verify.triggering import check_scale_invariance
+    from lyap_rl.verify.holds import check_scale_invariance
 
     d = next(r for r in c8.run(quick=True) if r.claim_id == "8d")
     assert d.status == "holds" and d.n_checked == 5 * 18

@@ -154,7 +154,7 @@ def tabuada(directions: int = 720) -> dict:
     [0.01, 2] s): the certified holds over ``directions`` angles against the exact crossing of each, and the
     tangency direction where ``f`` touches 0 before it crosses (found by bisection on the exact crossing)."""
     from lyap_rl.triggering import SelfTriggeredLQR
-    from lyap_rl.verify.triggering import exact_crossing
+    from lyap_rl.verify.holds import exact_crossing
 
     def _exact_crossing(ctrl, x, horizon, step=1e-3):  # the scan's step, as the benchmark chose it
         return exact_crossing(ctrl, x, horizon, points=int(round(horizon / step)))
@@ -307,7 +307,7 @@ def prose(res: dict, part: str = "racing") -> str:
         return (f"Over {t['directions']} directions the certified holds range from {t['hold_min']:.2f} to "
                 f"{t['hold_max']:.2f} s, and each certificate ends within {t['max_gap_s'] * 1e6:.2g} microseconds of "
                 "the exact crossing of `x' M(s) x = 0` (computed apart from the controller by the benchmark's "
-                f"`lyap_rl.verify.triggering.exact_crossing`: scipy's Lyapunov solver, `expm` and `brentq`), never past it "
+                f"`lyap_rl.verify.holds.exact_crossing`: scipy's Lyapunov solver, `expm` and `brentq`), never past it "
                 f"({t['past_exact']} of {t['directions']} past); the periodic bound is {t['periodic_bound']:.3f} s. "
                 f"Where `f` touches 0 before it crosses (about {t['tangency_deg']:.3f} degrees, touching at "
                 f"{t['touch_s']:.2f} s and crossing at {t['cross_s']:.2f} s), the certificate 1e-4 degrees from the "

@@ -13,7 +13,7 @@ chosen width. Widths: 64x64 on every task (the library's width), and 256x256 (SB
 
 Decided before running (the equivalence rule of the closing summary): the two are *at parity* on a task when the
 95% bootstrap interval of the seed-level difference of final mean returns (lyap_rl - SB3, 5 seeds each, the
-library's :func:`lyap_rl.inference.seed_difference`, with its permutation p) lies inside +-15% of SB3's IQM of
+library's :func:`lyap_rl.seed_level.seed_difference`, with its permutation p) lies inside +-15% of SB3's IQM of
 final returns; *not shown equivalent* when the interval crosses a margin; *different* when it excludes 0 and
 crosses a margin.
 
@@ -213,7 +213,7 @@ def _median(records: list[dict], key: str) -> float | None:
 def summarise(out: Path) -> dict[str, Any]:
     """Per (task, width): each learner's final returns, IQM, the seed-level difference and the verdict."""
     from lyap_rl.files import read_json
-    from lyap_rl.inference import seed_difference
+    from lyap_rl.seed_level import seed_difference
 
     records = [read_json(p, "parity record") for p in sorted((out / "records").glob("*.json"))]
     cells = []

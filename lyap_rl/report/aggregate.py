@@ -1,6 +1,6 @@
 """Statistics over training seeds: interquartile means with stratified-bootstrap intervals, the probability of
 improvement (``rliable``, Agarwal et al. 2021), stability counts, the seed-level inference
-(:mod:`lyap_rl.inference`) and the paper's episode-level tests (:mod:`lyap_rl.stats`); :func:`build_report`
+(:mod:`lyap_rl.seed_level`) and the paper's episode-level tests (:mod:`lyap_rl.episode_stats`); :func:`build_report`
 puts them into a :class:`~lyap_rl.report.records.Report`'s summary."""
 
 from __future__ import annotations
@@ -13,11 +13,11 @@ from typing import Any
 
 import numpy as np
 
-from .. import inference
+from .. import seed_level
 from ..diagnostics import collapses, value_ratio
 from ..envs.registry import has_laps
 from ..evaluate import success_time
-from ..stats import describe, paired_test
+from ..episode_stats import describe, paired_test
 from .metrics import (BOOTSTRAP_REPS, EPISODE_METRICS, FAILURE_AWARE, LOWER_IS_BETTER, METRICS_REPORTED, REFERENCE,
                       at_resolution)
 from .budget import choose_budget
@@ -155,9 +155,9 @@ def stability(runs: list[RunRecord], threshold: float = 0.9) -> dict[str, Any]:
     # no later evaluation and is left out (the n says so)
     after = [0.0 if nv else lap_rate_after_first_lap(r.evals) for r, nv in zip(runs, never)]
     return {"final_success_seeds": k, "seeds": len(finals),
-            "final_success_wilson": inference.wilson_interval(k, len(finals)),
+            "final_success_wilson": seed_level.wilson_interval(k, len(finals)),
             "stays_lapped_seeds": len(stay), "never_lapped_in_training": int(sum(never)),
-            "lap_rate_after_first_lap": inference.mean_ci(after),
+            "lap_rate_after_first_lap": seed_level.mean_ci(after),
             "lap_rate_after_first_lap_per_seed": after,
             "value_ratio": float(np.median(values)) if values else None, "value_ratio_per_seed": values,
             "threshold": threshold, "stays_lapped": float(np.mean(stay)) if stay else None,
@@ -217,7 +217,7 @@ def snapshot_table(runs: list[RunRecord], seed: int = 0, threshold: float = 0.9)
             entry[metric] = {**interval_estimates({"x": arr}, seed)["x"], "per_seed": arr.tolist()}
         rates = [r.snapshots[n]["summary"]["success_rate"] for r in rs]
         entry["final_success_seeds"], entry["seeds"] = int(sum(x >= threshold - 1e-12 for x in rates)), len(rs)
-        entry["final_success_wilson"] = inference.wilson_interval(entry["final_success_seeds"], len(rs))
+        entry["final_success_wilson"] = seed_level.wilson_interval(entry["final_success_seeds"], len(rs))
         late = [x for x in (stays_lapped(r.evals, start=n) for r in rs) if math.isfinite(x)]
         entry["stays_lapped_from"] = float(np.mean(late)) if late else None
         entry["stays_lapped_from_per_seed"] = late
@@ -239,9 +239,9 @@ def _per_seed_all(runs: list[RunRecord], which: str, metric: str) -> np.ndarray:
         if ev is None:
             continue
         if metric == "time_to_finish":
-            v = inference.time_to_finish(ev["episodes"], r.time_limit)
+            v = seed_level.time_to_finish(ev["episodes"], r.time_limit)
         elif metric == "decisions_per_progress":
-            v = inference.decisions_per_progress(ev["episodes"])
+            v = seed_level.decisions_per_progress(ev["episodes"])
         else:
             v = ev["summary"][metric]
         # seconds at the report's resolution: float rounding of summed holds is not a difference
@@ -318,13 +318,13 @@ def build_report(out: str | Path, seed: int = 0, limit: bool = True, reference: 
                     x, y = per_seed[("final", metric)][reference], per_seed[("final", metric)][algo]
                     # every seed counts: a seed that never succeeded is the worst outcome
                     low = metric in LOWER_IS_BETTER
-                    poi[metric] = probability_of_improvement(inference.with_failures_worst(x, low),
-                                                             inference.with_failures_worst(y, low), low) \
+                    poi[metric] = probability_of_improvement(seed_level.with_failures_worst(x, low),
+                                                             seed_level.with_failures_worst(y, low), low) \
                         if len(x) and len(y) else None
-                    tests[metric] = inference.seed_difference(x, y, seed=seed).to_dict()
+                    tests[metric] = seed_level.seed_difference(x, y, seed=seed).to_dict()
                 for metric in EPISODE_METRICS:  # decisions and time per episode: a test, no direction to prefer
                     x, y = per_seed[("final", metric)][reference], per_seed[("final", metric)][algo]
-                    tests[metric] = inference.seed_difference(x, y, seed=seed).to_dict()
+                    tests[metric] = seed_level.seed_difference(x, y, seed=seed).to_dict()
                 env_out["probability_of_improvement"][f"{reference}>{algo}"] = poi
                 env_out["seed_level"][f"{reference}-{algo}"] = tests
             ref_eps = best_episodes(by_algo[reference])

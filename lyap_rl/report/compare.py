@@ -26,8 +26,8 @@ import numpy as np
 from scipy import stats
 
 from ..evaluate import EpisodeStats, EvalResult
-from ..inference import finish_time, time_to_finish, wilson_interval
-from ..stats import describe, paired_test
+from ..seed_level import finish_time, time_to_finish, wilson_interval
+from ..episode_stats import describe, paired_test
 
 PER_SUCCESS = {"energy": lambda e: e.energy, "time": lambda e: e.success_time}
 
@@ -121,14 +121,14 @@ def compare_policies(results: Mapping[str, EvalResult], reference: str, *, time_
     Returns
     -------
     PolicyComparison
-        Per policy: ``return`` (:func:`~lyap_rl.stats.describe` of the return over every episode),
+        Per policy: ``return`` (:func:`~lyap_rl.episode_stats.describe` of the return over every episode),
         ``success_rate``, ``successes``, ``episodes``, ``success_wilson``; ``energy`` and ``time``
-        (:func:`~lyap_rl.stats.describe` of decisions and time over successful episodes, absent below 2);
+        (:func:`~lyap_rl.episode_stats.describe` of decisions and time over successful episodes, absent below 2);
         ``time_to_finish`` and ``decisions_per_episode`` (means over every episode); and, against the
         reference, ``return_vs_reference``, ``time_to_finish_vs_reference`` and ``decisions_vs_reference`` paired
         over every episode,
         ``energy_vs_reference`` and ``time_vs_reference`` paired over the episodes both succeeded in: each a
-        :class:`~lyap_rl.stats.PairedTest` dict with ``wilcoxon_p``, absent below 2 pairs.
+        :class:`~lyap_rl.episode_stats.PairedTest` dict with ``wilcoxon_p``, absent below 2 pairs.
 
     Examples
     --------

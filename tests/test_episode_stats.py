@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from lyap_rl.stats import describe, paired_test
+from lyap_rl.episode_stats import describe, paired_test
 
 
 def test_describe_by_hand():

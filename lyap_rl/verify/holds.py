@@ -81,7 +81,7 @@ def check_sampled_data_decay(ctrl, *, n_states: int = 50, horizon: float = 5.0, 
     Examples
     --------
     >>> from lyap_rl.triggering import SelfTriggeredLQR
-    >>> from lyap_rl.verify.triggering import check_sampled_data_decay
+    >>> from lyap_rl.verify.holds import check_sampled_data_decay
     >>> tab = SelfTriggeredLQR([[0, 1], [-2, 3]], [[0], [1]], K=[[-1, 4]], d_min=0.01, d_max=2.0, dt=0.01)
     >>> check_sampled_data_decay(tab, n_states=5, horizon=2.0).status
     'holds'
@@ -153,7 +153,7 @@ def check_scale_invariance(ctrl, *, n_states: int = 50, seed: int = 0, scales=SC
     Examples
     --------
     >>> from lyap_rl.triggering import SelfTriggeredLQR
-    >>> from lyap_rl.verify.triggering import check_scale_invariance
+    >>> from lyap_rl.verify.holds import check_scale_invariance
     >>> tab = SelfTriggeredLQR([[0, 1], [-2, 3]], [[0], [1]], K=[[-1, 4]], d_min=0.01, d_max=2.0, dt=0.01)
     >>> r = check_scale_invariance(tab, n_states=3)
     >>> r.status, r.n_checked
@@ -214,7 +214,7 @@ def check_robust_envelope(robust, *, n_states: int = 20, horizon: float = 5.0, s
     --------
     >>> from lyap_rl.robust_hold import RobustHold
     >>> from lyap_rl.triggering import SelfTriggeredLQR
-    >>> from lyap_rl.verify.triggering import check_robust_envelope
+    >>> from lyap_rl.verify.holds import check_robust_envelope
     >>> tab = SelfTriggeredLQR([[0, 1], [-2, 3]], [[0], [1]], K=[[-1, 4]], d_min=0.01, d_max=2.0, dt=0.01)
     >>> check_robust_envelope(RobustHold(tab, tab.B, 0.1), n_states=2, horizon=1.0, disturbance="random").status
     'holds'

@@ -73,7 +73,7 @@ def blocks() -> dict[tuple[str, str], str]:
 
 
 def fill_pages(root: str | Path = ".") -> list[Path]:
-    """Write :func:`blocks` into their pages under ``root`` (the repository): ``python -m lyap_rl.defaults``
+    """Write :func:`blocks` into their pages under ``root`` (the repository): ``python -m lyap_rl.default_tables``
     after a default or a preset changed. Returns the pages written."""
     from .report import fill_block
 

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from lyap_rl import inference
+from lyap_rl import seed_level
 from lyap_rl.report import lap_rate_after_first_lap, probability_of_improvement
 
 
@@ -32,7 +32,7 @@ def _exact_permutation_p(x, y):
                                   ([0.9, 1.0, 0.8, 1.0, 0.7], [0.1, 0.0, 0.2, 0.3, 0.0]),
                                   ([5.0, 1.0, 3.0], [2.0, 4.0, 6.0, 8.0])])
 def test_permutation_p_and_difference_by_enumeration(x, y):
-    r = inference.seed_difference(x, y)
+    r = seed_level.seed_difference(x, y)
     assert r.difference == pytest.approx(np.mean(x) - np.mean(y))
     assert r.exact and r.p_value == pytest.approx(_exact_permutation_p(np.array(x), np.array(y)), abs=1e-12)
     assert (r.n_x, r.n_y, r.excluded_x, r.excluded_y) == (len(x), len(y), 0, 0)
@@ -41,33 +41,33 @@ def test_permutation_p_and_difference_by_enumeration(x, y):
 
 def test_the_bootstrap_interval_matches_a_hand_bootstrap():
     x, y = np.array([0.2, 0.5, 0.9, 1.0, 0.4]), np.array([0.1, 0.3, 0.2, 0.6, 0.0])
-    r = inference.seed_difference(x, y, seed=3)
+    r = seed_level.seed_difference(x, y, seed=3)
     rng = np.random.default_rng(11)  # an independent bootstrap: resample each method's seeds on their own
     d = [rng.choice(x, 5).mean() - rng.choice(y, 5).mean() for _ in range(40_000)]
     lo, hi = np.percentile(d, [2.5, 97.5])
     assert r.ci[0] == pytest.approx(lo, abs=0.02) and r.ci[1] == pytest.approx(hi, abs=0.02)
-    assert inference.seed_difference(x, y, seed=3).ci == r.ci  # the seed fixes it
+    assert seed_level.seed_difference(x, y, seed=3).ci == r.ci  # the seed fixes it
 
 
 def test_missing_values_are_left_out_and_counted():
-    r = inference.seed_difference([100.0, math.nan, 120.0], [90.0, 95.0, math.nan, math.nan])
+    r = seed_level.seed_difference([100.0, math.nan, 120.0], [90.0, 95.0, math.nan, math.nan])
     assert (r.n_x, r.n_y, r.excluded_x, r.excluded_y) == (2, 2, 1, 2)
     assert r.difference == pytest.approx(110.0 - 92.5)
-    one = inference.seed_difference([1.0], [2.0, 3.0])
+    one = seed_level.seed_difference([1.0], [2.0, 3.0])
     assert math.isnan(one.p_value) and one.ci is None and one.difference == pytest.approx(-1.5)
-    none = inference.seed_difference([math.nan], [1.0, 2.0])
+    none = seed_level.seed_difference([math.nan], [1.0, 2.0])
     assert math.isnan(none.difference) and none.n_x == 0
 
 
 def test_equal_values_give_p_one_and_a_point_interval():
-    r = inference.seed_difference([2.0, 2.0, 2.0], [2.0, 2.0])
+    r = seed_level.seed_difference([2.0, 2.0, 2.0], [2.0, 2.0])
     assert r.p_value == 1.0 and r.ci == (0.0, 0.0) and r.difference == 0.0
 
 
 def test_many_seeds_use_monte_carlo_relabellings():
     rng = np.random.default_rng(0)
     x, y = rng.normal(1, 1, 12), rng.normal(0, 1, 12)  # C(24, 12) = 2.7M > EXACT_LIMIT
-    r = inference.seed_difference(x, y, resamples=5000)
+    r = seed_level.seed_difference(x, y, resamples=5000)
     assert not r.exact and r.p_value == pytest.approx(_mc_p(x, y), abs=0.03)
 
 
@@ -84,15 +84,15 @@ def test_failures_count_as_the_worst_outcome_in_the_probability_of_improvement()
     other = [math.nan, 90.0, 95.0, 150.0, 160.0]
     # by hand, P(ref < other): vs the failure 5 wins; vs 90, 95: none; vs 150, 160: 5 each -> 15 / 25
     low = True
-    p = probability_of_improvement(inference.with_failures_worst(ref, low), inference.with_failures_worst(other, low),
+    p = probability_of_improvement(seed_level.with_failures_worst(ref, low), seed_level.with_failures_worst(other, low),
                                    low)
     assert p == pytest.approx(15 / 25)
     # dropping the failed seed instead (the old report) flatters the other method: 10 / 20
     assert probability_of_improvement(np.array(ref), np.array(other[1:]), low) == pytest.approx(10 / 20)
     # higher is better: a failure is -inf; two failures tie
-    assert list(inference.with_failures_worst([1.0, math.nan], False)) == [1.0, -math.inf]
-    both = probability_of_improvement(inference.with_failures_worst([math.nan], low),
-                                      inference.with_failures_worst([math.nan], low), low)
+    assert list(seed_level.with_failures_worst([1.0, math.nan], False)) == [1.0, -math.inf]
+    both = probability_of_improvement(seed_level.with_failures_worst([math.nan], low),
+                                      seed_level.with_failures_worst([math.nan], low), low)
     assert both == 0.5
 
 
@@ -102,14 +102,14 @@ def test_wilson_interval_by_the_formula(k, n):
     p = k / n
     centre = (p + z * z / (2 * n)) / (1 + z * z / n)
     half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
-    lo, hi = inference.wilson_interval(k, n)
+    lo, hi = seed_level.wilson_interval(k, n)
     assert lo == pytest.approx(max(0.0, centre - half), abs=1e-9) and hi == pytest.approx(min(1.0, centre + half),
                                                                                            abs=1e-9)
-    assert inference.wilson_interval(0, 0) is None
+    assert seed_level.wilson_interval(0, 0) is None
 
 
 def test_mean_ci_counts_its_seeds():
-    out = inference.mean_ci([0.5, math.nan, 0.7, 0.9])
+    out = seed_level.mean_ci([0.5, math.nan, 0.7, 0.9])
     assert out["n"] == 3 and out["mean"] == pytest.approx(0.7) and 0.5 <= out["ci"][0] <= out["ci"][1] <= 0.9
 
 
@@ -121,14 +121,14 @@ EPISODES = [{"success": True, "success_time": 30.2, "sim_time": 30.4, "energy": 
 
 
 def test_time_to_finish_counts_a_failure_at_the_time_limit():
-    assert inference.time_to_finish(EPISODES, 45.0) == pytest.approx((30.2 + 45.0 + 29.0) / 3)
-    assert math.isnan(inference.time_to_finish([], 45.0))
+    assert seed_level.time_to_finish(EPISODES, 45.0) == pytest.approx((30.2 + 45.0 + 29.0) / 3)
+    assert math.isnan(seed_level.time_to_finish([], 45.0))
 
 
 def test_decisions_per_lap_of_progress():
-    assert inference.decisions_per_progress(EPISODES) == pytest.approx((150 + 60 + 140) / 2.4)
-    assert inference.decisions_per_progress([{**EPISODES[1], "progress": 0.0}]) == math.inf
-    assert math.isnan(inference.decisions_per_progress([{**EPISODES[0], "progress": None}]))
+    assert seed_level.decisions_per_progress(EPISODES) == pytest.approx((150 + 60 + 140) / 2.4)
+    assert seed_level.decisions_per_progress([{**EPISODES[1], "progress": 0.0}]) == math.inf
+    assert math.isnan(seed_level.decisions_per_progress([{**EPISODES[0], "progress": None}]))
 
 
 def test_lap_rate_after_the_first_lap_by_hand():
