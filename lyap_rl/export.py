@@ -30,21 +30,16 @@ runs without lyap_rl (C++ included, through libtorch). CTCO's decision is a cont
 
 from __future__ import annotations
 
-import hashlib
 from pathlib import Path
 from typing import Any
 
 from .files import atomic_write, read_json, write_json
+# the folder's format lives with its reader; named here too, as the writer's vocabulary
+from .policy_card import FORMAT, POLICY_CARD, POLICY_WEIGHTS, VERSION, is_policy_folder, load_exported, sha256
 from .runfolder import BEST, CHECKPOINT, CONFIG
 
-POLICY_WEIGHTS = "policy.safetensors"
-POLICY_CARD = "policy.json"
-FORMAT = "lyap_rl-policy"
-VERSION = 1
-
-
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+__all__ = ["FORMAT", "POLICY_CARD", "POLICY_ONNX", "POLICY_TORCHSCRIPT", "POLICY_WEIGHTS", "VERSION", "export_onnx", "export_policy", "export_torchscript",
+           "is_policy_folder", "load_exported"]
 
 
 def export_policy(run_dir: str | Path, out: str | Path, best: bool = False, trust_code: bool = False) -> Path:
@@ -82,57 +77,9 @@ def export_policy(run_dir: str | Path, out: str | Path, best: bool = False, trus
     atomic_write(weights, lambda f: f.write(save(tensors)))
     card = {"format": FORMAT, "version": VERSION, "run": read_json(run_dir / CONFIG, "run config"),
             "checkpoint": "best" if best else "final", "decision": int(decision), "weights": POLICY_WEIGHTS,
-            "sha256": _sha256(weights)}
+            "sha256": sha256(weights)}
     write_json(out / POLICY_CARD, card)
     return out / POLICY_CARD
-
-
-def is_policy_folder(path: str | Path) -> bool:
-    """Whether ``path`` holds an exported policy (``policy.json``)."""
-    return (Path(path) / POLICY_CARD).is_file()
-
-
-def load_exported(folder: str | Path, trust_code: bool = False) -> tuple[Any, Any, Any]:
-    """The agent, a fresh environment and the run configuration of an exported policy folder.
-
-    Raises
-    ------
-    ValueError
-        One line: not a policy description, an unknown format version, weights that do not match their
-        recorded SHA-256 or do not fit the network, or an environment that imports untrusted code.
-    """
-    from safetensors.torch import load_file
-
-    from .config import RunConfig
-    from .train import build_agent, make_algo_env
-    from .trust import require_trust
-
-    folder = Path(folder)
-    card_path = folder / POLICY_CARD
-    card = read_json(card_path, "policy description")
-    if not isinstance(card, dict) or card.get("format") != FORMAT or not isinstance(card.get("run"), dict):
-        raise ValueError(f"{card_path}: not a lyap_rl policy description (format {FORMAT!r} with its run)")
-    if card.get("version") != VERSION:
-        raise ValueError(f"{card_path}: version must be {VERSION}, got {card.get('version')!r}")
-    weights = folder / str(card.get("weights", POLICY_WEIGHTS))
-    if weights.parent != folder or not weights.is_file():
-        raise ValueError(f"{card_path}: weights must be a file beside it, got {card.get('weights')!r}")
-    if _sha256(weights) != card.get("sha256"):
-        raise ValueError(f"{weights}: its SHA-256 differs from the one {card_path.name} records")
-    require_trust(card["run"].get("env_name"), card_path, trust_code)
-    try:
-        rc = RunConfig.from_dict(card["run"])
-    except ValueError as exc:
-        raise ValueError(f"{card_path}: {exc}") from None
-    env = make_algo_env(rc.algo_name, rc.env_name, rc.algo, rc.env)
-    agent = build_agent(rc.algo_name, env, rc.algo, rc.train.seed)
-    try:
-        agent.sac.policy.load_state_dict(load_file(weights))
-    except (RuntimeError, KeyError) as exc:
-        env.close()
-        raise ValueError(f"{weights}: does not fit the network {card_path.name} describes "
-                         f"({type(exc).__name__})") from None
-    return agent, env, rc
 
 
 POLICY_ONNX = "policy.onnx"

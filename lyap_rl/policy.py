@@ -288,7 +288,7 @@ def load_policy(run_dir: str | Path, best: bool = False, trust_code: bool = Fals
     Policy(algo='sac', env='point_mass', obs_dim=3, fixed 0.05 s, base period 0.05 s)
     0.05
     """
-    from .export import is_policy_folder, load_exported
+    from .policy_card import is_policy_folder, load_exported
     from .runfolder import BEST, CHECKPOINT
     from .train import load_agent
 
