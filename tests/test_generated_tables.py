@@ -144,11 +144,17 @@ def test_a_generated_block_equals_the_table_of_its_summary(page, block):
 # The paper's own figures that a results page may cite beside ours (MOSEAC over SAC at 20 Hz on Trackmania:
 # decisions and lap time, Wang and Beltrame, the comparison table).
 PAPER_FIGURES = {"0.72", "0.91"}
-# pages whose prose (outside the generated blocks) may state a figure only where a summary holds it:
-# page -> (the section to read, or None for the whole page; the results folders it draws on)
-PROSE = {"README.md": ("## Results", ["paper-10", "own-pendulum", "own-inverted-pendulum"]),
-         "docs/results/paper.md": (None, ["paper-10", "paper-10-heldout", "width-256"]),
-         "docs/results/beyond.md": (None, ["beyond-pilot", "beyond", "beyond-moseac"])}
+# pages whose prose (outside the generated blocks) may state a figure only where its sources hold it:
+# page -> (the section to read, or None for the whole page; the results folders it draws on; strict)
+# Strict: every result a page states is in a generated block (the sentences that carry figures are generated),
+# so its prose may state only the studies' settings (sweep configs, the task's configuration), the smallest exact
+# permutation p of the seed counts, and the paper's own figures. Not strict: a figure may round from any number of
+# the summaries, a check that catches a stale or hand-made figure but not one bound to the wrong metric (the
+# five-task page, whose prose is rewritten from generated readings when its study is redone on the standard-SAC
+# preset, issue 44).
+PROSE = {"README.md": ("## Results", ["paper-10", "own-pendulum", "own-inverted-pendulum"], True),
+         "docs/results/paper.md": (None, ["paper-10", "paper-10-heldout", "width-256"], True),
+         "docs/results/beyond.md": (None, ["beyond-pilot", "beyond", "beyond-moseac"], False)}
 
 
 def _numbers(value) -> list[float]:
@@ -163,13 +169,13 @@ def _numbers(value) -> list[float]:
     return []
 
 
-def _held(folder: str) -> list[float]:
-    """Every number of a results folder's summary and sweep config, the period of each fixed rate, and the
-    smallest exact permutation p of each pair of seed counts its seed-level tests use."""
+def _held(folder: str, results: bool = True) -> list[float]:
+    """Every number of a results folder's sweep config (and, with ``results``, of its summary), the period of each
+    fixed rate, and the smallest exact permutation p of each pair of seed counts its seed-level tests use."""
     from lyap_rl.report import smallest_exact_p
 
     summary = json.loads((RESULTS / folder / "summary.json").read_text())
-    nums = _numbers(summary)
+    nums = _numbers(summary) if results else []
     sweep = RESULTS / folder / "sweep.json"
     if sweep.exists():
         config = json.loads(sweep.read_text())
@@ -197,11 +203,13 @@ def _prose_figures(page: str, section: str | None) -> list[str]:
 def test_the_prose_states_no_figure_its_summaries_do_not_hold(page):
     """A decimal figure in the prose must round from a number its summaries or configs hold (or be the paper's):
     this catches a stale or hand-made figure, though not one that happens to equal another held number."""
+    from lyap_rl.config import FixedSACConfig
     from lyap_rl.envs import RacingConfig
 
-    section, folders = PROSE[page]
-    held = [x for f in folders for x in _held(f)]
+    section, folders, strict = PROSE[page]
+    held = [x for f in folders for x in _held(f, results=not strict)]
     held += _numbers([v for v in vars(RacingConfig()).values() if isinstance(v, (int, float))])
+    held.append(1 / FixedSACConfig().fixed_rate_hz)  # the fixed-rate method's default period
     unheld = []
     for fig in _prose_figures(page, section):
         decimals = len(fig.split(".")[1])
