@@ -19,10 +19,14 @@ rule of Mazo, Anta and Tabuada ("An ISS self-triggered implementation of linear 
 (CDC 2012).
 
 **Certified, not sampled.** ``f(0) = 0`` and ``f'(0) = x'(-Q_V + lambda P) x < 0``. On a grid of step ``h``
-the exact ``M(s_j)`` and ``M''(s_j)`` are stored, and between grid points the third derivative is bounded by
-matrix norms: ``|x' M'''(s) x| <= D_j |x|^2`` on ``[s_j, s_j + h]`` (``_third_derivative_bounds``). On an interval
-``[a, a + w]`` inside it, ``x' M''(a) x - w D_j <= f''(s) <= x' M''(a) x + w D_j``: the curvature is the state's
-own, the cancellations in ``A_cl' P + P A_cl`` kept, and the norm bound enters only at order ``w``. Then
+the exact ``M(s_j)``, ``M''(s_j)`` and ``M'''(s_j)`` are stored, and between grid points the third and fourth
+derivatives are bounded by matrix norms: ``|M'''(s)| <= D3_j`` and ``|M''''(s)| <= D4_j`` on ``[s_j, s_j + h]``
+(``_derivative_bounds``). On an interval ``[a, a + w]`` inside it, with ``c_2 = x' M''(a) x`` and
+``c_3 = x' M'''(a) x`` for a unit ``x``, ``f''`` lies within both ``c_2 +- w D3_j`` and
+``c_2 + [min(0, c_3 w), max(0, c_3 w)] +- D4_j w^2 / 2`` (Taylor's theorem), and the tighter of the two is used:
+the curvature is the state's own, the cancellations in ``A_cl' P + P A_cl`` kept, and the norm bounds enter only
+at order ``w`` or ``w^2`` (the second is what certifies a stiff closed loop, a high-gain ``K``, whose ``D3`` is
+orders of magnitude above its state's curvature). Then
 
 * the first interval is covered by Taylor, ``f(r) <= f'(0) r + max(0, sup f'') r^2 / 2 <= 0``;
 * a later one where the linear interpolation's error bound keeps ``f`` below 0,
@@ -115,64 +119,69 @@ def _unit(x: np.ndarray) -> np.ndarray | None:
 
 
 class _Grid:
-    """``M``, ``M''`` at ``s_j = j h`` and the third-derivative bounds ``D_j`` of ``[s_j, s_j + h]`` for one
-    controller; ``at(s)`` gives ``(M(s), M''(s))`` anywhere (one matrix exponential)."""
+    """``M``, ``M''``, ``M'''`` at ``s_j = j h``, and the bounds ``D3_j >= sup |M'''|``, ``D4_j >= sup |M''''|``
+    on ``[s_j, s_j + h]`` for one controller; ``at(s)`` gives ``(M, M'', M''')`` at any ``s`` (one matrix
+    exponential)."""
 
     def __init__(self, ctrl: "SelfTriggeredLQR", h: float, end: float) -> None:
         self.ctrl, self.h = ctrl, h
         self.s = np.arange(int(round(end / h)) + 1) * h
         self.exps = [_hold_blocks(ctrl.A, ctrl.B, s) for s in self.s]
-        pairs = [self._derivatives(E, G, s) for (E, G), s in zip(self.exps, self.s)]
-        self.M = np.array([p[0] for p in pairs])
-        self.M2 = np.array([p[1] for p in pairs])
-        self.D3, lam = ctrl._third_derivative_bounds(self.s[:-1], self.exps[:-1], h)
+        triples = [self._derivatives(E, G, s) for (E, G), s in zip(self.exps, self.s)]
+        self.M, self.M2, self.M3 = (np.array([t[k] for t in triples]) for k in range(3))
+        self.D3, self.D4, lam = ctrl._derivative_bounds(self.s[:-1], self.exps[:-1], h)
         self.tol = REL_TOL * float(np.linalg.norm(ctrl.P, 2)) * np.maximum(1.0, lam) ** 2
 
-    def _derivatives(self, E: np.ndarray, G: np.ndarray, s: float) -> tuple[np.ndarray, np.ndarray]:
+    def _derivatives(self, E: np.ndarray, G: np.ndarray, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         c = self.ctrl
         L = E - G @ c.K  # Lambda(s)
         L1 = E @ c.A_cl  # Lambda'(s) = e^{As} A_cl
         L2 = c.A @ L1  # Lambda''(s) = A e^{As} A_cl
+        L3 = c.A @ L2  # Lambda'''(s) = A^2 e^{As} A_cl
         env = math.exp(-c.decay * s)
         M = L.T @ c.P @ L - env * c.P
         M2 = L2.T @ c.P @ L + 2 * L1.T @ c.P @ L1 + L.T @ c.P @ L2 - c.decay**2 * env * c.P
-        return (M + M.T) / 2, (M2 + M2.T) / 2
+        M3 = (L3.T @ c.P @ L + 3 * L2.T @ c.P @ L1 + 3 * L1.T @ c.P @ L2 + L.T @ c.P @ L3
+              + c.decay**3 * env * c.P)
+        return (M + M.T) / 2, (M2 + M2.T) / 2, (M3 + M3.T) / 2
 
-    def at(self, s: float) -> tuple[np.ndarray, np.ndarray]:
+    def at(self, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         E, G = _hold_blocks(self.ctrl.A, self.ctrl.B, s)
         return self._derivatives(E, G, s)
 
 
-def _certified_end(grid: _Grid, f: np.ndarray, lo2: np.ndarray, up2: np.ndarray, slope0: float,
-                   value) -> float:
-    """End of the certified stretch from 0 of a function with ``f(0) = 0``, ``f'(0) <= -slope0``, values ``f``
-    and bounds ``lo2 <= f'' <= up2`` at ``grid``'s points; ``value(M, M2)`` maps the exact matrices at a
-    bisection point to ``(f, lo2, up2)`` there (module docstring)."""
-    h, D, tol = grid.h, grid.D3, grid.tol
+def _certified_end(grid: _Grid, f: np.ndarray, c: np.ndarray, slope0: float, value, curvature) -> float:
+    """End of the certified stretch from 0 of a function with ``f(0) = 0``, ``f'(0) <= -slope0`` and values ``f``
+    at ``grid``'s points. ``c[j]`` is what bounds its curvature from ``s_j``: ``curvature(c[j], w, j)`` gives
+    ``(lo, up)`` with ``lo <= f'' <= up`` on ``[s_j, s_j + w]`` (arrays of rows and ``j`` a slice alike);
+    ``value(M, M2, M3)`` maps the exact matrices at a bisection point to ``(f, c)`` there (module docstring)."""
+    h, tol = grid.h, grid.tol
     if slope0 <= tol[0]:
         return 0.0
 
-    def covered(a: float, w: float, fa: float, fb: float, c2: tuple[float, float], j: int) -> bool:
+    def covered(a: float, w: float, fa: float, fb: float, ca: np.ndarray, j: int) -> bool:
+        lo, up = curvature(ca, w, j)
         if a == 0.0:  # Taylor from f(0) = 0: f(r) <= -slope0 r + max(0, sup f'') r^2 / 2, convex in r
-            return -slope0 * w + max(0.0, c2[1] + w * D[j]) * w * w / 2 <= -tol[j]
+            return -slope0 * w + max(0.0, float(up)) * w * w / 2 <= -tol[j]
         # the error of linear interpolation: f <= max(f(a), f(a + w)) + max(0, -inf f'') w^2 / 8
-        return max(fa, fb) + max(0.0, -(c2[0] - w * D[j])) * w * w / 8 <= -tol[j]
+        return max(fa, fb) + max(0.0, -float(lo)) * w * w / 8 <= -tol[j]
 
-    def refine(a: float, b: float, fa: float, fb: float, c2: tuple[float, float], j: int, depth: int) -> float:
+    def refine(a: float, b: float, fa: float, fb: float, ca: np.ndarray, j: int, depth: int) -> float:
         """The certified end within ``[a, b]`` (``b`` itself when all of it is: the endpoints are passed, not
         recomputed, so a covered interval never ends a rounding error short of its grid point)."""
-        if covered(a, b - a, fa, fb, c2, j):
+        if covered(a, b - a, fa, fb, ca, j):
             return b
         if depth >= MAX_DEPTH or (a > 0.0 and fa > -tol[j]):
             return a
         m = (a + b) / 2
-        fm, lo, up = value(*grid.at(m))
-        left = refine(a, m, fa, fm, c2, j, depth + 1)
-        return left if left < m else refine(m, b, fm, fb, (lo, up), j, depth + 1)
+        fm, cm = value(*grid.at(m))
+        left = refine(a, m, fa, fm, ca, j, depth + 1)
+        return left if left < m else refine(m, b, fm, fb, cm, j, depth + 1)
 
     ok = np.empty(len(f) - 1, dtype=bool)
-    ok[0] = covered(0.0, h, 0.0, float(f[1]), (float(lo2[0]), float(up2[0])), 0)
-    ok[1:] = np.maximum(f[1:-1], f[2:]) + np.maximum(0.0, -(lo2[1:-1] - h * D[1:])) * h * h / 8 <= -tol[1:]
+    ok[0] = covered(0.0, h, 0.0, float(f[1]), c[0], 0)
+    lo = curvature(c[1:-1], h, slice(1, None))[0]
+    ok[1:] = np.maximum(f[1:-1], f[2:]) + np.maximum(0.0, -lo) * h * h / 8 <= -tol[1:]
     j = 0
     while True:
         bad = np.flatnonzero(~ok[j:])
@@ -180,7 +189,7 @@ def _certified_end(grid: _Grid, f: np.ndarray, lo2: np.ndarray, up2: np.ndarray,
             return float(grid.s[-1])
         j += int(bad[0])
         b = float(grid.s[j + 1])
-        end = refine(float(grid.s[j]), b, float(f[j]), float(f[j + 1]), (float(lo2[j]), float(up2[j])), j, 0)
+        end = refine(float(grid.s[j]), b, float(f[j]), float(f[j + 1]), c[j], j, 0)
         if end < b:
             return end
         j += 1
@@ -284,25 +293,31 @@ class SelfTriggeredLQR:
         self._slope0 = self.Q_V - self.decay * self.P  # -f'(0) = x' (Q_V - lambda P) x > 0
         self._grid = _Grid(self, self._h, self.d_max)
 
-    def _third_derivative_bounds(self, starts: np.ndarray, exps: list[tuple[np.ndarray, np.ndarray]],
-                                 h: float) -> tuple[np.ndarray, np.ndarray]:
-        """``D_j >= sup |M'''(s)|`` (spectral norm) over ``s in [s_j, s_j + h]``, from the exact blocks
-        ``(e^{A s_j}, Gamma(s_j))``, and ``L_j >= sup |Lambda(s)|`` there (the scale of the rounding).
+    def _derivative_bounds(self, starts: np.ndarray, exps: list[tuple[np.ndarray, np.ndarray]],
+                           h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``D3_j >= sup |M'''(s)|`` and ``D4_j >= sup |M''''(s)|`` (spectral norms) over ``s in [s_j, s_j + h]``,
+        from the exact blocks ``(e^{A s_j}, Gamma(s_j))``, and ``L_j >= sup |Lambda(s)|`` there (the scale of
+        the rounding).
 
         With ``s = s_j + r``, ``Lambda^{(k)}(s) = e^{Ar} A^{k-1} e^{A s_j} A_cl`` for ``k >= 1`` (``A`` commutes with
-        ``e^{Ar}``) and ``|e^{Ar}| <= e^{|A| h}``; ``|Lambda(s)| <= |Lambda(s_j)| + h sup |Lambda'|``. Then
-        ``|G'''| <= |P| (2 |Lambda'''| |Lambda| + 6 |Lambda''| |Lambda'|)`` for ``G = Lambda' P Lambda``, and the
-        envelope adds ``lambda^3 e^{-lambda s_j} |P|``."""
+        ``e^{Ar}``) and ``|e^{Ar}| <= e^{|A| h}``; ``|Lambda(s)| <= |Lambda(s_j)| + h sup |Lambda'|``. By Leibniz's
+        rule for ``G = Lambda' P Lambda``, ``|G'''| <= |P| (2 |Lambda'''| |Lambda| + 6 |Lambda''| |Lambda'|)`` and
+        ``|G''''| <= |P| (2 |Lambda''''| |Lambda| + 8 |Lambda'''| |Lambda'| + 6 |Lambda''|^2)``; the envelope adds
+        ``lambda^k e^{-lambda s_j} |P|``."""
         grow, npn = math.exp(np.linalg.norm(self.A, 2) * h), float(np.linalg.norm(self.P, 2))
-        out = []
+        d3, d4, lam = [], [], []
         for sj, (E, G) in zip(starts, exps):
             EA = E @ self.A_cl
             l1 = grow * np.linalg.norm(EA, 2)
             l2 = grow * np.linalg.norm(self.A @ EA, 2)
             l3 = grow * np.linalg.norm(self.A @ self.A @ EA, 2)
+            l4 = grow * np.linalg.norm(self.A @ self.A @ self.A @ EA, 2)
             l0 = np.linalg.norm(E - G @ self.K, 2) + h * l1
-            out.append((npn * (2 * l3 * l0 + 6 * l2 * l1) + self.decay**3 * math.exp(-self.decay * sj) * npn, l0))
-        return np.array([o[0] for o in out]), np.array([o[1] for o in out])
+            env = math.exp(-self.decay * sj) * npn
+            d3.append(npn * (2 * l3 * l0 + 6 * l2 * l1) + self.decay**3 * env)
+            d4.append(npn * (2 * l4 * l0 + 8 * l3 * l1 + 6 * l2 * l2) + self.decay**4 * env)
+            lam.append(l0)
+        return np.array(d3), np.array(d4), np.array(lam)
 
     def M(self, s: float) -> np.ndarray:
         """``M(s) = Lambda(s)' P Lambda(s) - e^{-lambda s} P`` (the hold condition is ``x' M(s) x <= 0``)."""
@@ -323,13 +338,19 @@ class SelfTriggeredLQR:
             return HoldCertificate(self.d_max, self.d_max, True)
         g = self._grid
         f = np.einsum("i,kij,j->k", u, g.M, u)
-        f2 = np.einsum("i,kij,j->k", u, g.M2, u)
+        c = np.stack([np.einsum("i,kij,j->k", u, g.M2, u), np.einsum("i,kij,j->k", u, g.M3, u)], axis=1)
 
-        def value(M: np.ndarray, M2: np.ndarray) -> tuple[float, float, float]:
-            c = float(u @ M2 @ u)
-            return float(u @ M @ u), c, c
+        def value(M: np.ndarray, M2: np.ndarray, M3: np.ndarray) -> tuple[float, np.ndarray]:
+            return float(u @ M @ u), np.array([u @ M2 @ u, u @ M3 @ u])
 
-        end = _certified_end(g, f, f2, f2, float(u @ self._slope0 @ u), value)
+        def curvature(ca: np.ndarray, w: float, j) -> tuple[np.ndarray, np.ndarray]:
+            # f''(a + r) = f''(a) + f'''(a) r + f''''(xi) r^2 / 2 with |f''''| <= D4, or f''(a) +- D3 r: the tighter
+            f2, f3 = ca[..., 0], ca[..., 1]
+            lo = np.maximum(f2 - w * g.D3[j], f2 + np.minimum(0.0, f3 * w) - g.D4[j] * w * w / 2)
+            up = np.minimum(f2 + w * g.D3[j], f2 + np.maximum(0.0, f3 * w) + g.D4[j] * w * w / 2)
+            return lo, up
+
+        end = _certified_end(g, f, c, float(u @ self._slope0 @ u), value, curvature)
         q = self.quantise(end)
         if q < self.d_min - 1e-12:
             return HoldCertificate(self.d_min, end, False)
@@ -364,15 +385,19 @@ class SelfTriggeredLQR:
         bound). :meth:`periodic_hold` is the admissible period it gives."""
         slope0 = float(np.linalg.eigvalsh(self._slope0).min())
 
-        def value(M: np.ndarray, M2: np.ndarray) -> tuple[float, float, float]:
+        def value(M: np.ndarray, M2: np.ndarray, M3: np.ndarray) -> tuple[float, np.ndarray]:
             e2 = np.linalg.eigvalsh(M2)
-            return float(np.linalg.eigvalsh(M).max()), float(e2[0]), float(e2[-1])
+            return float(np.linalg.eigvalsh(M).max()), np.array([e2[0], e2[-1]])
 
         horizon, grid = self.d_max, self._grid
         while True:
             f = np.linalg.eigvalsh(grid.M)[:, -1]
             e2 = np.linalg.eigvalsh(grid.M2)
-            end = _certified_end(grid, f, e2[:, 0], e2[:, -1], slope0, value)
+
+            def curvature(ca: np.ndarray, w: float, j, grid=grid) -> tuple[np.ndarray, np.ndarray]:
+                return ca[..., 0] - w * grid.D3[j], ca[..., 1] + w * grid.D3[j]
+
+            end = _certified_end(grid, f, e2[:, [0, -1]], slope0, value, curvature)
             if end < horizon or horizon >= PERIODIC_HORIZON * self.d_max:
                 return end
             horizon *= 2

@@ -205,3 +205,48 @@ def test_a_direction_with_small_energy_on_an_ill_conditioned_plant_is_certified(
     assert true == pytest.approx(0.4345, abs=1e-3)
     cert = c.certify(x)
     assert cert.certified and 0.95 * true <= cert.certified_to <= true
+
+
+@pytest.mark.parametrize("plant", ["tabuada", "stiff"])
+def test_the_certificates_derivatives_and_their_bounds_against_an_independent_computation(plant):
+    """M'', M''' at grid points and the bounds D3 >= |M'''|, D4 >= |M''''| on grid intervals, against the
+    derivatives computed another way: Lambda^(k)(s) = [I 0] Z^k e^{Zs} [I; I] with Z = [[A, -BK], [0, 0]] (the
+    held loop's own exponential, not the library's e^{As} A_cl), combined by Leibniz's rule, at points sampled
+    inside each interval. The stiff plant (LQR gain about 3,000) is the one whose certificate needed the exact
+    third derivative: with the norm bound D3 alone, f'' <= f''(0) + w D3 never went negative there."""
+    from math import comb
+
+    if plant == "tabuada":
+        c = SelfTriggeredLQR(A_T, B_T, K=K_T, decay_fraction=0.5, d_min=0.01, d_max=2.0, dt=0.01)
+    else:
+        A = [[0.0, 0.0, 2.625], [-2.1484375, 1.5, 2.703125], [0.0, 2.96875, 1.625]]
+        c = SelfTriggeredLQR(A, [[1.5], [1.0], [0.0]], decay_fraction=0.5, d_min=0.01, d_max=1.0, dt=0.01)
+    n = len(c.A)
+    Z = np.block([[c.A, -c.B @ c.K], [np.zeros((n, 2 * n))]])
+    left, right = np.hstack([np.eye(n), np.zeros((n, n))]), np.vstack([np.eye(n), np.eye(n)])
+
+    def derivative(k, s):  # d^k/ds^k of Lambda' P Lambda - e^{-lambda s} P
+        lam = [left @ np.linalg.matrix_power(Z, i) @ linalg.expm(Z * s) @ right for i in range(k + 1)]
+        out = sum(comb(k, i) * lam[i].T @ c.P @ lam[k - i] for i in range(k + 1))
+        return out - (-c.decay) ** k * np.exp(-c.decay * s) * c.P
+
+    g = c._grid
+    for j in (0, 1, 7, len(g.s) // 2, len(g.s) - 2):
+        for k, stored in ((2, g.M2), (3, g.M3)):
+            exact = derivative(k, g.s[j])
+            assert np.linalg.norm(stored[j] - exact, 2) <= 1e-9 * max(np.linalg.norm(exact, 2), 1.0)
+        for r in np.linspace(0.0, g.h, 5):
+            assert np.linalg.norm(derivative(3, g.s[j] + r), 2) <= g.D3[j]
+            assert np.linalg.norm(derivative(4, g.s[j] + r), 2) <= g.D4[j]
+
+
+def test_a_stiff_closed_loop_is_certified_to_its_crossing():
+    """The stiff plant above, along x = e_3 (random-plant stress run, 400 examples): certified to 0.2155 s against
+    an exact crossing of 0.2155 s, where the third-derivative norm bound alone certified nothing."""
+    A = [[0.0, 0.0, 2.625], [-2.1484375, 1.5, 2.703125], [0.0, 2.96875, 1.625]]
+    c = SelfTriggeredLQR(A, [[1.5], [1.0], [0.0]], decay_fraction=0.5, d_min=0.01, d_max=1.0, dt=0.01)
+    assert np.abs(c.K).max() > 1000
+    x = np.array([0.0, 0.0, 1.0])
+    true = exact_crossing(c, x, 1.0).crossing
+    cert = c.certify(x)
+    assert cert.certified and 0.99 * true <= cert.certified_to <= true
