@@ -71,7 +71,7 @@ def export_policy(run_dir: str | Path, out: str | Path, best: bool = False, trus
     agent, env, trainer = load_agent(run_dir, best, trust_code=trust_code)
     env.close()
     decision = load(run_dir / BEST)["decision"] if best else load(run_dir / CHECKPOINT)["loop"]["decision"]
-    tensors = {k: v.detach().cpu().contiguous() for k, v in agent.sac.policy.state_dict().items()}
+    tensors = {k: v.detach().cpu().contiguous() for k, v in agent.learner.policy.state_dict().items()}
     out.mkdir(parents=True, exist_ok=True)
     weights = out / POLICY_WEIGHTS
     atomic_write(weights, lambda f: f.write(save(tensors)))
@@ -173,7 +173,7 @@ def _deployed_module(policy: Any):
     m = int(np.prod(space.shape)) - (1 if elastic else 0)
     low = np.asarray(env._ctrl_low if wrapped else space.low[:m], np.float64)
     high = np.asarray(env._ctrl_high if wrapped else space.high[:m], np.float64)
-    net = policy.agent.sac.policy
+    net = policy.agent.learner.policy
 
     class Deployed(torch.nn.Module):
         def __init__(self) -> None:

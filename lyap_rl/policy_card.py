@@ -64,7 +64,7 @@ def load_exported(folder: str | Path, trust_code: bool = False) -> tuple[Any, An
     env = make_algo_env(rc.algo_name, rc.env_name, rc.algo, rc.env)
     agent = build_agent(rc.algo_name, env, rc.algo, rc.train.seed)
     try:
-        agent.sac.policy.load_state_dict(load_file(weights))
+        agent.learner.policy.load_state_dict(load_file(weights))
     except (RuntimeError, KeyError) as exc:
         env.close()
         raise ValueError(f"{weights}: does not fit the network {card_path.name} describes "

@@ -253,9 +253,9 @@ def load_agent(run_dir: str | Path, best: bool = False, snapshot: int | None = N
     agent = build_agent(trainer.algo, env, trainer.algo_config, trainer.train_config.seed)
     try:
         if best or snapshot is not None:
-            agent.sac.policy.load_state_dict(state["agent_policy"])  # the deployed policy (the average, if any)
+            agent.learner.policy.load_state_dict(state["agent_policy"])  # the deployed policy (the average, if any)
             if "actor_policy" in state:  # a snapshot of an eval_actor run: its trained actor as well
-                agent.sac.actor.load_state_dict(state["actor_policy"])
+                agent.learner.actor.load_state_dict(state["actor_policy"])
         else:
             agent.load_state_dict(state["agent"])
     except (KeyError, RuntimeError, TypeError) as exc:
@@ -568,7 +568,7 @@ class Trainer:
         pending: float | None = None  # async_env: duration of the decision whose updates are still owed
         while s.decision < tc.steps and not self._stop:
             # collect one decision (async_env: the worker simulates while the previous decision's updates run)
-            y = agent.random_action() if s.decision < ac.k_init else agent.sac.act(obs)
+            y = agent.random_action() if s.decision < ac.k_init else agent.learner.act(obs)
             if tc.async_env:
                 env.step_async(agent.normalised_to_env(y))
                 if pending is not None:
@@ -596,10 +596,10 @@ class Trainer:
             if s.decision in tc.snapshots:
                 path = snapshot_path(self.out, s.decision)
                 path.parent.mkdir(exist_ok=True)
-                snap = {"agent_policy": agent.sac.policy.state_dict(), "decision": s.decision,
+                snap = {"agent_policy": agent.learner.policy.state_dict(), "decision": s.decision,
                         "config": self.run_config.to_dict()}
                 if tc.eval_actor:
-                    snap["actor_policy"] = agent.sac.actor.state_dict()
+                    snap["actor_policy"] = agent.learner.actor.state_dict()
                 save_atomic(snap, path)
             # evaluate
             if eval_due:
@@ -651,10 +651,10 @@ class Trainer:
             "energy": ep.decisions, "sim_time": info.get("sim_time", math.nan), "success": int(episode_outcome(info)),
             "progress": info.get("progress", math.nan),
             "alpha_m": sched.get("alpha_m", math.nan), "alpha_eps": sched.get("alpha_eps", math.nan),
-            "critic_loss": loss["critic_loss"], "actor_loss": loss["actor_loss"], "temperature": agent.sac.temperature,
+            "critic_loss": loss["critic_loss"], "actor_loss": loss["actor_loss"], "temperature": agent.learner.temperature,
             "entropy": loss["entropy"], "updates": s.updates,
             "q_mean": loss["q_mean"], "td_abs": loss["td_abs"],
-            "q_start": agent.sac.q_value(*ep.first) if ep.first is not None else math.nan,
+            "q_start": agent.learner.q_value(*ep.first) if ep.first is not None else math.nan,
             "discounted_return": ep.discounted,
             "act_saturation": ep.act_saturated / max(ep.decisions, 1),
             "dur_saturation": ep.dur_saturated / max(ep.decisions, 1) if agent.elastic else math.nan,
@@ -678,6 +678,6 @@ class Trainer:
             self._stop |= cb.on_evaluation(agent, res, s.decision) is False
         if is_better(res.mean_return, res.mean_sim_time, s.best_return, s.best_time):
             s.best_return, s.best_time = res.mean_return, res.mean_sim_time
-            save_atomic({"agent_policy": agent.sac.policy.state_dict(), "decision": s.decision, "eval": res.to_dict(),
+            save_atomic({"agent_policy": agent.learner.policy.state_dict(), "decision": s.decision, "eval": res.to_dict(),
                          "config": self.run_config.to_dict()}, ckpts.best_path)
         return res

@@ -110,7 +110,7 @@ def _agent(**kw):
 
 def test_duration_density_integrates_to_one_and_matches_sampling():
     ag = _agent()
-    actor = ag.sac.actor
+    actor = ag.learner.actor
     obs = torch.randn(1, 3)
     grid = np.linspace(D_MIN + 1e-7, D_MAX - 1e-7, 20001)
     with torch.no_grad():
@@ -148,7 +148,7 @@ def test_critic_target_by_hand(terminated):
     info = {"substep_rewards": np.array([0.3, 0.1]), "substep_durations": np.array([0.05, 0.05])}
     for _ in range(8):  # one transition, stored 8 times: every batch is that transition
         ag.store(obs, y, 0.1, 0.4, terminated, not terminated, nxt, info)
-    sac = ag.sac
+    sac = ag.learner
     gen = torch.Generator().manual_seed(0)
     gen.set_state(sac.generator.get_state())
     actor_t, critic_t, critic = (copy.deepcopy(m) for m in (sac.actor_target, sac.critic_target, sac.critic))
@@ -169,11 +169,11 @@ def test_target_actor_follows_by_polyak():
     info = {"substep_rewards": np.array([0.1]), "substep_durations": np.array([0.1])}
     for i in range(8):
         ag.store(np.full(3, i / 8), np.zeros(3), 0.1, 0.1, False, False, np.full(3, (i + 1) / 8), info)
-    before = [p.detach().clone() for p in ag.sac.actor_target.parameters()]
+    before = [p.detach().clone() for p in ag.learner.actor_target.parameters()]
     ag.update()
-    for old, new, online in zip(before, ag.sac.actor_target.parameters(), ag.sac.actor.parameters()):
+    for old, new, online in zip(before, ag.learner.actor_target.parameters(), ag.learner.actor.parameters()):
         torch.testing.assert_close(new, 0.9 * old + 0.1 * online.detach(), rtol=1e-6, atol=1e-7)
-    assert any(not torch.equal(o, n) for o, n in zip(before, ag.sac.actor_target.parameters()))
+    assert any(not torch.equal(o, n) for o, n in zip(before, ag.learner.actor_target.parameters()))
 
 
 def test_missing_substep_rewards_is_a_clear_error():
@@ -242,11 +242,11 @@ def test_bfloat16_update_is_deterministic_close_to_float32_and_acts_in_float32()
         for i in range(8):
             ag.store(np.full(3, i / 8), np.zeros(3), 0.1, 0.1 * i, False, False, np.full(3, (i + 1) / 8), info)
         losses.append(float(ag.update()[0]))
-        params.append(torch.cat([p.detach().flatten() for p in ag.sac.critic.parameters()]))
+        params.append(torch.cat([p.detach().flatten() for p in ag.learner.critic.parameters()]))
         obs = np.array([0.3, -1.2, 0.5])
         with torch.no_grad():  # the float32 forward outside any autocast region
-            expected = ag.sac.actor(torch.as_tensor(obs, dtype=torch.float32).unsqueeze(0), True)[0][0].numpy()
-        np.testing.assert_array_equal(ag.sac.act(obs, deterministic=True), expected.astype(np.float64))
+            expected = ag.learner.actor(torch.as_tensor(obs, dtype=torch.float32).unsqueeze(0), True)[0][0].numpy()
+        np.testing.assert_array_equal(ag.learner.act(obs, deterministic=True), expected.astype(np.float64))
     assert torch.equal(params[0], params[1])
     assert losses[0] == pytest.approx(losses[2], rel=0.02) and losses[0] != losses[2]
 
@@ -277,7 +277,7 @@ def test_policy_reg_adds_the_gaussian_penalty_of_both_heads_to_the_actor_loss():
         for _ in range(8):
             ag.store(obs, np.zeros(3), 0.1, 0.1, False, False, obs, info)
         with torch.no_grad():
-            mu_z, ls_z, mu_d, ls_d = ag.sac.actor._gaussians(torch.as_tensor(obs, dtype=torch.float32)[None])
+            mu_z, ls_z, mu_d, ls_d = ag.learner.actor._gaussians(torch.as_tensor(obs, dtype=torch.float32)[None])
         losses[r] = float(ag.update()[1])
     mus, lss = np.r_[mu_z[0].numpy(), mu_d[0].numpy()], np.r_[ls_z[0].numpy(), ls_d[0].numpy()]
     assert losses[reg] - losses[0.0] == pytest.approx(0.5 * reg * (np.mean(mus**2) + np.mean(lss**2)), rel=1e-4)

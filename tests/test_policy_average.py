@@ -38,33 +38,33 @@ def _flat(module: torch.nn.Module) -> np.ndarray:
 def test_average_is_the_closed_form_moving_average_of_the_iterates(algo):
     beta, k = 0.2, 6
     ag = _agent(algo, beta)
-    thetas = [_flat(ag.sac.actor)]
+    thetas = [_flat(ag.learner.actor)]
     for _ in range(k):
         ag.update()
-        thetas.append(_flat(ag.sac.actor))
+        thetas.append(_flat(ag.learner.actor))
     # theta_bar_K = (1 - b)^K theta_0 + sum_{j=1..K} b (1 - b)^(K - j) theta_j, summed in float64
     expected = (1 - beta) ** k * thetas[0] + sum(beta * (1 - beta) ** (k - j) * thetas[j] for j in range(1, k + 1))
-    np.testing.assert_allclose(_flat(ag.sac.policy), expected, rtol=0, atol=1e-6)
-    assert np.abs(_flat(ag.sac.policy) - thetas[-1]).max() > 1e-4  # it is not the last iterate
+    np.testing.assert_allclose(_flat(ag.learner.policy), expected, rtol=0, atol=1e-6)
+    assert np.abs(_flat(ag.learner.policy) - thetas[-1]).max() > 1e-4  # it is not the last iterate
 
 
 @pytest.mark.parametrize("algo", ALGOS)
 def test_training_is_the_same_with_and_without_the_average(algo):
     plain, averaged = _agent(algo, 0.0), _agent(algo, 0.3)
-    assert plain.sac.policy is plain.sac.actor
+    assert plain.learner.policy is plain.learner.actor
     for _ in range(5):
         assert torch.equal(plain.update(), averaged.update())
     for name in ("actor", "critic", "critic_target"):
-        for p, q in zip(getattr(plain.sac, name).parameters(), getattr(averaged.sac, name).parameters()):
+        for p, q in zip(getattr(plain.learner, name).parameters(), getattr(averaged.learner, name).parameters()):
             assert torch.equal(p, q)
     obs = np.array([0.3, -0.2, 0.5])
     # exploration samples the actor (same draws), the deterministic action is the average's
-    assert np.array_equal(plain.sac.act(obs), averaged.sac.act(obs))
-    det = averaged.sac.act(obs, deterministic=True)
+    assert np.array_equal(plain.learner.act(obs), averaged.learner.act(obs))
+    det = averaged.learner.act(obs, deterministic=True)
     with torch.inference_mode():
-        expected = averaged.sac.policy.sample(torch.as_tensor(obs, dtype=torch.float32)[None], True)[0]
+        expected = averaged.learner.policy.sample(torch.as_tensor(obs, dtype=torch.float32)[None], True)[0]
     np.testing.assert_array_equal(det, expected.numpy().astype(np.float64))
-    assert not np.array_equal(det, plain.sac.act(obs, deterministic=True))
+    assert not np.array_equal(det, plain.learner.act(obs, deterministic=True))
 
 
 @pytest.mark.parametrize("algo", ALGOS)
@@ -74,8 +74,8 @@ def test_checkpoint_keeps_the_average(algo):
         ag.update()
     fresh = _agent(algo, 0.3)
     fresh.load_state_dict(ag.state_dict())
-    assert np.array_equal(_flat(fresh.sac.policy), _flat(ag.sac.policy))
-    assert not np.array_equal(_flat(fresh.sac.policy), _flat(fresh.sac.actor))
+    assert np.array_equal(_flat(fresh.learner.policy), _flat(ag.learner.policy))
+    assert not np.array_equal(_flat(fresh.learner.policy), _flat(fresh.learner.actor))
     with pytest.raises(KeyError, match="policy_average"):  # a checkpoint of a run without the average
         fresh.load_state_dict(_agent(algo, 0.0).state_dict())
 
@@ -111,9 +111,9 @@ def test_runs_evaluate_snapshot_and_keep_the_deployed_policy(tmp_path):
     # the snapshot at 200 is the deployed policy of the 200-decision run
     snap, env1, _ = load_agent(runs["avg"], snapshot=200)
     short, env2, _ = load_agent(runs["avg_short"])
-    assert np.array_equal(_flat(snap.sac.policy), _flat(short.sac.policy))
-    assert np.array_equal(_flat(snap.sac.actor), _flat(plain_snap.sac.policy))  # the snapshot keeps the actor
-    assert not np.array_equal(_flat(short.sac.policy), _flat(short.sac.actor))
+    assert np.array_equal(_flat(snap.learner.policy), _flat(short.learner.policy))
+    assert np.array_equal(_flat(snap.learner.actor), _flat(plain_snap.learner.policy))  # the snapshot keeps the actor
+    assert not np.array_equal(_flat(short.learner.policy), _flat(short.learner.actor))
     # the final evaluation was of the final checkpoint's average
     final, env3, trainer = load_agent(runs["avg"])
     again = evaluate(final, env3, trainer.train_config.eval_episodes, trainer.train_config.seed)

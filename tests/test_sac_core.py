@@ -190,7 +190,7 @@ def test_cuda_update_matches_cpu():
         for i in range(8):
             ag.store(np.full(3, i / 8), np.zeros(1), 0.05, 0.1 * i, False, False, np.full(3, (i + 1) / 8))
         ag.update()
-    for p, q in zip(agents[0].sac.critic.parameters(), agents[1].sac.critic.parameters()):
+    for p, q in zip(agents[0].learner.critic.parameters(), agents[1].learner.critic.parameters()):
         torch.testing.assert_close(p, q.cpu(), rtol=1e-4, atol=1e-5)
 
 
@@ -268,7 +268,7 @@ def test_bfloat16_updates_are_deterministic_and_finite():
                 ag.store(np.full(3, i / 32), act, 0.05, 0.1 * i, False, False, np.full(3, (i + 1) / 32))
             losses = torch.stack([ag.update() for _ in range(4)])
             assert torch.isfinite(losses).all()
-            runs.append(torch.cat([p.detach().flatten() for p in ag.sac.critic.parameters()]))
+            runs.append(torch.cat([p.detach().flatten() for p in ag.learner.critic.parameters()]))
         assert torch.equal(runs[0], runs[1])
 
 

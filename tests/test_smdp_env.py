@@ -91,7 +91,7 @@ def _critic_grid(agent):
         for a, u in enumerate((-0.5, 0.5)):
             for k, y in enumerate((-1.0, 1.0)):
                 with torch.no_grad():
-                    q[s, a, k] = agent.sac.critic(torch.eye(2)[s:s + 1], torch.tensor([[u, y]])).min(0).values.item()
+                    q[s, a, k] = agent.learner.critic(torch.eye(2)[s:s + 1], torch.tensor([[u, y]])).min(0).values.item()
     return q
 
 
@@ -191,7 +191,7 @@ def test_monitor_unwraps_a_wrapped_env_and_uses_the_agents_penalty():
     from lyap_rl import MOSEAC, MOSEACConfig
 
     agent = MOSEAC(2, 1, (0.05, 0.1), MOSEACConfig(hidden=(8,), temperature=0.05, gamma=0.8, eps_coef=0.05), seed=0)
-    want = soft_q_star(env.unwrapped.mdp, alpha_m=1.0, temperature=float(agent.sac.temperature), gamma=0.8,
+    want = soft_q_star(env.unwrapped.mdp, alpha_m=1.0, temperature=float(agent.learner.temperature), gamma=0.8,
                        eps_coef=0.05, tol=1e-12).q
     np.testing.assert_allclose(mon.q_star(agent, 1.0), want, atol=1e-9)
 

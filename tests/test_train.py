@@ -191,7 +191,7 @@ def test_snapshot_equals_the_final_policy_of_the_shorter_run(tmp_path):
     assert snapshot_path(tmp_path / "long", 200).is_file()
     snap, env1, _ = load_agent(tmp_path / "long", snapshot=200)
     short, env2, _ = load_agent(tmp_path / "short")
-    for p, q in zip(snap.sac.actor.parameters(), short.sac.actor.parameters()):
+    for p, q in zip(snap.learner.actor.parameters(), short.learner.actor.parameters()):
         assert torch.equal(p, q)
     env1.close(), env2.close()
     with pytest.raises(ValueError, match="snapshots"):

@@ -195,7 +195,7 @@ def measure(hidden: tuple[int, ...] = (64, 64), batch: int = 256, reps: int = 50
     from torch.utils.flop_counter import FlopCounterMode
 
     agent, data = build(hidden, batch)
-    sac = agent.sac
+    sac = agent.learner
     for _ in range(20):
         sac.update(*data)
     with FlopCounterMode(display=False) as counter:

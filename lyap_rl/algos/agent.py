@@ -24,7 +24,7 @@ class TrainedActor:
         self.agent = agent
 
     def act(self, obs: np.ndarray, deterministic: bool = True) -> np.ndarray:
-        return self.agent.normalised_to_env(self.agent.sac.act(obs, deterministic, self.agent.sac.actor))
+        return self.agent.normalised_to_env(self.agent.learner.act(obs, deterministic, self.agent.learner.actor))
 
 
 class Agent:
@@ -62,8 +62,8 @@ class Agent:
         self.duration_bounds = duration_bounds
         self.fixed_duration = fixed_duration
         self.obs_dim, self.ctrl_dim = obs_dim, ctrl_dim
-        self.sac = self._make_learner(obs_dim, ctrl_dim, duration_bounds, seed)
-        self.act_dim = self.sac.actor.act_dim
+        self.learner = self._make_learner(obs_dim, ctrl_dim, duration_bounds, seed)
+        self.act_dim = self.learner.actor.act_dim
         self.rng = np.random.default_rng(seed + 2)
         self.buffer = ReplayBuffer(self.config.buffer_size, obs_dim, self.act_dim)
 
@@ -94,7 +94,7 @@ class Agent:
 
     def act(self, obs: np.ndarray, deterministic: bool = False) -> np.ndarray:
         """Env action for ``obs``: control in [-1, 1] (+ duration in seconds)."""
-        return self.normalised_to_env(self.sac.act(obs, deterministic))
+        return self.normalised_to_env(self.learner.act(obs, deterministic))
 
     def random_action(self) -> np.ndarray:
         """Uniform warm-up action (normalised), drawn from the agent's generator."""
@@ -141,19 +141,30 @@ class Agent:
     def update(self) -> torch.Tensor:
         """Sample a batch and apply the shared soft actor-critic update."""
         b = self.buffer.sample(self.config.batch_size, self.rng)
-        dev = self.sac.device
+        dev = self.learner.device
         t = lambda x: torch.as_tensor(x, dtype=torch.float32, device=dev)  # noqa: E731
-        return self.sac.update(t(b["obs"]), t(b["action"]), t(self.batch_reward(b)), t(self.discount(b["duration"])),
+        return self.learner.update(t(b["obs"]), t(b["action"]), t(self.batch_reward(b)), t(self.discount(b["duration"])),
                                t(b["terminated"]), t(b["next_obs"]))
 
     def schedule_state(self) -> dict[str, float]:
         """Current schedule values to log (alpha_m, alpha_eps, ...)."""
         return {}
 
+    @property
+    def sac(self):
+        """Deprecated name of :attr:`learner` (the networks, optimisers and update: SAC's for MOSEAC, SEAC and SAC,
+        CTCO's own for CTCO)."""
+        import warnings
+
+        warnings.warn("agent.sac is renamed agent.learner (it holds CTCO's learner too)", DeprecationWarning,
+                      stacklevel=2)
+        return self.learner
+
     def state_dict(self) -> dict[str, Any]:
-        return {"sac": self.sac.state_dict(), "rng": self.rng.bit_generator.state, "buffer": self.buffer.state_dict()}
+        # "sac" is the checkpoint format's key for the learner's state (kept: existing checkpoints load)
+        return {"sac": self.learner.state_dict(), "rng": self.rng.bit_generator.state, "buffer": self.buffer.state_dict()}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        self.sac.load_state_dict(state["sac"])
+        self.learner.load_state_dict(state["sac"])
         self.rng.bit_generator.state = state["rng"]
         self.buffer.load_state_dict(state["buffer"])

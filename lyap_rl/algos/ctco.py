@@ -110,7 +110,7 @@ class CTCOActor(nn.Module):
 
 
 class CTCOLearner(SoftActorCritic):
-    """Networks, optimisers and the update of CTCO (the ``agent.sac`` of a :class:`CTCO` agent): the shared soft
+    """Networks, optimisers and the update of CTCO (the ``agent.learner`` of a :class:`CTCO` agent): the shared soft
     actor-critic with CTCO's actor and target actor, two temperatures, its target and its two-head actor loss
     (module docstring); everything else (the order of the steps, optimisers, schedules, policy average,
     checkpoint) is :class:`~lyap_rl.algos.sac_core.SoftActorCritic`'s."""
@@ -213,5 +213,5 @@ class CTCO(Agent):
         return self.config.utd if ups is None else ups * duration
 
     def schedule_state(self) -> dict[str, float]:
-        a, a_d = self.sac.temperatures
+        a, a_d = self.learner.temperatures
         return {"temperature_duration": a_d}

@@ -93,7 +93,7 @@ class LyapunovMonitor(Callback):
     def q_star(self, agent, alpha_m: float) -> np.ndarray:
         """Exact soft Q* of the SMDP for the agent's reward at ``alpha_m`` (cached per alpha_m and temperature)."""
         c = agent.config
-        temp = float(self.temperature if self.temperature is not None else agent.sac.temperature)
+        temp = float(self.temperature if self.temperature is not None else agent.learner.temperature)
         key = (alpha_m, temp)
         if key not in self._qstar:
             if c.discount == "per-second" and not math.isclose(c.dt_ref, self.env.config.unit):
@@ -111,10 +111,10 @@ class LyapunovMonitor(Callback):
             d = self.env.durations
             y_d = [agent.duration_to_normalised(k * d.physics_dt) for k in range(1, K + 1)]
             act = np.array([[u, yd] for _ in range(S) for u in action_centres(A) for yd in y_d], np.float32)
-            dev = agent.sac.device
+            dev = agent.learner.device
             self._inputs = (torch.as_tensor(obs, device=dev), torch.as_tensor(act, device=dev))
         with torch.inference_mode():
-            q = agent.sac.critic(*self._inputs).min(0).values
+            q = agent.learner.critic(*self._inputs).min(0).values
         return q.cpu().numpy().astype(np.float64).reshape(S, A, K)
 
     def measure(self, agent, updates: int = 0, decision: int = 0) -> LyapunovRecord:
