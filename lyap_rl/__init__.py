@@ -19,7 +19,8 @@ __version__ = "0.1.0"
 # public name -> the submodule that defines it
 _LAZY = {
     "CTCO": "algos", "MOSEAC": "algos", "SAC": "algos", "SEAC": "algos",
-    "CTCOConfig": "config", "FixedSACConfig": "config", "MOSEACConfig": "config", "SACConfig": "config",
+    "CTCOConfig": "config", "FixedSACConfig": "config", "LearnerConfig": "config", "MOSEACConfig": "config",
+    "SACConfig": "config",
     "SEACConfig": "config", "TrainConfig": "config",
     "Policy": "policy", "evaluate_policy": "policy", "load_policy": "policy",
     "AlphaMSchedule": "schedules", "Trainer": "train", "TrainResult": "train", "Callback": "train",
@@ -48,7 +49,7 @@ def __dir__() -> list[str]:
 if TYPE_CHECKING:  # what the names are, for type checkers and editors
     from . import rewards, schedules
     from .algos import CTCO, MOSEAC, SAC, SEAC
-    from .config import CTCOConfig, FixedSACConfig, MOSEACConfig, SACConfig, SEACConfig, TrainConfig
+    from .config import CTCOConfig, FixedSACConfig, LearnerConfig, MOSEACConfig, SACConfig, SEACConfig, TrainConfig
     from .policy import Policy, evaluate_policy, load_policy
     from .schedules import AlphaMSchedule
     from .train import Callback, EpisodeSummary, Trainer, TrainResult

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 from .files import read_json
 from .configbase import MAX_SEED, ConfigBase, check_range
@@ -24,8 +24,9 @@ PRECISIONS = ("float32", "bfloat16")
 
 
 @dataclass
-class SACConfig(ConfigBase):
-    """Shared soft actor-critic hyper-parameters.
+class LearnerConfig(ConfigBase):
+    """The shared learner's hyper-parameters: the networks, optimisers and soft actor-critic update every method
+    trains with (:class:`SACConfig` adds the discount of MOSEAC, SEAC and SAC; CTCO discounts by its own rate).
 
     Defaults are chosen so the racing task learns on 2 CPU cores within tens
     of minutes (see docs/studies/stability.md); the reference code's values are in brackets.
@@ -40,13 +41,6 @@ class SACConfig(ConfigBase):
         Minibatch size [256].
     buffer_size : int
         Replay capacity [1e5].
-    gamma : float
-        Discount in (0, 1) [0.95 per decision].
-    discount : str
-        ``"per-decision"`` (gamma each decision, the paper) or ``"per-second"``
-        (``gamma ** (D / dt_ref)``, semi-MDP-correct).
-    dt_ref : float
-        Reference duration (s) of one discount factor in per-second mode.
     tau : float
         Polyak averaging rate of the target critics [0.005].
     temperature : float or "auto"
@@ -112,9 +106,6 @@ class SACConfig(ConfigBase):
     temperature_lr: float = 3e-4
     batch_size: int = 256
     buffer_size: int = 100_000
-    gamma: float = 0.99
-    discount: str = "per-decision"
-    dt_ref: float = 0.05
     tau: float = 0.005
     temperature: float | str = "auto"
     init_temperature: float = 0.01
@@ -137,11 +128,10 @@ class SACConfig(ConfigBase):
         self._coerce_fields()
         if not self.hidden or any(h < 1 for h in self.hidden):
             raise ValueError(f"hidden must be a non-empty tuple of positive ints, got {self.hidden}")
-        for name in ("actor_lr", "critic_lr", "temperature_lr", "dt_ref", "init_temperature"):
+        for name in ("actor_lr", "critic_lr", "temperature_lr", "init_temperature"):
             check_range(name, getattr(self, name), gt=0)
         check_range("batch_size", self.batch_size, ge=1)
         check_range("buffer_size", self.buffer_size, ge=self.batch_size, bound_of="batch_size")
-        check_range("gamma", self.gamma, gt=0, lt=1)
         check_range("tau", self.tau, gt=0, le=1)
         check_range("policy_average_rate", self.policy_average_rate, ge=0, le=1)
         check_range("policy_reg", self.policy_reg, ge=0)
@@ -157,8 +147,6 @@ class SACConfig(ConfigBase):
         check_range("huber_delta", self.huber_delta, gt=0)
         if self.critic_loss not in ("mse", "huber"):
             raise ValueError(f"critic_loss must be 'mse' or 'huber', got {self.critic_loss!r}")
-        if self.discount not in DISCOUNT_MODES:
-            raise ValueError(f"discount must be one of {DISCOUNT_MODES}, got {self.discount!r}")
         if self.temperature != "auto":
             check_range("temperature", self.temperature, gt=0)
         if self.target_entropy is not None:
@@ -166,6 +154,33 @@ class SACConfig(ConfigBase):
         if self.max_grad_norm is not None:
             check_range("max_grad_norm", self.max_grad_norm, gt=0)
 
+
+@dataclass
+class SACConfig(LearnerConfig):
+    """The shared learner (:class:`LearnerConfig`) with the discount of a decision: the configuration of SAC at a
+    fixed rate and the base of MOSEAC's and SEAC's.
+
+    Parameters
+    ----------
+    gamma : float
+        Discount in (0, 1) [0.95 per decision].
+    discount : str
+        ``"per-decision"`` (gamma each decision, the paper) or ``"per-second"``
+        (``gamma ** (D / dt_ref)``, semi-MDP-correct).
+    dt_ref : float
+        Reference duration (s) of one discount factor in per-second mode.
+    """
+
+    gamma: float = 0.99
+    discount: str = "per-decision"
+    dt_ref: float = 0.05
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_range("gamma", self.gamma, gt=0, lt=1)
+        check_range("dt_ref", self.dt_ref, gt=0)
+        if self.discount not in DISCOUNT_MODES:
+            raise ValueError(f"discount must be one of {DISCOUNT_MODES}, got {self.discount!r}")
 
 
 @dataclass
@@ -246,11 +261,12 @@ class FixedSACConfig(SACConfig):
 
 
 @dataclass
-class CTCOConfig(SACConfig):
+class CTCOConfig(LearnerConfig):
     """CTCO (Karimi et al. 2023): an option z and its duration D per decision; see :mod:`lyap_rl.algos.ctco`.
 
-    CTCO discounts a decision by ``exp(-rho D)``: the inherited ``gamma``, ``discount`` and
-    ``dt_ref`` are not used. ``temperature`` / ``init_temperature`` / ``target_entropy`` set the
+    CTCO discounts a decision by ``exp(-rho D)``, so it has no ``gamma``, ``discount`` or ``dt_ref`` (run folders
+    written before they were removed hold them; :meth:`RunConfig.from_dict` drops them there, and a configuration
+    that sets one is refused, naming ``rho``). ``temperature`` / ``init_temperature`` / ``target_entropy`` set the
     option's temperature; the duration has its own (``init_temperature`` too, target
     ``target_entropy_duration``).
 
@@ -276,6 +292,8 @@ class CTCOConfig(SACConfig):
         gives every method equal update counts for equal decisions.
     """
 
+    RETIRED: ClassVar[tuple[str, ...]] = ("gamma", "discount", "dt_ref")
+
     rho: float = 0.4
     duration_penalty: float = 0.02
     option: str = "rbf"
@@ -297,6 +315,13 @@ class CTCOConfig(SACConfig):
         check_range("target_entropy_duration", self.target_entropy_duration)
         if self.updates_per_second is not None:
             check_range("updates_per_second", self.updates_per_second, gt=0)
+
+    @classmethod
+    def from_dict(cls, d: Any, section: str | None = None) -> "CTCOConfig":
+        if isinstance(d, dict) and (given := sorted(set(d) & set(cls.RETIRED))):
+            raise ValueError(f"{section or cls.__name__}: ctco has no {', '.join(given)}: it discounts a decision "
+                             "lasting D seconds by exp(-rho D); set rho (1/s) instead")
+        return super().from_dict(d, section)
 
 
 @dataclass
@@ -389,7 +414,7 @@ class Algorithm:
     """
 
     name: str
-    config_cls: type[SACConfig]
+    config_cls: type[LearnerConfig]
     agent: str
 
     @property
@@ -455,7 +480,8 @@ NAMED_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "paper": {"moseac": {**_PAPER_SAC, "psi": 1e-4, "alpha_max": 10.0, "window": 20, "eps_coef": 0.02},
               "seac": {**_PAPER_SAC, "w_task": 3.0, "w_energy": 0.001, "w_time": 0.01},
               "sac": {**_PAPER_SAC, "fixed_rate_hz": 20.0},
-              "ctco": {**_PAPER_SAC, "rho": 0.4, "duration_penalty": 0.02, "tau": 0.01, "batch_size": 100}},
+              "ctco": {**{k: v for k, v in _PAPER_SAC.items() if k not in ("gamma", "discount")}, "rho": 0.4,
+                       "duration_penalty": 0.02, "tau": 0.01, "batch_size": 100}},
 }
 
 
@@ -512,7 +538,7 @@ class RunConfig:
 
     algo_name: str
     env_name: str
-    algo: SACConfig
+    algo: LearnerConfig
     train: TrainConfig
     env: dict[str, Any]
 
@@ -551,4 +577,9 @@ class RunConfig:
         fails there)."""
         if not isinstance(d, dict) or not {"algo_name", "env_name"} <= set(d):
             raise ValueError("run config must be an object with algo_name, env_name, algo, train, env")
-        return cls.build(d["algo_name"], d["env_name"], {k: d.get(k, {}) for k in SECTIONS}, build_env=build_env)
+        sections = {k: d.get(k, {}) for k in SECTIONS}
+        entry = ALGORITHMS.get(d["algo_name"]) if isinstance(d["algo_name"], str) else None
+        retired = getattr(entry.config_cls, "RETIRED", ()) if entry is not None else ()
+        if retired and isinstance(sections.get("algo"), dict):  # settings an older version wrote and never used
+            sections["algo"] = {k: v for k, v in sections["algo"].items() if k not in retired}
+        return cls.build(d["algo_name"], d["env_name"], sections, build_env=build_env)

@@ -14,10 +14,6 @@ from typing import Any
 
 from .config import ALGORITHMS, ENV_PRESETS, NAMED_PRESETS, TrainConfig, algorithm
 
-# inherited SAC settings an algorithm does not read (its docstring says why)
-UNUSED = {"ctco": ("gamma", "discount", "dt_ref")}
-
-
 def _value(v: Any) -> str:
     if isinstance(v, tuple):
         return "(" + ", ".join(_value(x) for x in v) + ")"
@@ -52,8 +48,7 @@ def defaults_table(algo: str) -> str:
             # through the dataclass, so a preset's list reads as the tuple the configuration holds
             cells.append(_value(getattr(cls.from_dict({f.name: preset[f.name]}, "algo"), f.name))
                          if f.name in preset else "")
-        note = " (not used)" if f.name in UNUSED.get(algo, ()) else ""
-        lines.append(f"| `{f.name}`{note} | {_value(base)} | " + " | ".join(cells) + " |")
+        lines.append(f"| `{f.name}` | {_value(base)} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 

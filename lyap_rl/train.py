@@ -30,7 +30,7 @@ from .algos import NonFiniteLossError
 from .algos.sac_core import LOSS_NAMES
 from .algos.agent import Agent, TrainedActor
 from .checkpoint import BEST, CHECKPOINT, CheckpointError, CheckpointManager, load, save_atomic
-from .config import ENV_PRESETS, RunConfig, SACConfig, TrainConfig, algorithm, check_algo, default_algo_config
+from .config import ENV_PRESETS, LearnerConfig, RunConfig, TrainConfig, algorithm, check_algo, default_algo_config
 from .env_worker import EnvWorker
 from .environments import env_durations, env_source, make_env
 from .provenance import provenance_entry
@@ -149,7 +149,7 @@ class _Episode:
         self.duration_sum += d
 
 
-def build_agent(algo: str, env, config: SACConfig, seed: int) -> Agent:
+def build_agent(algo: str, env, config: LearnerConfig, seed: int) -> Agent:
     """Instantiate algorithm ``algo`` for ``env`` (sizes and duration bounds from the env)."""
     cls = algorithm(algo).agent_cls
     durations = env_durations(env)
@@ -160,7 +160,7 @@ def build_agent(algo: str, env, config: SACConfig, seed: int) -> Agent:
     return cls(obs_dim, act_dim, None, config, seed, fixed_duration=durations.fixed_duration)
 
 
-def make_algo_env(algo: str, env_name: Any, config: SACConfig, env_kwargs: dict | None = None):
+def make_algo_env(algo: str, env_name: Any, config: LearnerConfig, env_kwargs: dict | None = None):
     """The environment ``algo`` trains on (at its fixed rate, with its options, or plain elastic); ``env_name``
     is any name of :mod:`lyap_rl.environments`, a callable or an :class:`~lyap_rl.environments.EnvSource`."""
     return make_env(env_name, **algorithm(algo).agent_cls.env_options(config), **(env_kwargs or {}))
@@ -170,7 +170,7 @@ class PresetReplacedWarning(UserWarning):
     """A configuration object given for a task with a preset differs from the preset where it sets a value."""
 
 
-def _warn_preset_replaced(algo: str, source: Any, config: SACConfig) -> None:
+def _warn_preset_replaced(algo: str, source: Any, config: LearnerConfig) -> None:
     """Say once which of the task's preset values a full configuration object replaced (a dataclass holds every
     field, so its defaults cannot be told from the caller's choices)."""
     preset = default_algo_config(algo, source)
@@ -341,7 +341,7 @@ class Trainer:
     out_dir : str or pathlib.Path
         Run folder: config.json, metrics.csv, eval_metrics.csv, checkpoint.pt,
         best_checkpoint.pt, curves.png, TensorBoard events under tb/.
-    algo_config : SACConfig, dict or None
+    algo_config : LearnerConfig, dict or None
         The algorithm's configuration. A dict holds the settings to change, each on top of the environment's
         preset (:func:`~lyap_rl.config.default_algo_config`: dataclass defaults, then the preset, then the
         dict); None is the preset itself. A configuration object (:class:`~lyap_rl.config.MOSEACConfig`,
@@ -370,7 +370,7 @@ class Trainer:
     """
 
     def __init__(self, algo: "str | RunConfig", env_name: Any, out_dir: str | Path | None = None,
-                 algo_config: SACConfig | None = None, train_config: TrainConfig | None = None,
+                 algo_config: LearnerConfig | None = None, train_config: TrainConfig | None = None,
                  env_kwargs: dict[str, Any] | None = None) -> None:
         if isinstance(algo, RunConfig):  # Trainer(run_config, out_dir): the resolved description, as it is
             if out_dir is not None or algo_config is not None or train_config is not None or env_kwargs is not None:

@@ -1,3 +1,5 @@
+import dataclasses
+
 import pytest
 
 from lyap_rl.config import FixedSACConfig, MOSEACConfig, SACConfig, SEACConfig, TrainConfig
@@ -118,7 +120,7 @@ def test_defaults_table_reads_each_layer():
     assert rows["critic_loss"] == {"default": "huber", "`racing` preset": "", "`elastic_time_step` preset": "mse",
                                    "`dm_control` preset": "mse", "`--preset paper`": "mse"}
     ctco = cells("ctco")
-    assert "gamma" in ctco and "`gamma` (not used)" in defaults_table("ctco")
+    assert not {"gamma", "discount", "dt_ref"} & set(ctco)  # CTCO discounts by exp(-rho D): it has no gamma
     assert ctco["option_substep"] == {"default": "5", "`racing` preset": "", "`point_mass` preset": "1",
                                       "`elastic_time_step` preset": "1", "`dm_control` preset": "",
                                       "`--preset paper`": ""}
@@ -158,3 +160,21 @@ def cli_algos() -> list[str]:
 
     train = next(a for a in build_parser()._actions if a.dest == "command").choices["train"]
     return list(next(a for a in train._actions if a.dest == "algo").choices)
+
+
+def test_ctco_has_no_gamma_and_an_older_run_folders_gamma_is_dropped():
+    """CTCO discounts by exp(-rho D): its configuration has no gamma, discount or dt_ref. Setting one is refused
+    naming rho; a run folder written while CTCOConfig inherited them (they were never read) still loads, and
+    gives the same configuration as one without them."""
+    from lyap_rl.config import CTCOConfig, LearnerConfig, RunConfig, SACConfig
+
+    assert issubclass(CTCOConfig, LearnerConfig) and not issubclass(CTCOConfig, SACConfig)
+    assert not {"gamma", "discount", "dt_ref"} & {f.name for f in dataclasses.fields(CTCOConfig)}
+    with pytest.raises(ValueError, match=r"ctco has no gamma: .*exp\(-rho D\); set rho"):
+        RunConfig.build("ctco", "point_mass", {"algo": {"gamma": 0.9}})
+    new = RunConfig.build("ctco", "point_mass", {"algo": {"rho": 0.3}})
+    old = new.to_dict()
+    old["algo"] = {**old["algo"], "gamma": 0.99, "discount": "per-decision", "dt_ref": 0.05}
+    assert RunConfig.from_dict(old).to_dict() == new.to_dict()
+    # MOSEAC, SEAC and SAC keep theirs
+    assert RunConfig.build("sac", "point_mass", {"algo": {"gamma": 0.9}}).algo.gamma == 0.9

@@ -11,13 +11,13 @@ import torch
 from .. import durations
 from ..rewards import decision_discount
 from ..buffer import ReplayBuffer
-from ..config import SACConfig
+from ..config import LearnerConfig, SACConfig
 from .sac_core import SoftActorCritic
 
 
 class TrainedActor:
     """An agent acting with its trained actor's deterministic action instead of the deployed policy
-    average (:attr:`~lyap_rl.config.SACConfig.policy_average_rate`), for :func:`lyap_rl.evaluate.evaluate`:
+    average (:attr:`~lyap_rl.config.LearnerConfig.policy_average_rate`), for :func:`lyap_rl.evaluate.evaluate`:
     the paired evaluation of ``TrainConfig.eval_actor``."""
 
     def __init__(self, agent: "Agent") -> None:
@@ -44,11 +44,11 @@ class Agent:
         Duration (s) of each decision in fixed-rate mode (for the per-second discount).
     """
 
-    config_cls: type[SACConfig] = SACConfig
+    config_cls: type[LearnerConfig] = SACConfig
     elastic_only: bool | None = None  # True: needs duration bounds; False: fixed rate only; None: either
 
     def __init__(self, obs_dim: int, ctrl_dim: int, duration_bounds: tuple[float, float] | None,
-                 config: SACConfig | None = None, seed: int = 0, fixed_duration: float | None = None) -> None:
+                 config: LearnerConfig | None = None, seed: int = 0, fixed_duration: float | None = None) -> None:
         self.config = config if config is not None else self.config_cls()
         if not isinstance(self.config, self.config_cls):
             raise TypeError(f"config must be a {self.config_cls.__name__}, got {type(self.config).__name__}")
@@ -72,7 +72,7 @@ class Agent:
         return SoftActorCritic(obs_dim, ctrl_dim, duration_bounds, self.config, seed)
 
     @classmethod
-    def env_options(cls, config: SACConfig) -> dict[str, Any]:
+    def env_options(cls, config: LearnerConfig) -> dict[str, Any]:
         """Keyword arguments of :func:`lyap_rl.environments.make_env` this algorithm needs
         (a fixed rate, options); none by default."""
         return {}

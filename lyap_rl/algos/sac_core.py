@@ -23,7 +23,7 @@ import numpy as np
 import torch
 from torch.nn import functional as F
 
-from ..config import SACConfig
+from ..config import LearnerConfig
 from ..nets import Actor, TwinCritic, gaussian_regulariser
 
 
@@ -182,7 +182,7 @@ class SoftActorCritic:
     _TEMPERATURE_KEY = "log_temperature"
 
     def __init__(self, obs_dim: int, ctrl_dim: int, duration_bounds: tuple[float, float] | None,
-                 cfg: SACConfig, seed: int) -> None:
+                 cfg: LearnerConfig, seed: int) -> None:
         self.cfg = cfg
         self.device = resolve_device(cfg.device)
         torch.manual_seed(seed)  # network initialisation draws from the global stream, in construction order
