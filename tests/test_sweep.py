@@ -247,6 +247,7 @@ def test_eval_actor_runs_report_the_trained_actor_beside_the_average(tmp_path):
         assert actor[key] == plain[key]
     assert actor["stability"]["stays_lapped_per_seed"] == plain["stability"]["stays_lapped_per_seed"]
     assert actor["best"]["success_rate"]["per_seed"] == []  # the actor has no best checkpoint of its own
+    assert "paired_with_actor" not in actor  # the actor is the second half of its average's pair, not a pair of its own
     write_report(rep, figures=False)
     assert "seac@avg~actor" in (tmp_path / "c/report.md").read_text()
     # eval_actor only adds evaluations: the same sweep without it finds the run done

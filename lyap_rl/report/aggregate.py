@@ -293,8 +293,10 @@ def build_report(out: str | Path, seed: int = 0, limit: bool = True, reference: 
             m["snapshots"] = {str(n): v for n, v in snapshot_table(done, seed).items()}
             m["collapses"] = [len(collapses(r.evals)) for r in done]
             m["final_failures_at"] = failure_points(rs)
-            actor = str(Method.parse(algo).trained_actor)
-            if actor in by_algo and (pair := paired_with_actor(rs, by_algo[actor])) is not None:
+            method = Method.parse(algo)
+            actor = str(method.trained_actor)
+            # an actor's own record is the pair's second half, not a policy average paired with itself
+            if not method.actor and actor in by_algo and (pair := paired_with_actor(rs, by_algo[actor])) is not None:
                 m["paired_with_actor"] = pair
             env_out["methods"][algo] = m
         per_seed = {(which, metric): {a: _per_seed_all(rs, which, metric) for a, rs in by_algo.items()}
