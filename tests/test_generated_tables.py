@@ -38,6 +38,8 @@ BLOCKS = {("README.md", "sweep-table"): ("paper-10", "headline"),
           ("docs/results/paper.md", "width-reading"): ("width-256", "reading"),
           ("docs/results/paper.md", "width-change-stability"): ("moseac_width256", "stability"),
           ("docs/results/paper.md", "width-change-paired"): ("moseac_width256", "paired"),
+          ("docs/results/paper.md", "width-confirm-stability"): ("moseac_width256_confirm", "stability"),
+          ("docs/results/paper.md", "width-confirm-reading"): ("moseac_width256_confirm", "reading"),
           ("docs/studies/discount.md", "discount-table"): ("discount", "headline"),
           ("docs/studies/bfloat16.md", "bfloat16-table"): ("bfloat16", "stability"),
           ("README.md", "own-pendulum-table"): ("own-pendulum", "returns", "gym:Pendulum-v1"),
@@ -155,7 +157,8 @@ PAPER_FIGURES = {"0.72", "0.91"}
 # five-task page, whose prose is rewritten from generated readings when its study is redone on the standard-SAC
 # preset, issue 44).
 PROSE = {"README.md": ("## Results", ["paper-10", "own-pendulum", "own-inverted-pendulum"], True),
-         "docs/results/paper.md": (None, ["paper-10", "paper-10-heldout", "width-256", "moseac_width256"], True),
+         "docs/results/paper.md": (None, ["paper-10", "paper-10-heldout", "width-256", "moseac_width256",
+                                          "moseac_width256_confirm"], True),
          "docs/results/beyond.md": (None, ["beyond-pilot", "beyond", "beyond-moseac"], False)}
 
 
