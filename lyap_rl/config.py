@@ -480,7 +480,7 @@ NAMED_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "paper": {"moseac": {**_PAPER_SAC, "psi": 1e-4, "alpha_max": 10.0, "window": 20, "eps_coef": 0.02},
               "seac": {**_PAPER_SAC, "w_task": 3.0, "w_energy": 0.001, "w_time": 0.01},
               "sac": {**_PAPER_SAC, "fixed_rate_hz": 20.0},
-              "ctco": {**{k: v for k, v in _PAPER_SAC.items() if k not in ("gamma", "discount")}, "rho": 0.4,
+              "ctco": {**{k: v for k, v in _PAPER_SAC.items() if k not in CTCOConfig.RETIRED}, "rho": 0.4,
                        "duration_penalty": 0.02, "tau": 0.01, "batch_size": 100}},
 }
 

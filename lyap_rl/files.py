@@ -99,9 +99,18 @@ def read_json(path: str | Path, what: str = "file") -> Any:
     if not path.is_file():
         raise ValueError(f"{what} {path}: no such file")
     try:
-        return json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        text = path.read_text()
+    except UnicodeDecodeError as exc:
         raise ValueError(f"{what} {path}: not valid JSON ({exc})") from None
+    return parse_json(text, what, path)
+
+
+def parse_json(text: str, what: str, where: str | Path) -> Any:
+    """``text`` as JSON; malformed JSON is a ValueError naming ``where`` it came from (:func:`read_json`'s)."""
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{what} {where}: not valid JSON ({exc})") from None
 
 
 def remove_stale_temporaries(folder: str | Path) -> list[Path]:

@@ -45,6 +45,11 @@ def read_rows(path: str | Path) -> list[dict[str, str]]:
         return list(csv.DictReader(f))
 
 
+def parse_rows(text: str) -> list[dict[str, str]]:
+    """The rows of a run log's text (a packed study's copy of the file), as :func:`read_rows` reads the file."""
+    return list(csv.DictReader(io.StringIO(text, newline="")))
+
+
 def _rewrite(path: Path, fields: list[str], rows: list[dict[str, str]]) -> None:
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=fields)

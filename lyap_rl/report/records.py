@@ -4,19 +4,17 @@
 from __future__ import annotations
 
 import csv
-import io
-import json
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..files import read_json
+from ..files import parse_json, read_json
 from ..methods import ACTOR, Method
 from ..provenance import code_label, machine_label
 from ..runfolder import CONFIG, PROVENANCE, RECORD_FILES, SWEEP_EVAL, run_name
-from ..runlog import EVALS, EVALS_ACTOR, METRICS, read_rows
+from ..runlog import EVALS, EVALS_ACTOR, METRICS, parse_rows, read_rows
 from .archive import ARCHIVE, RUNS, read_archive
 
 @dataclass
@@ -95,15 +93,12 @@ class _RunFiles:
             return read_json(self.folder / f, what)
         if f not in self.packed:
             raise ValueError(f"{what} {self.label(f)}: no such file")
-        try:
-            return json.loads(self.packed[f])
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"{what} {self.label(f)}: not valid JSON ({exc})") from None
+        return parse_json(self.packed[f], what, self.label(f))
 
     def rows(self, f: str) -> list[dict[str, str]]:
         if self.packed is None:
             return read_rows(self.folder / f)
-        return list(csv.DictReader(io.StringIO(self.packed[f], newline=""))) if f in self.packed else []
+        return parse_rows(self.packed[f]) if f in self.packed else []
 
 
 def _load_run(src: _RunFiles, name: str, method: str | None) -> tuple[list[RunRecord], str | None, str | None]:
