@@ -139,10 +139,12 @@ class _Grid:
         L2 = c.A @ L1  # Lambda''(s) = A e^{As} A_cl
         L3 = c.A @ L2  # Lambda'''(s) = A^2 e^{As} A_cl
         env = math.exp(-c.decay * s)
-        M = L.T @ c.P @ L - env * c.P
-        M2 = L2.T @ c.P @ L + 2 * L1.T @ c.P @ L1 + L.T @ c.P @ L2 - c.decay**2 * env * c.P
-        M3 = (L3.T @ c.P @ L + 3 * L2.T @ c.P @ L1 + 3 * L1.T @ c.P @ L2 + L.T @ c.P @ L3
-              + c.decay**3 * env * c.P)
+        # Leibniz's terms come in transposed pairs (P is symmetric): L_i' P L_k + L_k' P L_i = X + X'
+        PL, PL1 = c.P @ L, c.P @ L1
+        X20, X30, X21 = L2.T @ PL, L3.T @ PL, L2.T @ PL1
+        M = L.T @ PL - env * c.P
+        M2 = X20 + X20.T + 2 * L1.T @ PL1 - c.decay**2 * env * c.P
+        M3 = X30 + X30.T + 3 * (X21 + X21.T) + c.decay**3 * env * c.P
         return (M + M.T) / 2, (M2 + M2.T) / 2, (M3 + M3.T) / 2
 
     def at(self, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -307,11 +309,13 @@ class SelfTriggeredLQR:
         grow, npn = math.exp(np.linalg.norm(self.A, 2) * h), float(np.linalg.norm(self.P, 2))
         d3, d4, lam = [], [], []
         for sj, (E, G) in zip(starts, exps):
-            EA = E @ self.A_cl
+            EA = E @ self.A_cl  # Lambda'(s_j); A^(k-1) of it is Lambda^(k)(s_j)
+            EA2 = self.A @ EA
+            EA3 = self.A @ EA2
             l1 = grow * np.linalg.norm(EA, 2)
-            l2 = grow * np.linalg.norm(self.A @ EA, 2)
-            l3 = grow * np.linalg.norm(self.A @ self.A @ EA, 2)
-            l4 = grow * np.linalg.norm(self.A @ self.A @ self.A @ EA, 2)
+            l2 = grow * np.linalg.norm(EA2, 2)
+            l3 = grow * np.linalg.norm(EA3, 2)
+            l4 = grow * np.linalg.norm(self.A @ EA3, 2)
             l0 = np.linalg.norm(E - G @ self.K, 2) + h * l1
             env = math.exp(-self.decay * sj) * npn
             d3.append(npn * (2 * l3 * l0 + 6 * l2 * l1) + self.decay**3 * env)
