@@ -258,7 +258,8 @@ def cmd_report(args: argparse.Namespace) -> int:
     if args.from_summary:
         rebuilding = [flag for flag, given in (("--include", args.include), ("--seeds", args.seeds),
                                                 ("--methods", args.methods), ("--export", args.export),
-                                                ("--reference", args.reference)) if given]
+                                                ("--reference", args.reference), ("--anchor", args.anchor))
+                     if given]
         if rebuilding:
             raise ValueError(f"--from-summary reads {d / 'summary.json'} as written; {', '.join(rebuilding)} "
                              "would rebuild the report (leave out --from-summary)")
@@ -272,7 +273,7 @@ def cmd_report(args: argparse.Namespace) -> int:
         message = f"summary {d / 'summary.json'}"
     else:
         report = build_report(d, reference=args.reference or REFERENCE, include=args.include, seeds=args.seeds,
-                              methods=args.methods)
+                              methods=args.methods, anchor=args.anchor)
         path = write_report(report, figures="keep" if args.keep_figures else not args.no_figures)
         inv = report.inventory
         message = (f"{len(inv.to_dict()['used'])} runs used ({len(inv.missing)} missing, {len(inv.broken)} broken, "
@@ -286,7 +287,8 @@ def cmd_report(args: argparse.Namespace) -> int:
             for name, why in getattr(inv, kind).items():
                 print(f"left out {name}: {why}", file=sys.stderr)
     if args.readme:
-        update_readme(d / "summary.json", args.readme, env=args.env, block=args.block, table=args.table)
+        update_readme(d / "summary.json", args.readme, env=args.env, block=args.block, table=args.table,
+                      against=args.against)
     print(headline_table(summary, args.env) if args.markdown else message)
     return 0
 
@@ -403,9 +405,15 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--env", default="racing", help="the environment whose table --readme writes and --markdown prints "
                    "(--table overview: 'all' or a comma-separated list of environments)")
     r.add_argument("--table", choices=["headline", "stability", "paired", "seed-level", "returns", "reading", "budget",
-                                                 "verdict", "overview"],
+                                                 "verdict", "overview", "baseline", "verdict-change"],
                    default="headline",
-                   help="what --readme writes")
+                   help="what --readme writes (verdict-change: against the earlier summary --against)")
+    r.add_argument("--against", default=None, metavar="SUMMARY",
+                   help="the earlier study's summary.json that --table verdict-change compares the verdicts with")
+    r.add_argument("--anchor", default=None, metavar="PARITY_SUMMARY",
+                   help="a parity study's summary.json (examples/results/parity/summary.json): Stable-Baselines3's "
+                   "final returns on a task, at the reference's width, against which the report checks that the "
+                   "reference learned it")
     figs = r.add_mutually_exclusive_group()
     figs.add_argument("--no-figures", action="store_true")
     figs.add_argument("--keep-figures", action="store_true",

@@ -147,7 +147,8 @@ def test_a_committed_summary_rebuilds_from_the_packed_records(name):
     try:
         out = Path("examples/results") / name
         rebuilt = build_report(out, include=[s for s in committed["sources"] if Path(s) != out],
-                               seeds=committed["seeds"], methods=methods, reference=committed["reference"]).summary
+                               seeds=committed["seeds"], methods=methods, reference=committed["reference"],
+                               anchor=committed.get("anchor")).summary
     finally:
         os.chdir(cwd)
 

@@ -21,6 +21,7 @@ from ..episode_stats import describe, paired_test
 from .metrics import (BOOTSTRAP_REPS, EPISODE_METRICS, FAILURE_AWARE, LOWER_IS_BETTER, METRICS_REPORTED, REFERENCE,
                       at_resolution)
 from .budget import choose_budget
+from .learning import anchor_entry, learning_gain, read_anchor
 from ..methods import Method
 from .archive import has_records
 from .records import Report, RunRecord, code_versions, gather
@@ -258,13 +259,15 @@ def best_episodes(runs: list[RunRecord]) -> dict[tuple[int, int], dict]:
 
 def build_report(out: str | Path, seed: int = 0, limit: bool = True, reference: str = REFERENCE,
                  include: Sequence[str | Path] = (), seeds: Sequence[int] | None = None,
-                 methods: Sequence[str] | None = None) -> Report:
+                 methods: Sequence[str] | None = None, anchor: str | Path | None = None) -> Report:
     """Aggregate a sweep folder into a :class:`Report` (``report.summary`` is what summary.json holds).
 
     ``limit``: for the racing task, also solve the minimum-time lap (a few seconds) for the lap-time-limit row.
     ``reference``: the method the others are compared with (probability of improvement, paired tests).
     ``include``: further sweep folders whose runs join this one's (``out`` itself need not hold runs then;
     the report is written to ``out``). ``seeds``, ``methods``: report only these training seeds, these methods.
+    ``anchor``: a parity study's ``summary.json`` whose Stable-Baselines3 returns on a task (at the reference's
+    width and budget) anchor the check that a fixed-rate SAC reference learned it (:mod:`~lyap_rl.report.learning`).
     """
     out = Path(out)
     folders = ([out] if has_records(out) or not include else []) + [Path(p) for p in include]
@@ -273,6 +276,8 @@ def build_report(out: str | Path, seed: int = 0, limit: bool = True, reference: 
     summary: dict[str, Any] = {"missing": missing, "reference": reference, "envs": {},
                                "sources": [str(p) for p in folders], "seeds": sorted({r.seed for r in runs}),
                                "runs": inv.to_dict()}
+    if anchor is not None:
+        summary["anchor"] = str(anchor)
     evaluated = [r for r in runs if r.final is not None]
     summary.update(code=code_versions(evaluated), machines=code_versions(evaluated, "machine"))
     for env in sorted({r.env for r in runs}):
@@ -292,6 +297,7 @@ def build_report(out: str | Path, seed: int = 0, limit: bool = True, reference: 
             m["stability"] = stability(done)
             m["snapshots"] = {str(n): v for n, v in snapshot_table(done, seed).items()}
             m["collapses"] = [len(collapses(r.evals)) for r in done]
+            m["learning"] = learning_gain(done, seed=seed)
             m["final_failures_at"] = failure_points(rs)
             method = Method.parse(algo)
             actor = str(method.trained_actor)
@@ -311,6 +317,11 @@ def build_report(out: str | Path, seed: int = 0, limit: bool = True, reference: 
                                                             "seeds": int(len(everyone[a])),
                                                             "without_value": int(len(everyone[a]) - len(scores[a]))}
         env_out["seed_level"] = {}
+        # the anchor is a maintained SAC's: it anchors a fixed-rate SAC reference only
+        if anchor is not None and reference in by_algo and Method.parse(reference).algo == "sac":
+            found = read_anchor(anchor, env, by_algo[reference])
+            if found is not None:
+                env_out["anchor"] = anchor_entry(found, per_seed[("final", "mean_return")][reference], seed=seed)
         if reference in by_algo:
             for algo in by_algo:
                 if algo == reference:

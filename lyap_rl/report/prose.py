@@ -20,6 +20,7 @@ from scipy.stats import false_discovery_control
 
 from ..envs.registry import success_noun
 from ..methods import Method
+from .learning import learned
 from .metrics import LOWER_IS_BETTER, has_goal
 
 # the pairwise figures the reading states, in this order, with the unit each difference is in
@@ -140,6 +141,13 @@ def reading(summary: dict, env: str = "racing") -> str:
                   if a != fixed and base and (m["final"].get(metric) or {}).get("iqm") is not None]
         if ratios:
             lines += ["", f"{what} relative to {fixed} (ratio of the IQMs): " + ", ".join(ratios) + "."]
+    failed = False
+    if ref in e["methods"] and "learning" in e["methods"][ref]:
+        ok, why = learned(e["methods"][ref]["learning"], e.get("anchor"))
+        failed = ok is False
+        lines += ["", f"Did {ref} learn the task? " + {True: "Yes", False: "No", None: "Not tested"}[ok]
+                  + f" ({why.split(': ', 1)[1]})." + (f" The comparisons with {ref} below draw no verdict from it."
+                                                       if failed else "")]
     pairs = e.get("seed_level") or {}
     if pairs:
         shown = [m for m in PAIR_METRICS if goal or m != "success_rate"]
@@ -167,7 +175,8 @@ def reading(summary: dict, env: str = "racing") -> str:
                 q = qs.get((pair, metric))
                 parts.append(f"{t['difference']:+.{d}f}{_ci(t.get('ci'), d)} {unit.format(success=success)}, "
                              f"{_p(t.get('p_value'))}" + ("" if q is None else f", q = {q:.2g}") +
-                             f" ({t['n_x']} vs {t['n_y']} seeds): {_verdict(metric, t, ref, other, q)}")
+                             f" ({t['n_x']} vs {t['n_y']} seeds): "
+                             + (f"no verdict ({ref} did not learn)" if failed else _verdict(metric, t, ref, other, q)))
             if parts:
                 lines.append(f"- {ref} vs **{other}**: " + "; ".join(parts) + ".")
         sizes = {(t["n_x"], t["n_y"]) for tests in pairs.values() for t in tests.values()
@@ -205,6 +214,8 @@ def _verdicts(e: dict, ref: str) -> dict[str, dict[str, Any]]:
     ratio of its decisions per episode to ``ref``'s, its return minus ``ref``'s with the interval, the probability
     that its return beats ``ref``'s, whether both were tested, and the verdict in words (:func:`verdict_table`)."""
     base = (e["methods"][ref]["final"].get("mean_energy") or {}).get("iqm")
+    # a baseline that did not learn the task decides nothing (summaries written before the check have no entry)
+    failed = "learning" in e["methods"][ref] and learned(e["methods"][ref]["learning"], e.get("anchor"))[0] is False
     out: dict[str, dict[str, Any]] = {}
     pairs = {pair: tests for pair, tests in (e.get("seed_level") or {}).items() if pair.startswith(f"{ref}-")}
     qs = adjusted_p(pairs, VERDICT_METRICS)  # the family: every method's three tests against the fixed rate
@@ -227,6 +238,8 @@ def _verdicts(e: dict, ref: str) -> dict[str, dict[str, Any]]:
         size = f"{share} " if share else ""
         if not (_tested(ret) and _tested(dec)):
             words = f"not tested ({ret['n_y']} vs {ret['n_x']} seeds)"
+        elif failed:
+            words = f"no verdict: {ref} did not learn the task"
         elif shorter == 0:  # episodes alike: fewer decisions are a saving
             words = {1: f"saves {share} of decisions" if share else "saves decisions", 0: "no saving shown",
                      -1: f"{size}more decisions"}[fewer] + f", {returns}"
@@ -239,7 +252,10 @@ def _verdicts(e: dict, ref: str) -> dict[str, dict[str, Any]]:
         out[other] = {"seeds": f"{ret['n_y']} vs {ret['n_x']}", "tested": _tested(ret) and _tested(dec),
                       "ratio": ratio_txt,
                       "return": flip(ret["difference"]) + (f" [{flip(ci[1])}, {flip(ci[0])}]" if ci else ""),
-                      "poi": "-" if poi is None else f"{1 - poi:.2f}", "words": words}
+                      "poi": "-" if poi is None else f"{1 - poi:.2f}", "words": words,
+                      # what the verdict says, without its sizes: what a change of verdict compares
+                      "category": ("untested" if not (_tested(ret) and _tested(dec)) else "no verdict" if failed
+                                   else (fewer, higher, shorter))}
     return out
 
 
@@ -307,4 +323,43 @@ def overview_table(summary: dict, env: str = "all") -> str:
         row = [f"{v['ratio']}: {v['words']}" + (f" ({v['seeds']})" if v["tested"] else "") if (v := cells[x].get(m))
                else "-" for x in names]
         lines.append(f"| {m} | " + " | ".join(row) + " |")
+    return "\n".join(lines)
+
+
+def _category_words(c: Any, ref: str) -> str:
+    if c in ("untested", "no verdict"):
+        return {"untested": "not tested", "no verdict": f"no verdict ({ref} did not learn)"}[c]
+    fewer, higher, shorter = c
+    words = [{1: "fewer decisions", 0: "decisions not shown to differ", -1: "more decisions"}[fewer],
+             {1: "higher return", 0: "return not shown to differ", -1: "lower return"}[higher]]
+    if shorter:
+        words.insert(0, "shorter episodes" if shorter > 0 else "longer episodes")
+    return ", ".join(words)
+
+
+def verdict_changes(new: dict, old: dict, env: str) -> str:
+    """Markdown: each method's verdict against the fixed rate on ``env`` in an earlier study (``old``, a summary)
+    and in its redo (``new``), and what changed: the verdicts compared by what they say (decisions fewer, alike or
+    more; return higher, alike or lower; episodes' lengths; a baseline that did not learn), not by the sizes of the
+    differences (:func:`verdict_table` gives those)."""
+    for name, s in (("new", new), ("old", old)):
+        if env not in s["envs"]:
+            raise ValueError(f"env must be a task of the {name} summary {sorted(s['envs'])}, got {env!r}")
+    refs = [_fixed_rate_reference(s) for s in (new, old)]
+    if None in refs or refs[0] != refs[1]:
+        return f"(both summaries need the same fixed-rate reference, --reference sac: they have {refs})"
+    ref = refs[0]
+    before = _verdicts(old["envs"][env], ref) if ref in old["envs"][env]["methods"] else {}
+    after = _verdicts(new["envs"][env], ref) if ref in new["envs"][env]["methods"] else {}
+    lines = [f"| method (against {ref}) | earlier study | redo | changed |", "|---|---|---|---|"]
+    for m in dict.fromkeys([*after, *before]):
+        a, b = after.get(m), before.get(m)
+        cell = lambda v: "-" if v is None else f"{v['ratio']}: {v['words']} ({v['seeds']})"  # noqa: E731
+        if a is None or b is None:
+            changed = "not in both"
+        elif a["category"] == b["category"]:
+            changed = "no"
+        else:
+            changed = f"{_category_words(b['category'], ref)} -> {_category_words(a['category'], ref)}"
+        lines.append(f"| {m} | {cell(b)} | {cell(a)} | {changed} |")
     return "\n".join(lines)

@@ -6,6 +6,7 @@ from pathlib import Path
 from typing import Any
 
 from ..files import atomic_write_text, read_json
+from .prose import verdict_changes
 from .tables import TABLES
 
 
@@ -33,12 +34,18 @@ def read_summary(path: str | Path, env: str | None = None) -> dict[str, Any]:
 
 
 def update_readme(summary_path: str | Path, readme: str | Path, env: str = "racing", block: str = "sweep-table",
-                  table: str = "headline") -> None:
+                  table: str = "headline", against: str | Path | None = None) -> None:
     """Replace the block between ``<!-- BLOCK:begin -->`` and ``<!-- BLOCK:end -->`` in ``readme`` by the
-    ``table`` (a name in :data:`TABLES`) of ``summary_path``; ``env`` names the task (``"overview"``: ``"all"`` or a
-    comma-separated list)."""
+    ``table`` (a name in :data:`TABLES`, or ``"verdict-change"``) of ``summary_path``; ``env`` names the task
+    (``"overview"``: ``"all"`` or a comma-separated list). ``"verdict-change"`` compares each method's verdict with
+    the one in the earlier summary ``against`` (:func:`~lyap_rl.report.prose.verdict_changes`)."""
+    if table == "verdict-change":
+        if against is None:
+            raise ValueError("against: the verdict-change table needs the earlier study's summary.json (--against)")
+        fill_block(readme, block, verdict_changes(read_summary(summary_path, env), read_summary(against, env), env))
+        return
     if table not in TABLES:
-        raise ValueError(f"table must be one of {sorted(TABLES)}, got {table!r}")
+        raise ValueError(f"table must be one of {sorted(TABLES)} or 'verdict-change', got {table!r}")
     # the overview's env is "all" or a list of tasks, which overview_table checks itself
     summary = read_summary(summary_path, None if table == "overview" else env)
     fill_block(readme, block, TABLES[table](summary, env))

@@ -33,6 +33,7 @@ class RunRecord:
     time_limit: float = math.nan  # the episode time limit of its environment (NaN if it has none)
     code: list[str] = field(default_factory=list)  # which code trained it, per start or resume (provenance.code_label)
     machine: list[str] = field(default_factory=list)  # and on which machines (provenance.machine_label)
+    config: dict = field(default_factory=dict)  # its config.json (the settings it was trained with)
 
 
 @dataclass
@@ -130,11 +131,13 @@ def _load_run(src: _RunFiles, name: str, method: str | None) -> tuple[list[RunRe
     d = src.folder
     records = [RunRecord(name, method, algo, env, seed, metrics, evals, ev["final"] if ev else None,
                          ev["best"] if ev else None,
-                         {int(k): v for k, v in ev.get("snapshots", {}).items()} if ev else {}, d, limit, code, machine)]
+                         {int(k): v for k, v in ev.get("snapshots", {}).items()} if ev else {}, d, limit, code, machine,
+                         cfg)]
     if ev and "final_actor" in ev:  # an eval_actor run: its trained actor, paired with the average above
         records.append(RunRecord(name + ACTOR, str(Method.parse(method).trained_actor), algo, env, seed, metrics, actor_evals,
                                  ev["final_actor"], None,
-                                 {int(k): v for k, v in ev.get("snapshots_actor", {}).items()}, d, limit, code, machine))
+                                 {int(k): v for k, v in ev.get("snapshots_actor", {}).items()}, d, limit, code, machine,
+                                 cfg))
     missing = None if ev is not None else "trained in part or not evaluated yet (no sweep_eval.json)"
     return records, missing, incomplete
 

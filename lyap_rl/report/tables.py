@@ -15,6 +15,7 @@ from ..environments import env_slug
 from ..envs.registry import has_laps
 from ..files import atomic_write_text, read_json, remove_stale_temporaries, write_json
 from .budget import budget_table
+from .learning import baseline_table
 from .figures import plot_boxes, plot_duration_maps, plot_learning_curves, plot_pareto
 from .metrics import FAILURE_AWARE, LABELS, METRICS_REPORTED, REFERENCE, has_goal
 from .prose import _fixed_rate, overview_table, reading, verdict_table
@@ -168,7 +169,7 @@ def seed_level_table(summary: dict, env: str = "racing") -> str:
 
 TABLES = {"headline": headline_table, "stability": stability_table, "paired": paired_table,
           "seed-level": seed_level_table, "returns": returns_table, "reading": reading, "budget": budget_table,
-          "verdict": verdict_table, "overview": overview_table}
+          "verdict": verdict_table, "overview": overview_table, "baseline": baseline_table}
 
 
 def episodes_table(summary: dict, env: str = "racing") -> str:
@@ -354,6 +355,11 @@ def write_report(report: Report, out: str | Path | None = None, figures: bool | 
                       "a success, the time to finish and decisions per lap of progress count every seed:", "",
                       seed_level_table(s, env), "", "Reading (generated from these figures, "
                       "`lyap_rl.report.prose`):", "", reading(s, env), ""]
+        if any("learning" in m for m in e["methods"].values()):
+            lines += ["Did each method learn the task? Its gain in return from its first periodic evaluation to its "
+                      "final policy over seeds (bootstrap interval, one-sided sign-flip test), and the reference "
+                      "against its anchor where the report has one (`lyap_rl.report.learning`):", "",
+                      baseline_table(s, env), ""]
         if e.get("seed_level") and _fixed_rate([s.get("reference") or ""]) is not None:
             lines += [f"Against the fixed rate ({s['reference']}): the verdict on decisions and return per episode "
                       "(`lyap_rl.report.prose.verdict_table`):", "", verdict_table(s, env), ""]
