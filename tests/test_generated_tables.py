@@ -25,7 +25,10 @@ STABILITY = ["changes:tried_changes", "baseline-changes:baseline_changes", "laye
 # the beyond-racing study's tasks by the name their blocks use
 BEYOND_TASKS = {"pendulum": "gym:Pendulum-v1", "cartpole": "dmc:cartpole-swingup", "reacher": "dmc:reacher-easy",
                 "halfcheetah": "gym:HalfCheetah-v5", "hopper": "gym:Hopper-v5"}
-# (page, block) -> (results folder, table[, environment: racing unless given])
+# the redo's tasks whose 30 runs are in (docs/results/beyond-standard.md has a section for each)
+STANDARD_DONE = ("reacher",)
+# (page, block) -> (results folder, table[, environment: racing unless given[, the earlier study's folder that a
+# verdict-change table compares with]])
 BLOCKS = {("README.md", "sweep-table"): ("paper-10", "headline"),
           ("docs/results/paper.md", "paper-table"): ("paper-10", "headline"),
           ("docs/results/paper.md", "paper-stability-table"): ("paper-10", "stability"),
@@ -55,9 +58,20 @@ BLOCKS = {("README.md", "sweep-table"): ("paper-10", "headline"),
              for name in BEYOND_TASKS
              for part, (folder, table) in {"returns": ("beyond", "returns"), "verdict": ("beyond", "verdict"),
                                            "moseac": ("beyond-moseac", "seed-level")}.items()},
+          # whether the old study's SAC learned the two tasks it failed on (the baseline check)
+          **{("docs/results/beyond.md", f"beyond-baseline-{name}"): ("beyond", "baseline", BEYOND_TASKS[name])
+             for name in ("reacher", "hopper")},
           # every task's verdicts in one table, in the page's order
           ("docs/results/beyond.md", "beyond-overview"): ("beyond", "overview",
                                                           ",".join(BEYOND_TASKS.values())),
+          # the redo on the standard-SAC preset, per finished task; the change against the first study's verdicts
+          **{("docs/results/beyond-standard.md", f"standard-{name}-{part}"): (folder, table, BEYOND_TASKS[name], *old)
+             for name in STANDARD_DONE
+             for part, (folder, table, *old) in {
+                 "baseline": ("beyond-standard", "baseline"), "returns": ("beyond-standard", "returns"),
+                 "verdict": ("beyond-standard", "verdict"),
+                 "change": ("beyond-standard", "verdict-change", "beyond"),
+                 "moseac": ("beyond-standard-moseac", "reading")}.items()},
           ("docs/studies/stability.md", "policy-average-paired-table"): ("policy_average", "paired"),
           ("docs/studies/stability.md", "policy-reg-paired-table"): ("policy_reg", "paired"),
           **{("docs/studies/stability.md", f"{b.split(':')[0]}-table"): (b.split(":")[1], "stability")
@@ -140,9 +154,15 @@ def test_the_parity_table_is_its_committed_summary_and_the_summary_its_records(p
 
 @pytest.mark.parametrize("page, block", sorted(BLOCKS), ids=lambda x: str(x))
 def test_a_generated_block_equals_the_table_of_its_summary(page, block):
+    from lyap_rl.report.prose import verdict_changes
+
     folder, table, *env = BLOCKS[(page, block)]
     summary = read_summary(RESULTS / folder / "summary.json")
-    assert _blocks(ROOT / page)[block] == TABLES[table](summary, env[0] if env else "racing")
+    if table == "verdict-change":
+        want = verdict_changes(summary, read_summary(RESULTS / env[1] / "summary.json"), env[0])
+    else:
+        want = TABLES[table](summary, env[0] if env else "racing")
+    assert _blocks(ROOT / page)[block] == want
 
 
 # The paper's own figures that a results page may cite beside ours (MOSEAC over SAC at 20 Hz on Trackmania:
@@ -159,7 +179,8 @@ PAPER_FIGURES = {"0.72", "0.91"}
 PROSE = {"README.md": ("## Results", ["paper-10", "own-pendulum", "own-inverted-pendulum"], True),
          "docs/results/paper.md": (None, ["paper-10", "paper-10-heldout", "width-256", "moseac_width256",
                                           "moseac_width256_confirm"], True),
-         "docs/results/beyond.md": (None, ["beyond-pilot", "beyond", "beyond-moseac"], False)}
+         "docs/results/beyond.md": (None, ["beyond-pilot", "beyond", "beyond-moseac"], False),
+         "docs/results/beyond-standard.md": (None, ["beyond-standard", "beyond-standard-moseac"], True)}
 
 
 def _numbers(value) -> list[float]:

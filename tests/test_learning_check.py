@@ -2,7 +2,6 @@
 draws no verdict from one that did not."""
 
 import copy
-import itertools
 import json
 from pathlib import Path
 

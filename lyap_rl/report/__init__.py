@@ -19,8 +19,9 @@ The package by job: :mod:`~lyap_rl.report.metrics` (what is reported, its labels
 :func:`build_report`), :mod:`~lyap_rl.report.figures`, :mod:`~lyap_rl.report.tables` (markdown,
 :func:`write_report`), :mod:`~lyap_rl.report.readme` (filling a page's generated blocks) and
 :mod:`~lyap_rl.report.compare` (policies on shared episodes), :mod:`~lyap_rl.report.prose` (a comparison's
-reading, generated from its summary) and :mod:`~lyap_rl.report.budget` (whether the curves had settled: the rule
-a pilot's budget is chosen by). Their public names are importable from
+reading, generated from its summary), :mod:`~lyap_rl.report.learning` (whether each method, the baseline first,
+learned the task: no verdict is drawn against a baseline that did not) and :mod:`~lyap_rl.report.budget`
+(whether the curves had settled: the rule a pilot's budget is chosen by). Their public names are importable from
 ``lyap_rl.report``.
 """
 
@@ -44,7 +45,8 @@ from .tables import (
 )
 from .readme import fill_block, read_summary, update_readme
 from .compare import PolicyComparison, compare_policies, wilcoxon_p
-from .prose import overview_table, reading, smallest_exact_p, verdict_table
+from .prose import overview_table, reading, smallest_exact_p, verdict_changes, verdict_table
+from .learning import baseline_table, learned, learning_gain, read_anchor, sign_flip_p
 
 __all__ = [
     'METRICS_REPORTED', 'FAILURE_AWARE', 'EPISODE_METRICS', 'LOWER_IS_BETTER', 'REFERENCE', 'BOOTSTRAP_REPS',
@@ -56,4 +58,5 @@ __all__ = [
     'TABLES', 'episodes_table', 'runs_section', 'provenance_section', 'write_report', 'fill_block', 'read_summary', 'update_readme',
     'PolicyComparison', 'compare_policies', 'wilcoxon_p', 'reading', 'smallest_exact_p', 'verdict_table', 'overview_table', 'BudgetChoice',
     'budget_table', 'choose_budget', 'mean_curve', 'rise_point', 'settle_point', 'trailing_mean',
+    'verdict_changes', 'baseline_table', 'learned', 'learning_gain', 'read_anchor', 'sign_flip_p',
 ]

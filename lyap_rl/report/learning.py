@@ -185,7 +185,7 @@ def baseline_table(summary: dict, env: str = "racing") -> str:
         return f"(no {env} runs)"
     ref = summary.get("reference")
     anchor = e.get("anchor")
-    lines = ["| method | seeds | first evaluation's return | final return | gain [95% CI] | seeds improved | "
+    lines = ["| method | seeds | first evaluation's return (mean) | final return (mean) | gain [95% CI] | seeds improved | "
              "p (one-sided) | against the anchor | learned |", "|---|---|---|---|---|---|---|---|---|"]
     for algo, m in e["methods"].items():
         g = m.get("learning")
