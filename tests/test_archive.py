@@ -124,11 +124,14 @@ def test_a_sweep_refuses_a_packed_folder_and_the_cli_packs_and_unpacks(records, 
 
 
 def _summaries_of_packed_studies() -> list[str]:
-    """The committed summaries built from packed studies only (their sources all hold runs.jsonl.gz)."""
+    """The committed summaries built from committed records only (their sources all hold runs.jsonl.gz, or the
+    run folders of a study still under way)."""
+    from lyap_rl.report.archive import has_records
+
     out = []
     for path in sorted(RESULTS.glob("*/summary.json")):
         sources = json.loads(path.read_text()).get("sources") or []
-        if sources and all((RESULTS.parents[1] / s / ARCHIVE).is_file() for s in sources):
+        if sources and all(has_records(RESULTS.parents[1] / s) for s in sources):
             out.append(path.parent.name)
     return out
 

@@ -140,9 +140,13 @@ def test_the_verdict_changes_compare_what_the_verdicts_say():
     summary, _ = _verdict_cases()
     old, new = _with_learning(summary, False), _with_learning(summary, True)
     rows = {r.split(" | ")[0][2:]: r for r in verdict_changes(new, old, "task").splitlines()[2:]}
-    assert rows["saver"].endswith("| no verdict (sac did not learn) -> fewer decisions, return not shown to "
-                                  "differ |")
-    assert "0.25x: no verdict: sac did not learn the task (5 vs 5)" in rows["saver"]
+    # the earlier study's own verdicts, marked withdrawn; the redo's the same: nothing changed but the baseline
+    assert rows["saver"] == ("| saver | 0.25x: saves 75% of decisions, return not shown to differ (5 vs 5); "
+                             "withdrawn: sac did not learn | 0.25x: saves 75% of decisions, return not shown to "
+                             "differ (5 vs 5) | no |")
+    # a redo whose baseline failed: no verdict, a change from what the earlier study said
+    back = {r.split(" | ")[0][2:]: r for r in verdict_changes(old, new, "task").splitlines()[2:]}
+    assert back["better"].endswith("| fewer decisions, higher return -> no verdict (sac did not learn) |")
     # the same study against itself: nothing changed, whatever the sizes
     assert all(r.endswith("| no |") for r in verdict_changes(new, new, "task").splitlines()[2:])
     # a saving that became more decisions
@@ -167,7 +171,7 @@ def test_the_cli_fills_a_verdict_change_block(tmp_path, capsys):
     page.write_text("x\n<!-- change:begin -->\n<!-- change:end -->\n")
     assert main(["report", str(tmp_path / "new"), "--from-summary", "--readme", str(page), "--block", "change",
                  "--table", "verdict-change", "--env", "task", "--against", str(tmp_path / "old" / "summary.json")]) == 0
-    assert "| saver | 0.25x: no verdict" in page.read_text()
+    assert "(5 vs 5); withdrawn: sac did not learn |" in page.read_text()
     assert main(["report", str(tmp_path / "new"), "--from-summary", "--readme", str(page), "--block", "change",
                  "--table", "verdict-change", "--env", "task"]) == 2
     assert "against: the verdict-change table needs the earlier study's summary.json" in capsys.readouterr().err

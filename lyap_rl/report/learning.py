@@ -10,8 +10,9 @@ Two pieces of evidence, per method of one task, over its training seeds:
   so below 5 seeds it cannot reject at 0.05 however large the gain, and the rule must read a 3-seed change too.
 * **An anchor**, where one is given: a maintained implementation's final returns on the same task at the same
   settings and budget (the parity study's Stable-Baselines3 runs, ``examples/results/parity``;
-  :func:`read_anchor`). The seed-level difference (the method minus the anchor, :func:`lyap_rl.seed_level.
-  seed_difference`) is *shown below* the anchor where its interval lies below 0 and its permutation p is below 0.05.
+  :func:`read_anchor`). The seed-level difference (the method minus the anchor,
+  :func:`lyap_rl.seed_level.seed_difference`) is *shown below* the anchor where its interval lies below 0 and its
+  permutation p is below 0.05.
 
 The rule (:func:`learned`): a method learned the task where its gain is shown and it is not shown below its
 anchor; it did not where its gain is not shown or it is shown below the anchor. A comparison whose fixed-rate

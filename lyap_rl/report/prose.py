@@ -209,13 +209,19 @@ def _share(test: dict, reference_per_seed: Sequence[float] | None) -> str:
     return f"{pct:.0f}%" if pct >= 10 else f"{pct:.2g}%"
 
 
-def _verdicts(e: dict, ref: str) -> dict[str, dict[str, Any]]:
+def _baseline_failed(e: dict, ref: str) -> bool:
+    """Whether one task's reference ``ref`` did not learn it (:func:`~lyap_rl.report.learning.learned`; a summary
+    written before the check has no entry and is not judged)."""
+    return "learning" in e["methods"][ref] and learned(e["methods"][ref]["learning"], e.get("anchor"))[0] is False
+
+
+def _verdicts(e: dict, ref: str, check_baseline: bool = True) -> dict[str, dict[str, Any]]:
     """Each method of one task's summary against ``ref`` (the fixed-rate method): its seeds (``"5 vs 5"``), the
     ratio of its decisions per episode to ``ref``'s, its return minus ``ref``'s with the interval, the probability
-    that its return beats ``ref``'s, whether both were tested, and the verdict in words (:func:`verdict_table`)."""
+    that its return beats ``ref``'s, whether both were tested, and the verdict in words (:func:`verdict_table`);
+    ``check_baseline=False`` gives the verdicts as read without the baseline check (an earlier study's own)."""
     base = (e["methods"][ref]["final"].get("mean_energy") or {}).get("iqm")
-    # a baseline that did not learn the task decides nothing (summaries written before the check have no entry)
-    failed = "learning" in e["methods"][ref] and learned(e["methods"][ref]["learning"], e.get("anchor"))[0] is False
+    failed = check_baseline and _baseline_failed(e, ref)  # a baseline that did not learn the task decides nothing
     out: dict[str, dict[str, Any]] = {}
     pairs = {pair: tests for pair, tests in (e.get("seed_level") or {}).items() if pair.startswith(f"{ref}-")}
     qs = adjusted_p(pairs, VERDICT_METRICS)  # the family: every method's three tests against the fixed rate
@@ -341,7 +347,10 @@ def verdict_changes(new: dict, old: dict, env: str) -> str:
     """Markdown: each method's verdict against the fixed rate on ``env`` in an earlier study (``old``, a summary)
     and in its redo (``new``), and what changed: the verdicts compared by what they say (decisions fewer, alike or
     more; return higher, alike or lower; episodes' lengths; a baseline that did not learn), not by the sizes of the
-    differences (:func:`verdict_table` gives those)."""
+    differences (:func:`verdict_table` gives those).
+
+    The earlier study's verdicts are given as it read them, and marked *withdrawn* where its baseline did not learn
+    the task by the check of :mod:`~lyap_rl.report.learning`: what the redo changes is what that study said."""
     for name, s in (("new", new), ("old", old)):
         if env not in s["envs"]:
             raise ValueError(f"env must be a task of the {name} summary {sorted(s['envs'])}, got {env!r}")
@@ -349,8 +358,10 @@ def verdict_changes(new: dict, old: dict, env: str) -> str:
     if None in refs or refs[0] != refs[1]:
         return f"(both summaries need the same fixed-rate reference, --reference sac: they have {refs})"
     ref = refs[0]
-    before = _verdicts(old["envs"][env], ref) if ref in old["envs"][env]["methods"] else {}
-    after = _verdicts(new["envs"][env], ref) if ref in new["envs"][env]["methods"] else {}
+    e_old, e_new = old["envs"][env], new["envs"][env]
+    before = _verdicts(e_old, ref, check_baseline=False) if ref in e_old["methods"] else {}
+    after = _verdicts(e_new, ref) if ref in e_new["methods"] else {}
+    withdrawn = ref in e_old["methods"] and _baseline_failed(e_old, ref)
     lines = [f"| method (against {ref}) | earlier study | redo | changed |", "|---|---|---|---|"]
     for m in dict.fromkeys([*after, *before]):
         a, b = after.get(m), before.get(m)
@@ -361,5 +372,6 @@ def verdict_changes(new: dict, old: dict, env: str) -> str:
             changed = "no"
         else:
             changed = f"{_category_words(b['category'], ref)} -> {_category_words(a['category'], ref)}"
-        lines.append(f"| {m} | {cell(b)} | {cell(a)} | {changed} |")
+        old_cell = cell(b) + (f"; withdrawn: {ref} did not learn" if withdrawn and b is not None else "")
+        lines.append(f"| {m} | {old_cell} | {cell(a)} | {changed} |")
     return "\n".join(lines)
