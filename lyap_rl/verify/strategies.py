@@ -99,7 +99,10 @@ def reward_streams(draw, window: int = 20, max_length: int = 200) -> list[float]
         if kind == "free":
             out += draw(st.lists(_REWARD, min_size=1, max_size=window))
             continue
-        step = draw(st.floats(1e-3, 10.0)) * {"falling": -1, "rising": 1, "flat": 0}[kind]
+        # the extreme slopes drawn on purpose: a float range's end is otherwise reached only by chance, and how
+        # often depends on which constants Hypothesis has collected from the modules loaded in the process
+        step = draw(st.one_of(st.sampled_from([1e-3, 10.0]), st.floats(1e-3, 10.0))) * {
+            "falling": -1, "rising": 1, "flat": 0}[kind]
         repeats = draw(st.integers(1, max_windows)) if kind == "falling" else 1
         out += [start + step * i for i in range(window)] * repeats
     return out[:max_length]
