@@ -26,7 +26,7 @@ STABILITY = ["changes:tried_changes", "baseline-changes:baseline_changes", "laye
 BEYOND_TASKS = {"pendulum": "gym:Pendulum-v1", "cartpole": "dmc:cartpole-swingup", "reacher": "dmc:reacher-easy",
                 "halfcheetah": "gym:HalfCheetah-v5", "hopper": "gym:Hopper-v5"}
 # the redo's tasks whose 30 runs are in (docs/results/beyond-standard.md has a section for each)
-STANDARD_DONE = ("reacher",)
+STANDARD_DONE = ("reacher", "hopper")
 # (page, block) -> (results folder, table[, environment: racing unless given[, the earlier study's folder that a
 # verdict-change table compares with]])
 BLOCKS = {("README.md", "sweep-table"): ("paper-10", "headline"),
@@ -69,7 +69,7 @@ BLOCKS = {("README.md", "sweep-table"): ("paper-10", "headline"),
              for name in STANDARD_DONE
              for part, (folder, table, *old) in {
                  "baseline": ("beyond-standard", "baseline"), "returns": ("beyond-standard", "returns"),
-                 "verdict": ("beyond-standard", "verdict"),
+                 "verdict": ("beyond-standard", "verdict"), "reading": ("beyond-standard", "reading"),
                  "change": ("beyond-standard", "verdict-change", "beyond"),
                  "moseac": ("beyond-standard-moseac", "reading")}.items()},
           ("docs/studies/stability.md", "policy-average-paired-table"): ("policy_average", "paired"),
