@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy import stats
 
 from lyap_rl.report import RunRecord, verdict_table, reading
 from lyap_rl.report.learning import (baseline_table, below_anchor, learned, learning_gain, read_anchor,
@@ -32,21 +31,24 @@ def test_the_sign_flip_p_by_hand(gains, want):
     assert exact and p == pytest.approx(want)
 
 
+def _enumerated_p(gains) -> float:
+    """The one-sided sign-flip p by enumerating every sign pattern (the definition, written out)."""
+    g = np.array(gains, dtype=float)
+    # pattern k flips the sign of gain i where bit i of k is set: all 2^n patterns
+    signs = 1 - 2 * ((np.arange(2 ** len(g))[:, None] >> np.arange(len(g))) & 1)
+    return float(np.mean(signs @ g / len(g) >= g.mean() - 1e-12))
+
+
 @settings(max_examples=40, deadline=None)
 @given(st.lists(st.floats(-100, 100, allow_nan=False).filter(lambda v: abs(v) > 1e-3), min_size=2, max_size=9))
-def test_the_sign_flip_p_is_scipys_one_sample_permutation_test(gains):
-    """scipy's permutation test of one sample with permutation_type='samples' flips signs: the same exact p."""
-    res = stats.permutation_test((np.array(gains),), np.mean, permutation_type="samples", alternative="greater",
-                                 n_resamples=np.inf, vectorized=False)
-    assert sign_flip_p(gains)[0] == pytest.approx(res.pvalue, abs=1e-12)
+def test_the_sign_flip_p_is_the_enumeration_of_every_sign_pattern(gains):
+    assert sign_flip_p(gains)[0] == pytest.approx(_enumerated_p(gains), abs=1e-12)
 
 
 def test_the_sign_flip_p_past_enumeration_is_a_monte_carlo_estimate():
     gains = list(np.linspace(-1.0, 3.0, 20))
     p, exact = sign_flip_p(gains, resamples=20_000)
-    res = stats.permutation_test((np.array(gains),), np.mean, permutation_type="samples", alternative="greater",
-                                 n_resamples=np.inf)
-    assert not exact and abs(p - res.pvalue) < 0.01
+    assert not exact and abs(p - _enumerated_p(gains)) < 0.01
     with pytest.raises(ValueError, match="gains must be"):
         sign_flip_p([1.0, float("nan")])
 

@@ -21,13 +21,13 @@ reference did not learn draws no verdict from it (:func:`lyap_rl.report.verdict_
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy import stats
 
 from .. import seed_level
 from ..files import read_json
@@ -41,21 +41,17 @@ def sign_flip_p(gains: Sequence[float], *, seed: int = 0, resamples: int = 20_00
     """One-sided p of the sign-flip (randomisation) test of "the mean of ``gains`` is > 0", and whether it is exact.
 
     Under the null each gain is as likely to carry either sign, so ``p = #{s in {-1, 1}^n : mean(s g) >= mean(g)}
-    / 2^n`` (Fisher's randomisation test of paired differences); over ``2^n`` patterns enumerated for
-    ``n <= EXACT_SEEDS``, a Monte Carlo draw of ``resamples`` patterns (with the observed one counted) beyond.
+    / 2^n`` (Fisher's randomisation test of paired differences): ``scipy.stats.permutation_test`` of one sample
+    with ``permutation_type="samples"``, over the ``2^n`` patterns for ``n <= EXACT_SEEDS`` and a Monte Carlo draw
+    of ``resamples`` patterns beyond.
     """
     g = np.asarray(gains, dtype=np.float64)
     if g.ndim != 1 or len(g) == 0 or not np.all(np.isfinite(g)):
         raise ValueError(f"gains must be a non-empty 1-D sequence of finite numbers, got {gains!r}")
-    observed = g.mean()
-    # a tolerance so that a pattern equal to the observed one up to rounding counts as at least as extreme
-    tol = 1e-12 * max(1.0, float(np.abs(g).max()))
-    if len(g) <= EXACT_SEEDS:
-        signs = np.array(list(itertools.product((1.0, -1.0), repeat=len(g))))
-        return float(np.mean(signs @ g / len(g) >= observed - tol)), True
-    rng = np.random.default_rng(seed)
-    signs = rng.choice((1.0, -1.0), size=(resamples, len(g)))
-    return float((1 + np.sum(signs @ g / len(g) >= observed - tol)) / (resamples + 1)), False
+    exact = len(g) <= EXACT_SEEDS
+    res = stats.permutation_test((g,), np.mean, permutation_type="samples", alternative="greater", vectorized=True,
+                                 n_resamples=np.inf if exact else resamples, random_state=np.random.default_rng(seed))
+    return float(res.pvalue), exact
 
 
 def first_evaluation(run: RunRecord, key: str = "mean_return") -> float:
