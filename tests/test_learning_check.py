@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from lyap_rl.report import RunRecord, verdict_table, reading
 from lyap_rl.report.learning import (baseline_table, below_anchor, learned, learning_gain, read_anchor,
-                                     sign_flip_p)
+                                     read_parity, sign_flip_p)
 from lyap_rl.report.prose import verdict_changes
 
 from test_report_prose import _verdict_cases
@@ -89,8 +89,9 @@ def test_the_rule_no_gain_below_an_anchor_or_too_few_seeds():
 
 
 def test_the_anchor_is_the_parity_cell_of_the_same_task_width_and_budget(tmp_path):
-    parity = ROOT / "examples" / "results" / "parity" / "summary.json"
-    cells = {(c["env"], c["width"]): c for c in json.loads(parity.read_text())["cells"]}
+    path = ROOT / "examples" / "results" / "parity" / "summary.json"
+    cells = {(c["env"], c["width"]): c for c in json.loads(path.read_text())["cells"]}
+    parity = read_parity(path)
     runs = [_run(s, 10, 500) for s in range(5)]
     a = read_anchor(parity, "dmc:reacher-easy", runs)
     assert a["label"] == "sb3" and a["per_seed"] == cells[("dmc:reacher-easy", 64)]["final_returns"]["sb3"]
@@ -105,7 +106,7 @@ def test_the_anchor_is_the_parity_cell_of_the_same_task_width_and_budget(tmp_pat
     bad = tmp_path / "summary.json"
     bad.write_text(json.dumps({"envs": {}}))
     with pytest.raises(ValueError, match="not a parity study's summary.json"):
-        read_anchor(bad, "dmc:reacher-easy", runs)
+        read_parity(bad)
 
 
 def _with_learning(summary, ok: bool):

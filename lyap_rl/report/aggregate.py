@@ -21,7 +21,7 @@ from ..episode_stats import describe, paired_test
 from .metrics import (BOOTSTRAP_REPS, EPISODE_METRICS, FAILURE_AWARE, LOWER_IS_BETTER, METRICS_REPORTED, REFERENCE,
                       at_resolution)
 from .budget import choose_budget
-from .learning import anchor_entry, learning_gain, read_anchor
+from .learning import anchor_entry, learning_gain, read_anchor, read_parity
 from ..methods import Method
 from .archive import has_records
 from .records import Report, RunRecord, code_versions, gather
@@ -276,8 +276,10 @@ def build_report(out: str | Path, seed: int = 0, limit: bool = True, reference: 
     summary: dict[str, Any] = {"missing": missing, "reference": reference, "envs": {},
                                "sources": [str(p) for p in folders], "seeds": sorted({r.seed for r in runs}),
                                "runs": inv.to_dict()}
+    parity = None
     if anchor is not None:
         summary["anchor"] = str(anchor)
+        parity = read_parity(anchor)  # once: each task reads its cell from it
     evaluated = [r for r in runs if r.final is not None]
     summary.update(code=code_versions(evaluated), machines=code_versions(evaluated, "machine"))
     for env in sorted({r.env for r in runs}):
@@ -318,8 +320,8 @@ def build_report(out: str | Path, seed: int = 0, limit: bool = True, reference: 
                                                             "without_value": int(len(everyone[a]) - len(scores[a]))}
         env_out["seed_level"] = {}
         # the anchor is a maintained SAC's: it anchors a fixed-rate SAC reference only
-        if anchor is not None and reference in by_algo and Method.parse(reference).algo == "sac":
-            found = read_anchor(anchor, env, by_algo[reference])
+        if parity is not None and reference in by_algo and Method.parse(reference).algo == "sac":
+            found = read_anchor(parity, env, by_algo[reference])
             if found is not None:
                 env_out["anchor"] = anchor_entry(found, per_seed[("final", "mean_return")][reference], seed=seed)
         if reference in by_algo:

@@ -31,9 +31,9 @@ from scipy import stats
 
 from .. import seed_level
 from ..files import read_json
+from .metrics import ALPHA
 from .records import RunRecord
 
-ALPHA = 0.05
 EXACT_SEEDS = 16  # sign patterns enumerated exactly up to 2^16; a Monte Carlo draw of them beyond
 
 
@@ -114,22 +114,27 @@ def _same_task(c: dict, runs: Sequence[RunRecord]) -> bool:
     return bool(runs)
 
 
-def read_anchor(path: str | Path, env: str, runs: Sequence[RunRecord]) -> dict[str, Any] | None:
-    """The anchor of ``runs`` (one method on ``env``) from a parity study's ``summary.json``
-    (``examples/benchmarks/parity_sb3.py``): Stable-Baselines3's final returns per seed on the same task at the
-    same width and budget (:func:`_same_task`); None where the study has no such cell. ValueError (one line) for
-    a file that is not one."""
+def read_parity(path: str | Path) -> dict[str, Any]:
+    """A parity study's ``summary.json`` (``examples/benchmarks/parity_sb3.py``) as :func:`read_anchor` reads it:
+    its ``source``, ``hyper`` and ``cells``; ValueError (one line) for a file that is not one."""
     summary = read_json(path, "parity summary")
     cells = summary.get("cells") if isinstance(summary, dict) else None
     if not isinstance(cells, list) or not all(isinstance(c, dict) and "env" in c for c in cells):
         raise ValueError(f"anchor {path}: not a parity study's summary.json (no cells with an env)")
-    for c in cells:
+    return {"source": str(path), "hyper": summary.get("hyper"), "cells": cells}
+
+
+def read_anchor(parity: dict[str, Any], env: str, runs: Sequence[RunRecord]) -> dict[str, Any] | None:
+    """The anchor of ``runs`` (one method on ``env``) from a parity study (:func:`read_parity`): Stable-Baselines3's
+    final returns per seed on the same task at the same width and budget (:func:`_same_task`); None where the study
+    has no such cell."""
+    for c in parity["cells"]:
         if c["env"] == env and _same_task(c, runs):
             values = [float(v) for v in (c.get("final_returns") or {}).get("sb3", [])]
             if values:
-                return {"source": str(path), "label": "sb3", "width": c.get("width"),
+                return {"source": parity["source"], "label": "sb3", "width": c.get("width"),
                         "seeds": list((c.get("seeds") or {}).get("sb3", [])), "per_seed": values,
-                        "hyper": summary.get("hyper")}
+                        "hyper": parity["hyper"]}
     return None
 
 
@@ -148,21 +153,22 @@ def below_anchor(anchor: dict | None, alpha: float = ALPHA) -> bool | None:
     return bool(t["ci"][1] < 0 and t["p_value"] < alpha)
 
 
+def _signed(value: float, ci: Sequence[float] | None) -> str:
+    """``value`` with its interval, signed to one decimal (``+53.4 [-66.6, +172.0]``)."""
+    return f"{value:+.1f}" + (f" [{ci[0]:+.1f}, {ci[1]:+.1f}]" if ci else "")
+
+
 def learned(gain: dict | None, anchor: dict | None = None, alpha: float = ALPHA) -> tuple[bool | None, str]:
     """Whether a method learned the task by the module's rule, and why in words; ``(None, why)`` where neither
     piece of evidence could be tested."""
     shown, below = gain_shown(gain), below_anchor(anchor, alpha)
     parts = []
     if gain and gain.get("mean") is not None:
-        ci = gain.get("ci")
-        parts.append(f"return {gain['mean']:+.1f}" + (f" [{ci[0]:+.1f}, {ci[1]:+.1f}]" if ci else "")
-                     + f" from its first evaluation to its final policy, {gain['improved']} of {gain['n']} seeds "
+        parts.append(f"return {_signed(gain['mean'], gain.get('ci'))} from its first evaluation to its final policy, {gain['improved']} of {gain['n']} seeds "
                      f"improved" + ("" if gain.get("p_one_sided") is None else f", one-sided p = {gain['p_one_sided']:.2g}"))
     if anchor and anchor.get("test"):
         t = anchor["test"]
-        ci = t.get("ci")
-        parts.append(f"final return {t['difference']:+.1f}" + (f" [{ci[0]:+.1f}, {ci[1]:+.1f}]" if ci else "")
-                     + f" against {anchor['label']}'s (the anchor), p = {t['p_value']:.2g} "
+        parts.append(f"final return {_signed(t['difference'], t.get('ci'))} against {anchor['label']}'s (the anchor), p = {t['p_value']:.2g} "
                      f"({t['n_x']} vs {t['n_y']} seeds)")
     why = "; ".join(parts) if parts else "no evaluations to read"
     if below:
@@ -195,11 +201,9 @@ def baseline_table(summary: dict, env: str = "racing") -> str:
         against = "-"
         if mine and mine.get("test"):
             t = mine["test"]
-            ci = t.get("ci")
-            against = (f"{mine['label']} {mine['mean']:.1f} (n={t['n_y']}): {t['difference']:+.1f}"
-                       + (f" [{ci[0]:+.1f}, {ci[1]:+.1f}]" if ci else "") + f", p = {t['p_value']:.2g}")
-        ci = g.get("ci")
-        gain = "-" if g.get("mean") is None else f"{g['mean']:+.1f}" + (f" [{ci[0]:+.1f}, {ci[1]:+.1f}]" if ci else "")
+            against = (f"{mine['label']} {mine['mean']:.1f} (n={t['n_y']}): {_signed(t['difference'], t.get('ci'))}"
+                       f", p = {t['p_value']:.2g}")
+        gain = "-" if g.get("mean") is None else _signed(g["mean"], g.get("ci"))
         p = "-" if g.get("p_one_sided") is None else f"{g['p_one_sided']:.2g}"
         words = {True: "yes", False: "no", None: "not tested"}[ok]
         if ok is False and below_anchor(mine):

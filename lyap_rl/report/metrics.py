@@ -17,6 +17,7 @@ LOWER_IS_BETTER = {"energy_per_success", "time_per_success", *FAILURE_AWARE}
 SECONDS = ("time_per_success", "time_to_finish", "mean_sim_time")
 TIME_DECIMALS = 6
 REFERENCE = "moseac"
+ALPHA = 0.05  # the level of the report's tests: the false discovery rate of a task's family, an anchor's test
 BOOTSTRAP_REPS = 5_000
 LABELS = {"success_rate": "success (lap) rate", "energy_per_success": "energy per lap (decisions)",
           "time_per_success": "lap time (s)", "mean_return": "return",

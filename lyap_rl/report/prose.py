@@ -21,7 +21,7 @@ from scipy.stats import false_discovery_control
 from ..envs.registry import success_noun
 from ..methods import Method
 from .learning import learned
-from .metrics import LOWER_IS_BETTER, has_goal
+from .metrics import ALPHA, LOWER_IS_BETTER, has_goal
 
 # the pairwise figures the reading states, in this order, with the unit each difference is in
 PAIR_METRICS = {"energy_per_success": "decisions per {success}", "time_per_success": "s per {success}",
@@ -31,9 +31,10 @@ PAIR_METRICS = {"energy_per_success": "decisions per {success}", "time_per_succe
 # differences stated by their direction, not as better or worse: an episode that ends early (a fall) also has
 # fewer decisions
 DIRECTION_ONLY = {"mean_energy"}
+# a verdict's return, by the direction shown (the method against the fixed rate)
+RETURN_WORDS = {1: "higher return", 0: "return not shown to differ", -1: "lower return"}
 # the tests behind each method's verdict against the fixed rate (:func:`verdict_table`)
 VERDICT_METRICS = ("mean_return", "mean_energy", "mean_sim_time")
-ALPHA = 0.05  # the false discovery rate of a task's family of tests
 
 
 def _num(v: float, d: int) -> str:
@@ -238,11 +239,12 @@ def _verdicts(e: dict, ref: str, check_baseline: bool = True) -> dict[str, dict[
         fewer = _shown(dec, qs.get((pair, "mean_energy")))
         higher = -_shown(ret, qs.get((pair, "mean_return")))
         shorter = _shown(time, qs.get((pair, "mean_sim_time")))
-        returns = {1: "higher return", 0: "return not shown to differ", -1: "lower return"}[higher]
+        returns = RETURN_WORDS[higher]
         # the size of a shown difference, so that a significant 0.3% is not read as a saving like 60%
         share = _share(dec, (e["methods"][ref]["final"].get("mean_energy") or {}).get("per_seed")) if fewer else ""
         size = f"{share} " if share else ""
-        if not (_tested(ret) and _tested(dec)):
+        tested = _tested(ret) and _tested(dec)
+        if not tested:
             words = f"not tested ({ret['n_y']} vs {ret['n_x']} seeds)"
         elif failed:
             words = f"no verdict: {ref} did not learn the task"
@@ -255,12 +257,12 @@ def _verdicts(e: dict, ref: str, check_baseline: bool = True) -> dict[str, dict[
                                       -1: f"{size}more decisions"}[fewer] + f", {returns}")
         ci = ret.get("ci")
         flip = lambda v: f"{0.0 - v:+.1f}"  # noqa: E731 - the method minus the reference, without a -0.0
-        out[other] = {"seeds": f"{ret['n_y']} vs {ret['n_x']}", "tested": _tested(ret) and _tested(dec),
+        out[other] = {"seeds": f"{ret['n_y']} vs {ret['n_x']}", "tested": tested,
                       "ratio": ratio_txt,
                       "return": flip(ret["difference"]) + (f" [{flip(ci[1])}, {flip(ci[0])}]" if ci else ""),
                       "poi": "-" if poi is None else f"{1 - poi:.2f}", "words": words,
                       # what the verdict says, without its sizes: what a change of verdict compares
-                      "category": ("untested" if not (_tested(ret) and _tested(dec)) else "no verdict" if failed
+                      "category": ("untested" if not tested else "no verdict" if failed
                                    else (fewer, higher, shorter))}
     return out
 
@@ -337,7 +339,7 @@ def _category_words(c: Any, ref: str) -> str:
         return {"untested": "not tested", "no verdict": f"no verdict ({ref} did not learn)"}[c]
     fewer, higher, shorter = c
     words = [{1: "fewer decisions", 0: "decisions not shown to differ", -1: "more decisions"}[fewer],
-             {1: "higher return", 0: "return not shown to differ", -1: "lower return"}[higher]]
+             RETURN_WORDS[higher]]
     if shorter:
         words.insert(0, "shorter episodes" if shorter > 0 else "longer episodes")
     return ", ".join(words)
