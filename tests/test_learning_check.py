@@ -68,24 +68,27 @@ def test_the_gain_is_each_seeds_final_return_minus_its_first_evaluation():
     assert g["n"] == 3 and g["improved"] == 3
     assert g["mean"] == pytest.approx((490 + 400 + 605) / 3)
     assert g["p_one_sided"] == pytest.approx(1 / 8) and g["exact"]
-    assert learned(g) == (True, learned(g)[1]) and learned(g)[1].startswith("learned: return +498.3")
+    v = learned(g)
+    assert v.ok is True and v.reason == "learned" and v.why.startswith("learned: return +498.3")
+    assert not v.below_anchor and v.why == f"{v.reason}: {v.evidence}"
 
 
 def test_the_rule_no_gain_below_an_anchor_or_too_few_seeds():
     flat = learning_gain([_run(s, first, final) for s, (first, final) in enumerate([(90, 10), (80, 200), (100, 95)])])
-    assert learned(flat)[0] is False and learned(flat)[1].startswith("no gain shown")
+    assert learned(flat).ok is False and learned(flat).reason == "no gain shown"
     one = learning_gain([_run(0, 10, 500)])
-    assert learned(one)[0] is None
+    assert learned(one).ok is None and learned(one).reason == "not tested"
     rising = learning_gain([_run(s, 10, 100 + 10 * s) for s in range(5)])
     below = {"label": "sb3", "test": {"difference": -400.0, "ci": [-500.0, -300.0], "p_value": 0.008, "n_x": 5,
                                       "n_y": 5}}
     # rising on its own, but shown below what SB3 reaches on the same task: not learned
-    assert learned(rising)[0] is True and below_anchor(below) is True
-    ok, why = learned(rising, below)
-    assert ok is False and why.startswith("below sb3") and "-400.0 [-500.0, -300.0] against sb3's" in why
+    assert learned(rising).ok is True and below_anchor(below) is True
+    v = learned(rising, below)
+    assert v.ok is False and v.below_anchor and v.reason == "below sb3"
+    assert "-400.0 [-500.0, -300.0] against sb3's" in v.evidence
     # an interval below 0 that the test does not reject: not shown below
     unsure = {**below, "test": {**below["test"], "p_value": 0.2}}
-    assert below_anchor(unsure) is False and learned(rising, unsure)[0] is True
+    assert below_anchor(unsure) is False and learned(rising, unsure).ok is True
 
 
 def test_the_anchor_is_the_parity_cell_of_the_same_task_width_and_budget(tmp_path):

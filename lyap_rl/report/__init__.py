@@ -46,7 +46,7 @@ from .tables import (
 from .readme import fill_block, read_summary, update_readme
 from .compare import PolicyComparison, compare_policies, wilcoxon_p
 from .prose import overview_table, reading, smallest_exact_p, verdict_changes, verdict_table
-from .learning import baseline_table, learned, learning_gain, read_anchor, read_parity, sign_flip_p
+from .learning import Learned, baseline_table, learned, learning_gain, read_anchor, read_parity, sign_flip_p
 
 __all__ = [
     'METRICS_REPORTED', 'FAILURE_AWARE', 'EPISODE_METRICS', 'LOWER_IS_BETTER', 'REFERENCE', 'BOOTSTRAP_REPS',
@@ -58,5 +58,5 @@ __all__ = [
     'TABLES', 'episodes_table', 'runs_section', 'provenance_section', 'write_report', 'fill_block', 'read_summary', 'update_readme',
     'PolicyComparison', 'compare_policies', 'wilcoxon_p', 'reading', 'smallest_exact_p', 'verdict_table', 'overview_table', 'BudgetChoice',
     'budget_table', 'choose_budget', 'mean_curve', 'rise_point', 'settle_point', 'trailing_mean',
-    'verdict_changes', 'baseline_table', 'learned', 'learning_gain', 'read_anchor', 'read_parity', 'sign_flip_p',
+    'verdict_changes', 'baseline_table', 'Learned', 'learned', 'learning_gain', 'read_anchor', 'read_parity', 'sign_flip_p',
 ]

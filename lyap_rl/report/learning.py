@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -158,9 +159,36 @@ def _signed(value: float, ci: Sequence[float] | None) -> str:
     return f"{value:+.1f}" + (f" [{ci[0]:+.1f}, {ci[1]:+.1f}]" if ci else "")
 
 
-def learned(gain: dict | None, anchor: dict | None = None, alpha: float = ALPHA) -> tuple[bool | None, str]:
-    """Whether a method learned the task by the module's rule, and why in words; ``(None, why)`` where neither
-    piece of evidence could be tested."""
+@dataclass(frozen=True)
+class Learned:
+    """The verdict of :func:`learned`.
+
+    Attributes
+    ----------
+    ok : bool or None
+        Whether the method learned the task; None where neither piece of evidence could be tested.
+    reason : str
+        Why, in a few words: ``"learned"``, ``"no gain shown"``, ``"below <anchor label>"`` or ``"not tested"``.
+    evidence : str
+        The figures the reason rests on (the gain, the anchor's comparison), in words.
+    below_anchor : bool
+        Whether the method is shown below its anchor (then ``ok`` is False whatever its gain).
+    """
+
+    ok: bool | None
+    reason: str
+    evidence: str
+    below_anchor: bool = False
+
+    @property
+    def why(self) -> str:
+        """The reason with its evidence (``"learned: return +498.3 [...] ..."``)."""
+        return f"{self.reason}: {self.evidence}"
+
+
+def learned(gain: dict | None, anchor: dict | None = None, alpha: float = ALPHA) -> Learned:
+    """Whether a method learned the task by the module's rule, and why in words (:class:`Learned`; ``ok`` None
+    where neither piece of evidence could be tested)."""
     shown, below = gain_shown(gain), below_anchor(anchor, alpha)
     parts = []
     if gain and gain.get("mean") is not None:
@@ -170,12 +198,12 @@ def learned(gain: dict | None, anchor: dict | None = None, alpha: float = ALPHA)
         t = anchor["test"]
         parts.append(f"final return {_signed(t['difference'], t.get('ci'))} against {anchor['label']}'s (the anchor), p = {t['p_value']:.2g} "
                      f"({t['n_x']} vs {t['n_y']} seeds)")
-    why = "; ".join(parts) if parts else "no evaluations to read"
+    evidence = "; ".join(parts) if parts else "no evaluations to read"
     if below:
-        return False, f"below {anchor['label']}: {why}"
+        return Learned(False, f"below {anchor['label']}", evidence, below_anchor=True)
     if shown is None:
-        return None, f"not tested: {why}"
-    return (True, f"learned: {why}") if shown else (False, f"no gain shown: {why}")
+        return Learned(None, "not tested", evidence)
+    return Learned(True, "learned", evidence) if shown else Learned(False, "no gain shown", evidence)
 
 
 def baseline_table(summary: dict, env: str = "racing") -> str:
@@ -197,7 +225,7 @@ def baseline_table(summary: dict, env: str = "racing") -> str:
         first = [v for v in g["first_per_seed"] if v is not None]
         final = [v for v in g["final_per_seed"] if v is not None]
         mine = anchor if algo == ref else None
-        ok, _ = learned(g, mine)
+        verdict = learned(g, mine)
         against = "-"
         if mine and mine.get("test"):
             t = mine["test"]
@@ -205,9 +233,8 @@ def baseline_table(summary: dict, env: str = "racing") -> str:
                        f", p = {t['p_value']:.2g}")
         gain = "-" if g.get("mean") is None else _signed(g["mean"], g.get("ci"))
         p = "-" if g.get("p_one_sided") is None else f"{g['p_one_sided']:.2g}"
-        words = {True: "yes", False: "no", None: "not tested"}[ok]
-        if ok is False and below_anchor(mine):
-            words = f"no: below {mine['label']}"
+        words = f"no: {verdict.reason}" if verdict.below_anchor else {True: "yes", False: "no",
+                                                                       None: "not tested"}[verdict.ok]
         lines.append(f"| {algo} | {g['n']} | {np.mean(first):.1f} | {np.mean(final):.1f} | {gain} | "
                      f"{g['improved']} of {g['n']} | {p} | {against} | {words} |" if first and final else
                      f"| {algo} | {g['n']} | - | - | - | - | - | - | not tested |")

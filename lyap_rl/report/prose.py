@@ -144,10 +144,10 @@ def reading(summary: dict, env: str = "racing") -> str:
             lines += ["", f"{what} relative to {fixed} (ratio of the IQMs): " + ", ".join(ratios) + "."]
     failed = False
     if ref in e["methods"] and "learning" in e["methods"][ref]:
-        ok, why = learned(e["methods"][ref]["learning"], e.get("anchor"))
-        failed = ok is False
-        lines += ["", f"Did {ref} learn the task? " + {True: "Yes", False: "No", None: "Not tested"}[ok]
-                  + f" ({why.split(': ', 1)[1]})." + (f" The comparisons with {ref} below draw no verdict from it."
+        verdict = learned(e["methods"][ref]["learning"], e.get("anchor"))
+        failed = verdict.ok is False
+        lines += ["", f"Did {ref} learn the task? " + {True: "Yes", False: "No", None: "Not tested"}[verdict.ok]
+                  + f" ({verdict.evidence})." + (f" The comparisons with {ref} below draw no verdict from it."
                                                        if failed else "")]
     pairs = e.get("seed_level") or {}
     if pairs:
@@ -213,7 +213,7 @@ def _share(test: dict, reference_per_seed: Sequence[float] | None) -> str:
 def _baseline_failed(e: dict, ref: str) -> bool:
     """Whether one task's reference ``ref`` did not learn it (:func:`~lyap_rl.report.learning.learned`; a summary
     written before the check has no entry and is not judged)."""
-    return "learning" in e["methods"][ref] and learned(e["methods"][ref]["learning"], e.get("anchor"))[0] is False
+    return "learning" in e["methods"][ref] and learned(e["methods"][ref]["learning"], e.get("anchor")).ok is False
 
 
 def _verdicts(e: dict, ref: str, check_baseline: bool = True) -> dict[str, dict[str, Any]]:
