@@ -255,10 +255,13 @@ def cmd_report(args: argparse.Namespace) -> int:
     from .report import REFERENCE, build_report, headline_table, read_summary, update_readme, write_report
 
     d = Path(args.dir)
+    if args.evaluated_only and not args.export:
+        raise ValueError("--evaluated-only says which runs --export copies; give --export DEST with it")
     if args.from_summary:
         rebuilding = [flag for flag, given in (("--include", args.include), ("--seeds", args.seeds),
                                                 ("--methods", args.methods), ("--export", args.export),
-                                                ("--reference", args.reference), ("--anchor", args.anchor))
+                                                ("--reference", args.reference), ("--anchor", args.anchor),
+                                                ("--evaluated-only", args.evaluated_only))
                      if given]
         if rebuilding:
             raise ValueError(f"--from-summary reads {d / 'summary.json'} as written; {', '.join(rebuilding)} "
@@ -282,7 +285,8 @@ def cmd_report(args: argparse.Namespace) -> int:
         if args.export:
             from .report import export_records
 
-            message += f"; {len(export_records(d, args.export))} record files -> {args.export}"
+            files = export_records(d, args.export, evaluated_only=args.evaluated_only)
+            message += f"; {len(files)} record files -> {args.export}"
         for kind in ("broken", "unplanned"):
             for name, why in getattr(inv, kind).items():
                 print(f"left out {name}: {why}", file=sys.stderr)
@@ -429,6 +433,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--methods", nargs="+", default=None, help="report only these methods (ALGO or ALGO@LABEL)")
     r.add_argument("--export", default=None, metavar="DEST",
                    help="also copy the runs' records (configs, logs, evaluations; no checkpoints) to DEST")
+    r.add_argument("--evaluated-only", action="store_true",
+                   help="with --export, copy only the runs that have their evaluation (not those still training)")
     r.add_argument("--reference", default=None,
                    help="method the others are compared with (paired tests, probability of improvement; "
                    "default moseac)")

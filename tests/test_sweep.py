@@ -206,6 +206,7 @@ def test_variants_of_one_algorithm_are_methods_of_their_own(tmp_path):
     assert (written.stat().st_mtime_ns, (tmp_path / "report.md").stat().st_mtime_ns) == before
     assert main(["report", str(tmp_path), "--from-summary", "--seeds", "0", "--readme", str(page)]) == 2
     assert main(["report", str(tmp_path / "b"), "--from-summary", "--markdown"]) == 2  # no summary there
+    assert main(["report", str(tmp_path), "--evaluated-only"]) == 2  # says which runs --export copies: needs it
 
 
 SWEEPS = Path(__file__).resolve().parents[1] / "examples" / "sweeps"

@@ -332,6 +332,15 @@ def test_exported_records_report_the_same_figures(tmp_path):
     for d in (a, b):
         d.pop("sources")
     assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+    # a run still training (no evaluation yet) is exported as a partial record, or left out if asked
+    name1 = RUN.replace("-s0", "-s1")
+    (out / "runs" / name1 / "sweep_eval.json").unlink()
+    assert name1 in build_report(out, limit=False).inventory.missing
+    partial = export_records(out, tmp_path / "partial")
+    assert any(f.parent.name == name1 for f in partial)
+    done = export_records(out, tmp_path / "done", evaluated_only=True)
+    assert {f.parent.name for f in done if f.parent.parent.name == "runs"} == {RUN}
+    assert not (tmp_path / "done" / "runs" / name1).exists()
 
 
 def test_a_sweep_continues_from_exported_records(tmp_path):

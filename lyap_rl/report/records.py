@@ -210,8 +210,6 @@ def inventory(out: str | Path) -> Inventory:
     return inv
 
 
-
-
 def _run_sources(out: Path) -> dict[str, _RunFiles]:
     """Run name -> its record files, from ``out/runs/`` or a packed ``out/runs.jsonl.gz`` (not both)."""
     runs_dir, packed = out / RUNS, out / ARCHIVE
@@ -224,13 +222,16 @@ def _run_sources(out: Path) -> dict[str, _RunFiles]:
     raise ValueError(f"{out}: not a sweep folder (no {RUNS}/ or {ARCHIVE})")
 
 
-def export_records(out: str | Path, dest: str | Path) -> list[Path]:
+def export_records(out: str | Path, dest: str | Path, *, evaluated_only: bool = False) -> list[Path]:
     """Copy what a report reads of the sweep folder ``out`` (``sweep.json`` and, per run, ``RECORD_FILES``;
     no checkpoints or TensorBoard events) to ``dest``, which :func:`build_report` then reads as a sweep folder
     (a packed study's ``runs.jsonl.gz`` is copied as it is).
 
     A few hundred kilobytes a run instead of tens of megabytes: the form in which a sweep's results can be
-    committed and re-derived. Only the racing duration maps need the checkpoints. Returns the files written."""
+    committed and re-derived. Only the racing duration maps need the checkpoints. With ``evaluated_only``, a run
+    still training (no evaluation yet: :func:`inventory`'s *missing*) is left out, so that a study exported as its
+    runs finish never commits a partial record that a later copy would then have to tell from a finished one.
+    Returns the files written."""
     import shutil
 
     out, dest = Path(out), Path(dest)
@@ -245,6 +246,8 @@ def export_records(out: str | Path, dest: str | Path) -> list[Path]:
         shutil.copy2(out / ARCHIVE, dest / ARCHIVE)
         return [*written, dest / ARCHIVE]
     for name in sorted({r.name.removesuffix(ACTOR) for r in inv.runs}):
+        if evaluated_only and name in inv.missing:
+            continue
         (dest / "runs" / name).mkdir(parents=True, exist_ok=True)
         for f in RECORD_FILES:
             if (out / "runs" / name / f).is_file():
