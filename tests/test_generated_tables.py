@@ -72,6 +72,9 @@ BLOCKS = {("README.md", "sweep-table"): ("paper-10", "headline"),
                  "verdict": ("beyond-standard", "verdict"), "reading": ("beyond-standard", "reading"),
                  "change": ("beyond-standard", "verdict-change", "beyond"),
                  "moseac": ("beyond-standard-moseac", "reading")}.items()},
+          # the finished tasks' verdicts in one table, in the first study's order
+          ("docs/results/beyond-standard.md", "standard-overview"): (
+              "beyond-standard", "overview", ",".join(env for name, env in BEYOND_TASKS.items() if name in STANDARD_DONE)),
           ("docs/studies/stability.md", "policy-average-paired-table"): ("policy_average", "paired"),
           ("docs/studies/stability.md", "policy-reg-paired-table"): ("policy_reg", "paired"),
           **{("docs/studies/stability.md", f"{b.split(':')[0]}-table"): (b.split(":")[1], "stability")
