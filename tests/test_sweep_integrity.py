@@ -335,7 +335,7 @@ def test_exported_records_report_the_same_figures(tmp_path):
     # a run still training (no evaluation yet) is exported as a partial record, or left out if asked
     name1 = RUN.replace("-s0", "-s1")
     (out / "runs" / name1 / "sweep_eval.json").unlink()
-    assert name1 in build_report(out, limit=False).inventory.missing
+    assert name1 in inventory(out).missing
     partial = export_records(out, tmp_path / "partial")
     assert any(f.parent.name == name1 for f in partial)
     done = export_records(out, tmp_path / "done", evaluated_only=True)
