@@ -69,15 +69,15 @@ def test_the_gain_is_each_seeds_final_return_minus_its_first_evaluation():
     assert g["mean"] == pytest.approx((490 + 400 + 605) / 3)
     assert g["p_one_sided"] == pytest.approx(1 / 8) and g["exact"]
     v = learned(g)
-    assert v.ok is True and v.reason == "learned" and v.why.startswith("learned: return +498.3")
+    assert v.ok is True and v.reason == "learned" and v.why.startswith("learned: return +498.3") and v.answer == "yes"
     assert not v.below_anchor and v.why == f"{v.reason}: {v.evidence}"
 
 
 def test_the_rule_no_gain_below_an_anchor_or_too_few_seeds():
     flat = learning_gain([_run(s, first, final) for s, (first, final) in enumerate([(90, 10), (80, 200), (100, 95)])])
-    assert learned(flat).ok is False and learned(flat).reason == "no gain shown"
+    assert learned(flat).ok is False and learned(flat).reason == "no gain shown" and learned(flat).answer == "no"
     one = learning_gain([_run(0, 10, 500)])
-    assert learned(one).ok is None and learned(one).reason == "not tested"
+    assert learned(one).ok is None and learned(one).reason == "not tested" and learned(one).answer == "not tested"
     rising = learning_gain([_run(s, 10, 100 + 10 * s) for s in range(5)])
     below = {"label": "sb3", "test": {"difference": -400.0, "ci": [-500.0, -300.0], "p_value": 0.008, "n_x": 5,
                                       "n_y": 5}}

@@ -181,6 +181,11 @@ class Learned:
     below_anchor: bool = False
 
     @property
+    def answer(self) -> str:
+        """``ok`` in one word, as the tables and readings answer "did it learn?": yes, no or not tested."""
+        return {True: "yes", False: "no", None: "not tested"}[self.ok]
+
+    @property
     def why(self) -> str:
         """The reason with its evidence (``"learned: return +498.3 [...] ..."``)."""
         return f"{self.reason}: {self.evidence}"
@@ -233,8 +238,7 @@ def baseline_table(summary: dict, env: str = "racing") -> str:
                        f", p = {t['p_value']:.2g}")
         gain = "-" if g.get("mean") is None else _signed(g["mean"], g.get("ci"))
         p = "-" if g.get("p_one_sided") is None else f"{g['p_one_sided']:.2g}"
-        words = f"no: {verdict.reason}" if verdict.below_anchor else {True: "yes", False: "no",
-                                                                       None: "not tested"}[verdict.ok]
+        words = f"no: {verdict.reason}" if verdict.below_anchor else verdict.answer
         lines.append(f"| {algo} | {g['n']} | {np.mean(first):.1f} | {np.mean(final):.1f} | {gain} | "
                      f"{g['improved']} of {g['n']} | {p} | {against} | {words} |" if first and final else
                      f"| {algo} | {g['n']} | - | - | - | - | - | - | not tested |")

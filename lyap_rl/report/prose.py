@@ -146,7 +146,7 @@ def reading(summary: dict, env: str = "racing") -> str:
     if ref in e["methods"] and "learning" in e["methods"][ref]:
         verdict = learned(e["methods"][ref]["learning"], e.get("anchor"))
         failed = verdict.ok is False
-        lines += ["", f"Did {ref} learn the task? " + {True: "Yes", False: "No", None: "Not tested"}[verdict.ok]
+        lines += ["", f"Did {ref} learn the task? " + verdict.answer.capitalize()
                   + f" ({verdict.evidence})." + (f" The comparisons with {ref} below draw no verdict from it."
                                                        if failed else "")]
     pairs = e.get("seed_level") or {}
