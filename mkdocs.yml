@@ -20,8 +20,8 @@ nav:
   - Results:
       - The paper's comparison: results/paper.md
       - Beyond racing, two Gymnasium tasks: results/own-tasks.md
-      - Beyond racing, five tasks: results/beyond.md
-      - Five tasks on the standard-SAC preset: results/beyond-standard.md
+      - Beyond racing, five tasks: results/beyond-standard.md
+      - "Five tasks, the first study (racing defaults)": results/beyond.md
       - The baseline against Stable-Baselines3: results/parity.md
   - Studies:
       - Training stability: studies/stability.md

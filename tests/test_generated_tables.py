@@ -26,7 +26,7 @@ STABILITY = ["changes:tried_changes", "baseline-changes:baseline_changes", "laye
 BEYOND_TASKS = {"pendulum": "gym:Pendulum-v1", "cartpole": "dmc:cartpole-swingup", "reacher": "dmc:reacher-easy",
                 "halfcheetah": "gym:HalfCheetah-v5", "hopper": "gym:Hopper-v5"}
 # the redo's tasks whose 30 runs are in (docs/results/beyond-standard.md has a section for each)
-STANDARD_DONE = ("cartpole", "reacher", "halfcheetah", "hopper")
+STANDARD_DONE = ("pendulum", "cartpole", "reacher", "halfcheetah", "hopper")
 # (page, block) -> (results folder, table[, environment: racing unless given[, the earlier study's folder that a
 # verdict-change table compares with]])
 BLOCKS = {("README.md", "sweep-table"): ("paper-10", "headline"),
