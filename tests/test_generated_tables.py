@@ -43,6 +43,8 @@ BLOCKS = {("README.md", "sweep-table"): ("paper-10", "headline"),
           ("docs/results/paper.md", "width-change-paired"): ("moseac_width256", "paired"),
           ("docs/results/paper.md", "width-confirm-stability"): ("moseac_width256_confirm", "stability"),
           ("docs/results/paper.md", "width-confirm-reading"): ("moseac_width256_confirm", "reading"),
+          ("docs/results/paper.md", "width-temperature-stability"): ("moseac_width256_temperature", "stability"),
+          ("docs/results/paper.md", "width-temperature-returns"): ("moseac_width256_temperature", "returns"),
           ("docs/studies/discount.md", "discount-table"): ("discount", "headline"),
           ("docs/studies/bfloat16.md", "bfloat16-table"): ("bfloat16", "stability"),
           ("README.md", "own-pendulum-table"): ("own-pendulum", "returns", "gym:Pendulum-v1"),
@@ -177,11 +179,10 @@ PAPER_FIGURES = {"0.72", "0.91"}
 # so its prose may state only the studies' settings (sweep configs, the task's configuration), the smallest exact
 # permutation p of the seed counts, and the paper's own figures. Not strict: a figure may round from any number of
 # the summaries, a check that catches a stale or hand-made figure but not one bound to the wrong metric (the
-# five-task page, whose prose is rewritten from generated readings when its study is redone on the standard-SAC
-# preset, issue 44).
+# first five-task study's page, kept as the record of what the racing defaults did; its redo's page is strict).
 PROSE = {"README.md": ("## Results", ["paper-10", "own-pendulum", "own-inverted-pendulum"], True),
          "docs/results/paper.md": (None, ["paper-10", "paper-10-heldout", "width-256", "moseac_width256",
-                                          "moseac_width256_confirm"], True),
+                                          "moseac_width256_confirm", "moseac_width256_temperature"], True),
          "docs/results/beyond.md": (None, ["beyond-pilot", "beyond", "beyond-moseac"], False),
          "docs/results/beyond-standard.md": (None, ["beyond-standard", "beyond-standard-moseac"], True)}
 
