@@ -107,19 +107,18 @@ def _env_kwargs(items: list[str]) -> dict:
 
 
 def _evaluate(run_dir: str | Path, episodes: int, best: bool = False, trust_code: bool = False) -> int:
-    from . import checkpoint as ckpt
     from .evaluate import evaluate
     from .files import write_json
-    from .train import BEST, load_agent
+    from .train import load_agent_at
 
     run_dir = Path(run_dir)
-    agent, env, trainer = load_agent(run_dir, best, trust_code=trust_code)
+    agent, env, trainer, decision = load_agent_at(run_dir, best, trust_code=trust_code)
     try:
         res = evaluate(agent, env, episodes, trainer.train_config.seed + 1)
     finally:
         env.close()
     if best:
-        label = f"best policy (evaluated best at decision {ckpt.load(run_dir / BEST)['decision']})"
+        label = f"best policy (evaluated best at decision {decision})"
     else:
         label = "final policy"
     from .runfolder import EVAL, EVAL_BEST

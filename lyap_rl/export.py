@@ -36,7 +36,7 @@ from typing import Any
 from .files import atomic_write, read_json, write_json
 # the folder's format lives with its reader; named here too, as the writer's vocabulary
 from .policy_card import FORMAT, POLICY_CARD, POLICY_WEIGHTS, VERSION, is_policy_folder, load_exported, sha256
-from .runfolder import BEST, CHECKPOINT, CONFIG
+from .runfolder import CONFIG
 
 __all__ = ["FORMAT", "POLICY_CARD", "POLICY_ONNX", "POLICY_TORCHSCRIPT", "POLICY_WEIGHTS", "VERSION", "export_onnx", "export_policy", "export_torchscript",
            "is_policy_folder", "load_exported"]
@@ -64,13 +64,15 @@ def export_policy(run_dir: str | Path, out: str | Path, best: bool = False, trus
     """
     from safetensors.torch import save
 
-    from .checkpoint import load
-    from .train import load_agent
+    from .checkpoint import CheckpointError
+    from .train import load_agent_at
 
     run_dir, out = Path(run_dir), Path(out)
-    agent, env, trainer = load_agent(run_dir, best, trust_code=trust_code)
+    agent, env, trainer, decision = load_agent_at(run_dir, best, trust_code=trust_code)
     env.close()
-    decision = load(run_dir / BEST)["decision"] if best else load(run_dir / CHECKPOINT)["loop"]["decision"]
+    if decision is None:
+        raise CheckpointError(f"{run_dir}: its {'best' if best else 'final'} checkpoint records no decision count; "
+                              "train it with this version to export it")
     tensors = {k: v.detach().cpu().contiguous() for k, v in agent.learner.policy.state_dict().items()}
     out.mkdir(parents=True, exist_ok=True)
     weights = out / POLICY_WEIGHTS

@@ -43,7 +43,7 @@ from .seeding import episode_seed
 from .trust import require_trust
 
 __all__ = ["BEST", "CHECKPOINT", "EVAL_FIELDS", "METRIC_FIELDS", "RunDirError", "TrainResult", "Trainer",
-           "build_agent", "load_agent", "make_algo_env", "plot_curves"]
+           "build_agent", "load_agent", "load_agent_at", "make_algo_env", "plot_curves"]
 
 
 class RunDirError(ValueError):
@@ -231,7 +231,7 @@ def is_better(mean_return: float, mean_time: float, best_return: float, best_tim
 
 def load_agent(run_dir: str | Path, best: bool = False, snapshot: int | None = None, trust_code: bool = False):
     """Rebuild the agent of a run folder from its final (or best) checkpoint, or with the policy of
-    its snapshot at decision ``snapshot``.
+    its snapshot at decision ``snapshot`` (:func:`load_agent_at` with the checkpoint's decision left out).
 
     A best checkpoint or a snapshot holds the deployed policy (the parameter average, if the run kept
     one); a snapshot of a ``TrainConfig.eval_actor`` run holds the trained actor as well. A folder whose
@@ -242,6 +242,18 @@ def load_agent(run_dir: str | Path, best: bool = False, snapshot: int | None = N
     -------
     (agent, env, trainer)
         The agent, a fresh environment of the run's kind, and the run's :class:`Trainer`.
+    """
+    return load_agent_at(run_dir, best, snapshot, trust_code)[:3]
+
+
+def load_agent_at(run_dir: str | Path, best: bool = False, snapshot: int | None = None, trust_code: bool = False):
+    """:func:`load_agent`, and the decision at which the checkpoint it read was written, from the same read
+    (a final checkpoint holds the replay buffer: read once).
+
+    Returns
+    -------
+    (agent, env, trainer, decision)
+        ``decision`` is None where the checkpoint does not record it.
     """
     run_dir = Path(run_dir)
     trainer = Trainer.from_run_dir(run_dir, trust_code=trust_code)
@@ -261,7 +273,9 @@ def load_agent(run_dir: str | Path, best: bool = False, snapshot: int | None = N
     except (KeyError, RuntimeError, TypeError) as exc:
         env.close()
         raise CheckpointError(f"checkpoint {path}: does not fit this run's agent ({type(exc).__name__})") from None
-    return agent, env, trainer
+    # a checkpoint written before its decision was stored has none: None, not an error, for the agent's sake
+    decision = state.get("decision") if best or snapshot is not None else state.get("loop", {}).get("decision")
+    return agent, env, trainer, None if decision is None else int(decision)
 
 
 @dataclass(frozen=True)

@@ -123,7 +123,9 @@ def test_cli_train_and_evaluate_smoke(tmp_path, capsys):
     assert "energy" in capsys.readouterr().out
     assert (out / "best_checkpoint.pt").exists()
     assert main(["evaluate", str(out), "--episodes", "1", "--best"]) == 0
-    assert json.loads((out / "eval_best.json").read_text())["policy"].startswith("best policy")
+    best_at = torch.load(out / "best_checkpoint.pt", weights_only=True)["decision"]
+    assert json.loads((out / "eval_best.json").read_text())["policy"] == (f"best policy (evaluated best at decision "
+                                                                         f"{best_at})")
     cmp_out = tmp_path / "cmp.json"
     assert main(["compare", str(out), str(out), "--episodes", "3", "--out", str(cmp_out)]) == 0
     cmp = json.loads(cmp_out.read_text())

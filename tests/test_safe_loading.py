@@ -186,6 +186,7 @@ def test_an_exported_policy_acts_as_its_run_and_holds_no_pickle(pendulum_run, tm
             assert np.array_equal(ca, cb) and da == db
     d = json.loads(card.read_text())
     assert d["checkpoint"] == "best" and d["run"] == json.loads((pendulum_run / "config.json").read_text())
+    assert d["decision"] == torch.load(pendulum_run / "best_checkpoint.pt", weights_only=True)["decision"]
     # a changed weights file is refused, and the description's env name passes the same trust check
     data = bytearray((out / POLICY_WEIGHTS).read_bytes())
     data[-1] ^= 1
@@ -194,6 +195,8 @@ def test_an_exported_policy_acts_as_its_run_and_holds_no_pickle(pendulum_run, tm
         load_policy(out)
     export_policy(pendulum_run, out)
     d = json.loads(card.read_text())
+    # the final policy's card names the decision the run ended at (its configured budget)
+    assert d["checkpoint"] == "final" and d["decision"] == d["run"]["train"]["steps"]
     d["run"]["env_name"] = "os:system"
     card.write_text(json.dumps(d))
     with pytest.raises(UntrustedCodeError):
