@@ -273,7 +273,7 @@ def load_agent_at(run_dir: str | Path, best: bool = False, snapshot: int | None 
     except (KeyError, RuntimeError, TypeError) as exc:
         env.close()
         raise CheckpointError(f"checkpoint {path}: does not fit this run's agent ({type(exc).__name__})") from None
-    # a checkpoint written before its decision was stored has none: None, not an error, for the agent's sake
+    # every writer stores the decision; a checkpoint without one still gives its agent, as load_agent always did
     decision = state.get("decision") if best or snapshot is not None else state.get("loop", {}).get("decision")
     return agent, env, trainer, None if decision is None else int(decision)
 
